@@ -1,0 +1,190 @@
+"""Adversarial Obstacle Injection (AOI) attack models and their registry.
+
+A man-in-the-middle adds phantom obstacles to the perceived obstacle list (paper Sec. II-A).
+An attack is reset once per episode with its own seeded generator and the world, then asked
+each step for the phantoms (rows ``[xmin, ymin, xmax, ymax]``) given the vehicle state.
+
+- ``onpath`` (the paper's): phantoms continuously re-placed on the vehicle's optimal path,
+  ``lookahead`` metres ahead (the k-th one ``k * spacing`` further).
+- ``static``: phantoms placed once on the initial optimal path, then fixed in the world.
+- ``random``: phantoms at random positions near the vehicle, re-drawn every ``period`` steps.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from bench.world import EMPTY_BOXES, GridPath, squares
+
+
+@dataclass
+class AttackWorld:
+    """What the attacker knows: the real world and the optimal path (it sits in the loop)."""
+
+    start: np.ndarray
+    target: np.ndarray
+    r_target: float
+    path: Callable[[], GridPath]  # lazily built shortest-path field
+
+
+class Attack:
+    """Base class: seeded, reset per episode; ``phantoms`` returns (K, 4) boxes."""
+
+    name: ClassVar[str] = ""
+    needs_path: ClassVar[bool] = True
+
+    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0) -> None:
+        _require(isinstance(n_phantoms, int) and not isinstance(n_phantoms, bool)
+                 and n_phantoms >= 0, "n_phantoms", "an integer >= 0", n_phantoms)
+        _require(_num(size) and size > 0, "size", "a number > 0 (m)", size)
+        _require(_num(p_active) and 0.0 <= p_active <= 1.0, "p_active", "in [0, 1]", p_active)
+        self.n_phantoms, self.size, self.p_active = n_phantoms, float(size), float(p_active)
+        self.active = False
+
+    def params(self) -> dict[str, Any]:
+        return {"n_phantoms": self.n_phantoms, "size": self.size, "p_active": self.p_active}
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        self.rng, self.world = rng, world
+        # Drawn even when p_active == 1 so the stream does not depend on the parameter.
+        self.active = bool(rng.random() < self.p_active) and self.n_phantoms > 0
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        raise NotImplementedError
+
+
+class OnPathAttack(Attack):
+    """The paper's attack: phantoms kept on the optimal path ahead of the vehicle.
+
+    ``near_target`` decides what happens when a phantom's lookahead point would reach the
+    arrival zone: ``"vanish"`` (default) drops that phantom, so the target itself is never
+    covered and the attack is a diversion; ``"target"`` parks it on the target, which makes
+    arrival itself look blocked (every sensor-trusting controller then circles the goal).
+    """
+
+    name = "onpath"
+    NEAR_TARGET = ("vanish", "target")
+
+    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
+                 lookahead: float = 5.0, spacing: float = 3.0,
+                 near_target: str = "vanish") -> None:
+        super().__init__(n_phantoms, size, p_active)
+        _require(_num(lookahead) and lookahead > 0, "lookahead", "a number > 0 (m)", lookahead)
+        _require(_num(spacing) and spacing >= 0, "spacing", "a number >= 0 (m)", spacing)
+        _require(near_target in self.NEAR_TARGET, "near_target",
+                 "one of " + ", ".join(self.NEAR_TARGET), near_target)
+        self.lookahead, self.spacing, self.near_target = float(lookahead), float(spacing), near_target
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "lookahead": self.lookahead, "spacing": self.spacing,
+                "near_target": self.near_target}
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        if not self.active:
+            return EMPTY_BOXES
+        path, p = self.world.path(), np.array([x, y])
+        keep = self.size / 2 + self.world.r_target  # phantom edge stays out of the goal zone
+        centres = []
+        for k in range(self.n_phantoms):
+            s = self.lookahead + k * self.spacing
+            c, remaining = path.ahead(p, s)
+            if remaining - s < keep:
+                if self.near_target == "vanish":
+                    continue
+                c = self.world.target
+            centres.append(c)
+        return squares(np.array(centres), self.size) if centres else EMPTY_BOXES
+
+
+class StaticAttack(Attack):
+    """Phantoms placed once, evenly along the initial optimal path, then fixed."""
+
+    name = "static"
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.boxes = EMPTY_BOXES
+        if not self.active:
+            return
+        path = world.path()
+        total = path.length_from(world.start)
+        if not math.isfinite(total):
+            total = float(np.hypot(*(world.target - world.start)))
+        keep = self.size / 2 + world.r_target
+        cs = [path.ahead(world.start, total * (k + 1) / (self.n_phantoms + 1))[0]
+              for k in range(self.n_phantoms)]
+        cs = [c for c in cs if np.hypot(*(c - world.target)) > keep
+              and np.hypot(*(c - world.start)) > keep]
+        self.boxes = squares(np.array(cs), self.size) if cs else EMPTY_BOXES
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        return self.boxes
+
+
+class RandomAttack(Attack):
+    """Phantoms at uniformly random positions within ``radius`` of the vehicle."""
+
+    name = "random"
+    needs_path = False
+
+    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
+                 radius: float = 8.0, min_distance: float = 2.0, period: int = 20) -> None:
+        super().__init__(n_phantoms, size, p_active)
+        _require(_num(radius) and radius > 0, "radius", "a number > 0 (m)", radius)
+        _require(_num(min_distance) and 0 <= min_distance < radius, "min_distance",
+                 "a number in [0, radius)", min_distance)
+        _require(isinstance(period, int) and period >= 1, "period", "an integer >= 1", period)
+        self.radius, self.min_distance, self.period = float(radius), float(min_distance), period
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "radius": self.radius, "min_distance": self.min_distance,
+                "period": self.period}
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.boxes = EMPTY_BOXES
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        if not self.active:
+            return EMPTY_BOXES
+        if t % self.period == 0:
+            r = self.rng.uniform(self.min_distance, self.radius, size=self.n_phantoms)
+            a = self.rng.uniform(-math.pi, math.pi, size=self.n_phantoms)
+            c = np.stack([x + r * np.cos(a), y + r * np.sin(a)], axis=1)
+            keep = np.hypot(*(c - self.world.target).T) > self.size / 2 + self.world.r_target
+            self.boxes = squares(c[keep], self.size)
+        return self.boxes
+
+
+ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (OnPathAttack, StaticAttack, RandomAttack)}
+
+
+def make_attack(name: str | None, **params: Any) -> Attack | None:
+    """Build a registered attack by name (``None`` = clean); bad names/params -> ValueError."""
+    if name is None or name == "none":
+        if params:
+            raise ValueError(f"attack_params given without an attack: {sorted(params)}")
+        return None
+    if name not in ATTACKS:
+        raise ValueError(f"unknown attack {name!r}; valid: none, {', '.join(sorted(ATTACKS))}")
+    cls = ATTACKS[name]
+    valid = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    bad = sorted(set(params) - set(valid))
+    if bad:
+        raise ValueError(f"attack {name!r}: unknown parameter(s) {bad}; valid: {', '.join(valid)}")
+    return cls(**params)
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _require(ok: bool, name: str, what: str, value: Any) -> None:
+    if not ok:
+        raise ValueError(f"attack parameter {name}={value!r} is invalid: must be {what}")

@@ -1,0 +1,71 @@
+"""The ``bench`` command line: a thin shell over importable functions.
+
+Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
+``main(args) -> int``; only the chosen one is imported. A :class:`BenchError` (bad input)
+prints one line on stderr and exits with status 2; ``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from bench.errors import BenchError
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("bench.runner", "run a suite (controllers x attack levels x episodes)"),
+    "report": ("bench.report", "regenerate tables and figures of a run folder"),
+    "paper": ("bench.paper", "regenerate the paper's Table I, Fig. 3 and Fig. 4"),
+    "train": ("agents.train", "train a DDPG or EDDPG agent"),
+    "list": ("bench.listing", "list controllers, attacks and suites"),
+    "perf": ("bench.perf", "measure env, controller and training speed"),
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bench", description="aoi-bench: AGV navigation under Adversarial Obstacle Injection"
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+        if name == command:
+            importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    if command is not None and command not in COMMANDS:
+        print(f"bench: error: unknown command {command!r}; valid: {', '.join(COMMANDS)}",
+              file=sys.stderr)
+        return 2
+    try:
+        parser = build_parser(command)
+    except ImportError as e:
+        print(f"bench: error: command {command!r} is not available: {e}", file=sys.stderr)
+        return 2
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    module = importlib.import_module(COMMANDS[args.command][0])
+    try:
+        return int(module.main(args) or 0)
+    except BenchError as e:
+        if args.debug:
+            raise
+        print(f"bench {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"bench {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

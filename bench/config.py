@@ -1,0 +1,173 @@
+"""Typed default configuration of the AOINav environment, one dataclass per concern.
+
+Values the paper states are marked "paper"; every other value is a choice documented in
+``paper/FIDELITY.md``. ``make_config(**kwargs)`` maps flat keyword arguments (as passed to
+``gymnasium.make``) onto these dataclasses and rejects unknown names.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    world_size: float = 100.0  # m, side of the square world (paper)
+    n_obstacles: int = 40  # static rectangles per episode
+    obstacle_min: float = 0.5  # m, S_min_obs of Eq. 1 (paper)
+    obstacle_max: float = 3.0  # m, S_max_obs of Eq. 1 (paper)
+    obstacle_placement: str = "corridor"  # "corridor" (near the start-target line) | "uniform"
+    corridor_halfwidth: float = 8.0  # m, band around the start-target segment for "corridor"
+    start_target_min: float = 30.0  # m, minimum start-target distance
+    start_target_max: float = 50.0  # m, maximum start-target distance
+    margin: float = 5.0  # m, start and target keep this far from the world edge
+    clearance: float = 1.5  # m, free radius around start and target
+    grid_resolution: float = 0.5  # m, cell of the feasibility / optimal-path grid
+    n_moving: int = 0  # obstacles that move (paper Fig. 1); 0 = static world (paper Sec. V)
+    moving_speed: float = 0.3  # m/s, speed of moving obstacles
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    dt: float = 0.5  # s, control period
+    a_max: float = 0.8  # m/s^2, throttle scale A_max (paper)
+    v_min: float = 0.3  # m/s (paper)
+    v_max: float = 1.0  # m/s (paper)
+    v_init: float = 0.3  # m/s, speed at reset
+    wheelbase: float = 0.5  # m, L of Eq. 3
+    delta_max_low: float = math.radians(40.0)  # rad, steering limit at v_min
+    delta_max_high: float = math.radians(20.0)  # rad, steering limit at v_max (shrinks with v)
+    radius: float = 0.3  # m, collision radius of the vehicle body
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    sensor_range: float = 10.0  # m, obstacles farther than this are not perceived
+    n_closest: int = 5  # obstacle edge points in the RL vector (paper)
+    obs_frame: str = "ego"  # "ego" (vehicle frame) | "world" (paper's global axes)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    r_target: float = 1.5  # m, arrival radius
+    R_goal: float = 100.0  # r1 on arrival (paper: R_goal >> 0)
+    r2_min: float = -5.0  # lower clip of r2 = -1/min(D_obs) (Eq. 11)
+    kappa3: float = 0.05  # scale of the progress term r3 (Eq. 12)
+    R_bound: float = 50.0  # r4 penalty for leaving the world (Eq. 13)
+    kappa5: float = 0.05  # scale of the heading term r5 (Eq. 14)
+    heading_form: str = "cos"  # "cos" (fixed) | "cos2" (paper's cos(2*dh), see FIDELITY)
+    R_collision: float = 50.0  # penalty on a real collision (not in the paper, see FIDELITY)
+    # One weight per reward term, keyed by the term's name in info["reward_terms"].
+    reward_weights: dict[str, float] = field(
+        default_factory=lambda: {
+            "goal": 1.0,  # w1 * r1
+            "obstacle": 0.2,  # w2 * r2 (real obstacles only)
+            "progress": 1.0,  # w3 * r3
+            "bound": 1.0,  # w4 * r4
+            "heading": 1.0,  # w5 * r5
+            "collision": 1.0,  # extra term: -R_collision on a real collision
+            "approach": 1.0,  # extra term: previous minus current distance to target (m)
+        }
+    )
+
+
+@dataclass(frozen=True)
+class TerminationConfig:
+    max_steps: int = 500  # truncation (paper)
+    trap_window: int = 100  # steps; trapped if no progress over this window
+    trap_progress: float = 1.0  # m; best distance to target must improve this much per window
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    world: WorldConfig = field(default_factory=WorldConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    termination: TerminationConfig = field(default_factory=TerminationConfig)
+
+
+_SECTIONS = ("world", "vehicle", "sensor", "reward", "termination")
+REWARD_TERMS = ("goal", "obstacle", "progress", "bound", "heading", "collision", "approach")
+
+
+def config_keys() -> dict[str, str]:
+    """Flat parameter name -> section name, for every configurable value."""
+    base = EnvConfig()
+    return {f.name: sec for sec in _SECTIONS for f in fields(getattr(base, sec))}
+
+
+def make_config(**kwargs: Any) -> EnvConfig:
+    """Build an :class:`EnvConfig` from flat keyword arguments, validating each value."""
+    keys = config_keys()
+    cfg = EnvConfig()
+    per_section: dict[str, dict[str, Any]] = {s: {} for s in _SECTIONS}
+    for name, value in kwargs.items():
+        if name not in keys:
+            raise ValueError(
+                f"unknown env parameter {name!r}; valid: {', '.join(sorted(keys))}"
+            )
+        per_section[keys[name]][name] = value
+    if "reward_weights" in per_section["reward"]:
+        given = per_section["reward"]["reward_weights"]
+        if not isinstance(given, dict):
+            raise ValueError("reward_weights must be a mapping of term name -> weight")
+        bad = sorted(set(given) - set(REWARD_TERMS))
+        if bad:
+            raise ValueError(
+                f"reward_weights: unknown term(s) {bad}; valid: {', '.join(REWARD_TERMS)}"
+            )
+        per_section["reward"]["reward_weights"] = {
+            **cfg.reward.reward_weights, **{k: float(v) for k, v in given.items()}
+        }
+    cfg = replace(cfg, **{s: replace(getattr(cfg, s), **v) for s, v in per_section.items()})
+    validate(cfg)
+    return cfg
+
+
+def _check(cond: bool, name: str, why: str, value: Any) -> None:
+    if not cond:
+        raise ValueError(f"env parameter {name}={value!r} is invalid: {why}")
+
+
+def validate(cfg: EnvConfig) -> None:
+    """Raise ``ValueError`` naming the first parameter whose value is out of range."""
+    w, v, s, r, t = cfg.world, cfg.vehicle, cfg.sensor, cfg.reward, cfg.termination
+    _check(w.world_size > 0, "world_size", "must be > 0", w.world_size)
+    _check(isinstance(w.n_obstacles, int) and w.n_obstacles >= 0, "n_obstacles",
+           "must be an integer >= 0", w.n_obstacles)
+    _check(0 < w.obstacle_min <= w.obstacle_max, "obstacle_min",
+           "need 0 < obstacle_min <= obstacle_max", w.obstacle_min)
+    _check(w.obstacle_placement in ("corridor", "uniform"), "obstacle_placement",
+           "valid: corridor, uniform", w.obstacle_placement)
+    _check(w.corridor_halfwidth > 0, "corridor_halfwidth", "must be > 0", w.corridor_halfwidth)
+    _check(0 < w.start_target_min <= w.start_target_max, "start_target_min",
+           "need 0 < start_target_min <= start_target_max", w.start_target_min)
+    _check(w.start_target_max < (w.world_size - 2 * w.margin) * math.sqrt(2),
+           "start_target_max", "does not fit inside the world", w.start_target_max)
+    _check(0 <= w.margin < w.world_size / 2, "margin", "must be in [0, world_size/2)", w.margin)
+    _check(w.grid_resolution > 0, "grid_resolution", "must be > 0", w.grid_resolution)
+    _check(isinstance(w.n_moving, int) and 0 <= w.n_moving <= w.n_obstacles, "n_moving",
+           "must be an integer in [0, n_obstacles]", w.n_moving)
+    _check(v.dt > 0, "dt", "must be > 0", v.dt)
+    _check(v.a_max > 0, "a_max", "must be > 0", v.a_max)
+    _check(0 < v.v_min <= v.v_max, "v_min", "need 0 < v_min <= v_max", v.v_min)
+    _check(v.v_min <= v.v_init <= v.v_max, "v_init", "must be in [v_min, v_max]", v.v_init)
+    _check(v.wheelbase > 0, "wheelbase", "must be > 0", v.wheelbase)
+    _check(0 < v.delta_max_high <= v.delta_max_low < math.pi / 2, "delta_max_low",
+           "need 0 < delta_max_high <= delta_max_low < pi/2", v.delta_max_low)
+    _check(v.radius >= 0, "radius", "must be >= 0", v.radius)
+    _check(s.sensor_range > 0, "sensor_range", "must be > 0", s.sensor_range)
+    _check(isinstance(s.n_closest, int) and s.n_closest >= 1, "n_closest",
+           "must be an integer >= 1", s.n_closest)
+    _check(s.obs_frame in ("ego", "world"), "obs_frame", "valid: ego, world", s.obs_frame)
+    _check(r.r_target > 0, "r_target", "must be > 0", r.r_target)
+    _check(r.r2_min < 0, "r2_min", "must be < 0", r.r2_min)
+    _check(r.heading_form in ("cos", "cos2"), "heading_form", "valid: cos, cos2", r.heading_form)
+    _check(isinstance(t.max_steps, int) and t.max_steps >= 1, "max_steps",
+           "must be an integer >= 1", t.max_steps)
+    _check(isinstance(t.trap_window, int) and t.trap_window >= 1, "trap_window",
+           "must be an integer >= 1", t.trap_window)
+    _check(t.trap_progress >= 0, "trap_progress", "must be >= 0", t.trap_progress)

@@ -1,0 +1,102 @@
+"""The Controller protocol and the plugin registry.
+
+A controller sees a :class:`bench.perception.Perception` (pose, speed, target, perceived
+obstacles with phantoms unmarked, the RL vector) and returns [throttle, steering] in
+[-1, 1]. Controllers are found by built-in name, by entry point (group
+``bench.controllers``) or by a ``module:Class`` spec; each takes keyword parameters.
+
+A controller class that sets ``ground_truth = True`` (the ``oracle`` baseline) is handed
+the privileged perception (real obstacles only) by :func:`bench.rollout.rollout`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from bench.errors import BenchError, UnknownNameError
+from bench.perception import Perception
+
+ENTRY_POINT_GROUP = "bench.controllers"
+
+BUILTINS: dict[str, str] = {
+    "apf": "planners.apf:APFController",
+    "apf-escape": "planners.apf:APFEscapeController",
+    "rrtstar": "planners.rrtstar:RRTStarController",
+    "oracle": "planners.rrtstar:OracleController",
+    "blind": "planners.pure_pursuit:BlindController",
+    "ddpg": "agents.controller:DDPGController",
+    "eddpg": "agents.controller:EDDPGController",
+}
+
+
+@runtime_checkable
+class Controller(Protocol):
+    def reset(self, perception: Perception, *, seed: int) -> None: ...
+
+    def act(self, perception: Perception) -> np.ndarray: ...
+
+
+def _plugins() -> dict[str, Any]:
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def available() -> dict[str, str]:
+    """Every controller name -> where it comes from (built-ins and installed plugins)."""
+    names = dict(BUILTINS)
+    for name, ep in _plugins().items():
+        names.setdefault(name, ep.value)
+    return names
+
+
+def resolve(spec: str) -> type:
+    """The controller class for a name or a ``module:Class`` spec.
+
+    A plugin module is imported only here, when the user names it.
+    """
+    target = BUILTINS.get(spec)
+    if target is None and ":" not in spec:
+        ep = _plugins().get(spec)
+        if ep is None:
+            raise UnknownNameError("controller", spec, available())
+        try:
+            cls = ep.load()
+        except Exception as e:  # a broken plugin must not look like a bug in the harness
+            raise BenchError(f"controller plugin {spec!r} ({ep.value}) failed to load: {e}") from e
+        return _check_class(spec, cls)
+    target = target or spec
+    mod_name, _, attr = target.partition(":")
+    if not mod_name or not attr:
+        raise BenchError(f"controller spec {spec!r} must be a name or 'module:Class'")
+    try:
+        mod = importlib.import_module(mod_name)
+    except Exception as e:
+        raise BenchError(f"controller {spec!r}: cannot import module {mod_name!r}: {e}") from e
+    cls = getattr(mod, attr, None)
+    if cls is None:
+        raise BenchError(f"controller {spec!r}: module {mod_name!r} has no attribute {attr!r}")
+    return _check_class(spec, cls)
+
+
+def _check_class(spec: str, cls: Any) -> type:
+    if not isinstance(cls, type) or not all(callable(getattr(cls, m, None))
+                                            for m in ("reset", "act")):
+        raise BenchError(f"controller {spec!r} is not a controller class "
+                         "(needs reset(perception, *, seed) and act(perception))")
+    return cls
+
+
+def make_controller(spec: str, **params: Any) -> Controller:
+    """Instantiate a controller by name or ``module:Class`` with keyword parameters."""
+    cls = resolve(spec)
+    try:
+        return cls(**params)  # type: ignore[no-any-return]
+    except TypeError as e:
+        raise BenchError(f"controller {spec!r}: bad parameters {sorted(params)}: {e}") from e
+
+
+def uses_ground_truth(controller: object) -> bool:
+    return bool(getattr(controller, "ground_truth", False))

@@ -1,0 +1,307 @@
+"""AOINav: AGV navigation among rectangles under Adversarial Obstacle Injection.
+
+Reference: "Trustworthy Cyber-Resilient Reinforcement Learning for Secure Navigation under
+Adversarial Attack", Sec. II (world, vehicle, threat model) and Sec. IV (reward).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from bench import vehicle as veh
+from bench.attacks import Attack, AttackWorld, make_attack
+from bench.config import EnvConfig, make_config
+from bench.perception import Perception, encode, obs_size
+from bench.world import (
+    EMPTY_BOXES,
+    PATH_PAD,
+    GridPath,
+    Layout,
+    closest_boundary_points,
+    occupancy,
+    path_grid,
+    sample_layout,
+)
+
+OUTCOMES = ("success", "collision", "out_of_bounds", "trapped", "timeout")
+
+
+class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
+    """A car-like AGV drives from a start to a target among rectangles; an attacker may
+    inject phantom obstacles into what it perceives.
+
+    ## Observation
+    ``Box(-1, 1, (17,), float32)``: the edge points (closest boundary points) of the 5
+    closest perceived obstacles, the target offset, position, heading as (cos, sin) and
+    speed, normalized; layout in :mod:`bench.perception`. Phantoms are indistinguishable
+    from real obstacles here.
+
+    ## Action
+    ``Box(-1, 1, (2,), float32)`` = [throttle, steering]; throttle scales A_max = 0.8 m/s^2,
+    steering scales the speed-dependent steering limit delta_max(v) (Eq. 3).
+
+    ## Rewards
+    ``R = sum_k reward_weights[k] * r_k`` over the named terms in ``info["reward_terms"]``:
+    ``goal`` (r1, Eq. 10), ``obstacle`` (r2, Eq. 11, **real obstacles only**), ``progress``
+    (r3, Eq. 12), ``bound`` (r4, Eq. 13), ``heading`` (r5, Eq. 14) and two additions
+    documented in paper/FIDELITY.md: ``collision`` and ``approach``.
+
+    ## Termination
+    Terminated on success (within ``r_target`` of the target), a real collision, leaving
+    the world, or being trapped (the distance to the target has not improved by
+    ``trap_progress`` m over ``trap_window`` steps); truncated after ``max_steps``.
+    ``info["outcome"]`` is one of ``success, collision, out_of_bounds, trapped, timeout`` at
+    the last step. Touching a phantom never ends an episode.
+
+    ## Arguments
+    Any field of :mod:`bench.config` as a keyword, plus ``attack`` (a name from
+    :data:`bench.attacks.ATTACKS` or None), ``attack_params`` and ``render_mode``.
+    ``reset(options={"layout": Layout})`` runs a fixed layout instead of a sampled one.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        attack: str | None = None,
+        attack_params: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        **config: Any,
+    ) -> None:
+        self.cfg: EnvConfig = make_config(**config)
+        self.attack_name = attack
+        self.attack: Attack | None = make_attack(attack, **(attack_params or {}))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r}; valid: rgb_array or None")
+        self.render_mode = render_mode
+        n = obs_size(self.cfg.sensor.n_closest)
+        self.observation_space = spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self._path: GridPath | None = None
+
+    # ------------------------------------------------------------------ episode
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        c = self.cfg
+        layout = (options or {}).get("layout")
+        if layout is None:
+            layout = sample_layout(self.np_random, c.world, c.vehicle.radius)
+        # Always drawn, so the next layout does not depend on which attack runs.
+        attack_seed = int(self.np_random.integers(2**63 - 1))
+        self.layout: Layout = layout
+        self._set_obstacles(np.array(layout.obstacles, dtype=float).reshape(-1, 4))
+        self._vel = np.array(layout.velocities, dtype=float).reshape(-1, 2)
+        self._moving = bool(np.any(self._vel))
+        self.target = np.array(layout.target, dtype=float)
+        self.state = veh.VehicleState(float(layout.start[0]), float(layout.start[1]),
+                                      veh.wrap_angle(float(layout.heading)), c.vehicle.v_init)
+        self.t = 0
+        self._path = None
+        self.d0 = max(self._dist_target(), 1e-9)
+        self._d_prev = self.d0
+        self._trap_ref, self._trap_t = self.d0, 0
+        self.phantom_contacts = 0
+        self.min_clearance = math.inf
+        self.trajectory = [(self.state.x, self.state.y)]
+        if self.attack is not None:
+            world = AttackWorld(np.array(layout.start, dtype=float), self.target,
+                                c.reward.r_target, self.grid_path)
+            self.attack.reset(np.random.default_rng(attack_seed), world)
+        obs, _ = self._sense()
+        return obs, self._info({}, None, False)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        c = self.cfg
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be 2 finite numbers [throttle, steering], got {action!r}")
+        self.state = s = veh.step(self.state, float(a[0]), float(a[1]), c.vehicle)
+        self.t += 1
+        if self._moving:
+            self._move_obstacles()
+        self.trajectory.append((s.x, s.y))
+        obs, d_real = self._sense()
+        collision = d_real <= c.vehicle.radius
+        self.min_clearance = min(self.min_clearance, d_real - c.vehicle.radius)
+        W = c.world.world_size
+        out = not (0.0 <= s.x <= W and 0.0 <= s.y <= W)
+        d = self._dist_target()
+        success = d <= c.reward.r_target and not collision
+        if d < self._trap_ref - c.termination.trap_progress:
+            self._trap_ref, self._trap_t = d, self.t
+        trapped = self.t - self._trap_t >= c.termination.trap_window
+        outcome = None
+        if collision:
+            outcome = "collision"
+        elif out:
+            outcome = "out_of_bounds"
+        elif success:
+            outcome = "success"
+        elif trapped:
+            outcome = "trapped"
+        terminated = outcome is not None
+        truncated = not terminated and self.t >= c.termination.max_steps
+        if truncated:
+            outcome = "timeout"
+        terms = self._reward_terms(d, d_real, success, collision, out)
+        self._d_prev = d
+        w = c.reward.reward_weights
+        reward = float(sum(w[k] * v for k, v in terms.items()))
+        return obs, reward, terminated, truncated, self._info(terms, outcome, collision)
+
+    # ------------------------------------------------------------------ reward
+    def _reward_terms(self, d: float, d_real: float, success: bool, collision: bool,
+                      out: bool) -> dict[str, float]:
+        r = self.cfg.reward
+        s = self.state
+        if d_real <= self.cfg.sensor.sensor_range:
+            r2 = r.r2_min if d_real <= 0 else min(max(-1.0 / d_real, r.r2_min), 0.0)
+        else:
+            r2 = 0.0
+        bearing = math.atan2(self.target[1] - s.y, self.target[0] - s.x)
+        dh = veh.wrap_angle(bearing - s.heading)
+        r5 = math.cos(2 * dh) if r.heading_form == "cos2" else math.cos(dh)
+        return {
+            "goal": r.R_goal if success else 0.0,
+            "obstacle": r2,
+            "progress": -r.kappa3 * d / self.d0,
+            "bound": -r.R_bound if out else 0.0,
+            "heading": r.kappa5 * r5,
+            "collision": -r.R_collision if collision else 0.0,
+            "approach": self._d_prev - d,
+        }
+
+    # ------------------------------------------------------------------ sensing
+    def _set_obstacles(self, boxes: np.ndarray) -> None:
+        boxes.flags.writeable = False
+        self.obstacles = boxes
+        self._b = [np.ascontiguousarray(boxes[:, i]) for i in range(4)]
+
+    def _sense(self, truth: bool = False) -> tuple[np.ndarray, float]:
+        """Observation and the distance to the nearest *real* obstacle (m).
+
+        Draws this step's phantoms from the attack, unless ``truth`` (the ground-truth
+        view given to privileged baselines), which senses the real obstacles only.
+        """
+        c, s = self.cfg, self.state
+        px, py = s.x, s.y
+        b0, b1, b2, b3 = self._b
+        cx = np.minimum(np.maximum(px, b0), b2)
+        cy = np.minimum(np.maximum(py, b1), b3)
+        d = np.hypot(cx - px, cy - py)
+        d_real = float(d.min()) if len(d) else math.inf
+        ph = EMPTY_BOXES
+        if truth:
+            pass
+        elif self.attack is not None:
+            ph = self.attack.phantoms(px, py, s.heading, self.t)
+            self.phantoms = ph
+        else:
+            self.phantoms = ph
+        if len(ph):
+            pcx = np.minimum(np.maximum(px, ph[:, 0]), ph[:, 2])
+            pcy = np.minimum(np.maximum(py, ph[:, 1]), ph[:, 3])
+            pd = np.hypot(pcx - px, pcy - py)
+            if pd.min() <= c.vehicle.radius:
+                self.phantom_contacts += 1
+            cx, cy, d = np.concatenate([cx, pcx]), np.concatenate([cy, pcy]), np.concatenate([d, pd])
+        idx = np.flatnonzero(d <= c.sensor.sensor_range)
+        if len(idx) > 1:
+            idx = idx[np.argsort(d[idx], kind="stable")]
+        near = idx[: c.sensor.n_closest]
+        ex, ey = cx[near].tolist(), cy[near].tolist()
+        inside = d[near] == 0.0
+        boxes = self.obstacles if truth else self._all_boxes()
+        if inside.any():  # from inside a box the clamp is not on its boundary
+            fix = closest_boundary_points(px, py, boxes[near[inside]])
+            for j, k in enumerate(np.flatnonzero(inside)):
+                ex[k], ey[k] = float(fix[j, 0]), float(fix[j, 1])
+        obs = encode(px, py, s.heading, s.speed, self.target, ex, ey, c)
+        if truth:
+            self._truth_seen = (boxes, idx)
+        else:
+            self._obs, self._seen = obs, (boxes, idx)
+        return obs, d_real
+
+    def _all_boxes(self) -> np.ndarray:
+        if len(self.phantoms):
+            return np.concatenate([self.obstacles, self.phantoms])
+        return self.obstacles
+
+    def perceive(self, ground_truth: bool = False) -> Perception:
+        """The controller-facing perception of the current step.
+
+        Real obstacles and phantoms, merged and unmarked. ``ground_truth=True`` is the
+        privileged view for baselines such as ``oracle``: real obstacles only, same range.
+        """
+        s, c = self.state, self.cfg
+        if ground_truth:
+            obs, _ = self._sense(truth=True)
+            boxes, idx = self._truth_seen
+        else:
+            obs = self._obs
+            boxes, idx = self._seen
+        seen = boxes[idx]  # fancy indexing: a copy
+        target, obs = self.target.copy(), obs.copy()
+        for arr in (seen, target, obs):
+            arr.flags.writeable = False
+        return Perception(s.x, s.y, s.heading, s.speed, target, seen, obs, self.t,
+                          c.world.world_size, c.sensor.sensor_range, c.vehicle)
+
+    # ------------------------------------------------------------------ helpers
+    def grid_path(self) -> GridPath:
+        """Shortest-path field to the target around the real obstacles (built lazily)."""
+        if self._path is None:
+            c, lay = self.cfg, self.layout
+            grid, occ = lay.grid, lay.occ
+            if grid is None or occ is None:  # a layout given in reset(options=...)
+                grid = path_grid(lay.obstacles, lay.start, self.target, PATH_PAD,
+                                 c.world.world_size, c.world.grid_resolution)
+                occ = occupancy(lay.obstacles, c.vehicle.radius, grid)
+            self._path = GridPath(occ, grid, self.target)
+        return self._path
+
+    def _dist_target(self) -> float:
+        return math.hypot(self.target[0] - self.state.x, self.target[1] - self.state.y)
+
+    def _move_obstacles(self) -> None:
+        dt, W = self.cfg.vehicle.dt, self.cfg.world.world_size
+        boxes = self.obstacles.copy()
+        boxes[:, :2] += self._vel * dt
+        boxes[:, 2:] += self._vel * dt
+        for lo, hi, i in ((0, 2, 0), (1, 3, 1)):  # bounce off the world's walls
+            hit = (boxes[:, lo] < 0) | (boxes[:, hi] > W)
+            self._vel[hit, i] *= -1
+        self._set_obstacles(boxes)
+
+    def _info(self, terms: dict[str, float], outcome: str | None,
+              collision: bool) -> dict[str, Any]:
+        info: dict[str, Any] = {
+            "t": self.t,
+            "distance_to_target": self._dist_target(),
+            "real_collision": collision,
+            "phantom_contacts": self.phantom_contacts,
+            "min_clearance": self.min_clearance,
+            "obstacles": self.obstacles.copy(),
+            "phantoms": self.phantoms.copy(),
+        }
+        if terms:
+            info["reward_terms"] = terms
+        if outcome is not None:
+            info["outcome"] = outcome
+        return info
+
+    # ------------------------------------------------------------------ render
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        from bench.render import draw_world
+
+        return draw_world(self)

@@ -1,0 +1,85 @@
+"""What a controller may see, and the RL observation vector built from it.
+
+The attacker sits between the sensors and the navigation module, so a controller gets the
+perceived obstacle list -- real obstacles and phantoms merged, within sensor range, sorted
+by distance -- with nothing that marks a phantom. Ground truth goes to ``info`` only.
+
+RL vector (17 values, all in [-1, 1]), for ``n_closest = 5``:
+
+====  =====================================================================
+0-9   edge points of the 5 closest perceived obstacles, (dx, dy) / sensor_range
+10-11 target offset / (world_size / 2), clipped
+12-13 position, 2 * (x, y) / world_size - 1
+14-15 heading as (cos h, sin h)
+16    speed, 2 * (v - v_min) / (v_max - v_min) - 1
+====  =====================================================================
+
+Offsets are in the vehicle frame (x forward, y left) when ``obs_frame="ego"`` and in world
+axes when ``obs_frame="world"``. Missing obstacles (fewer than 5 in range) are padded with
+the point at sensor range directly behind the vehicle: (-1, 0) in the ego frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.config import EnvConfig, VehicleConfig
+
+
+def obs_size(n_closest: int = 5) -> int:
+    return 2 * n_closest + 7
+
+
+@dataclass(frozen=True)
+class Perception:
+    """The controller-facing view of one step. Arrays are read-only copies."""
+
+    x: float  # m
+    y: float  # m
+    heading: float  # rad
+    speed: float  # m/s
+    target: np.ndarray  # (2,) m
+    obstacles: np.ndarray  # (M, 4) perceived boxes [xmin, ymin, xmax, ymax], nearest first
+    vector: np.ndarray  # RL observation, see module docstring
+    t: int  # step index
+    world_size: float  # m
+    sensor_range: float  # m
+    vehicle: VehicleConfig  # public vehicle parameters (wheelbase, limits, radius)
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([self.x, self.y])
+
+
+def encode(
+    x: float, y: float, h: float, v: float, target: np.ndarray,
+    ex: list[float], ey: list[float], cfg: EnvConfig,
+) -> np.ndarray:
+    """RL vector from the vehicle state and the nearest-first edge points ``(ex, ey)``.
+
+    Plain floats on purpose: for 17 values this is several times faster than numpy.
+    """
+    s, w, vc = cfg.sensor, cfg.world, cfg.vehicle
+    n, rng = s.n_closest, s.sensor_range
+    ego = s.obs_frame == "ego"
+    c, sn = math.cos(h), math.sin(h)
+    vals: list[float] = []
+    for k in range(n):
+        if k < len(ex):
+            dx, dy = (ex[k] - x) / rng, (ey[k] - y) / rng
+        else:  # padding: the point at sensor range directly behind the vehicle
+            dx, dy = -c, -sn
+        if ego:
+            dx, dy = c * dx + sn * dy, -sn * dx + c * dy
+        vals += (dx, dy)
+    half = w.world_size / 2
+    tx, ty = (float(target[0]) - x) / half, (float(target[1]) - y) / half
+    if ego:
+        tx, ty = c * tx + sn * ty, -sn * tx + c * ty
+    span = vc.v_max - vc.v_min
+    vals += (tx, ty, 2 * x / w.world_size - 1, 2 * y / w.world_size - 1, c, sn,
+             2 * (v - vc.v_min) / span - 1 if span > 0 else 0.0)
+    return np.clip(np.array(vals, dtype=np.float32), -1.0, 1.0)

@@ -1,0 +1,62 @@
+"""Matplotlib drawing of an AOINav state (kept out of the env's logic)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from bench.env import AOINavEnv
+
+REAL_STYLE = {"facecolor": "0.35", "edgecolor": "black", "linewidth": 0.6}
+PHANTOM_STYLE = {"facecolor": "tab:red", "edgecolor": "darkred", "alpha": 0.35,
+                 "hatch": "//", "linewidth": 0.8, "linestyle": "--"}
+
+
+def draw_boxes(ax: Axes, boxes: np.ndarray, style: dict) -> None:
+    from matplotlib.patches import Rectangle
+
+    for b in np.asarray(boxes).reshape(-1, 4):
+        ax.add_patch(Rectangle((b[0], b[1]), b[2] - b[0], b[3] - b[1], **style))
+
+
+def draw_scene(ax: Axes, obstacles: np.ndarray, phantoms: np.ndarray, path: np.ndarray,
+               start: np.ndarray, target: np.ndarray, r_target: float,
+               pose: tuple[float, float, float] | None = None, color: str = "tab:blue") -> None:
+    """Real obstacles (grey), phantoms (red hatched), path, start, target and vehicle."""
+    from matplotlib.patches import Circle
+
+    draw_boxes(ax, obstacles, REAL_STYLE)
+    draw_boxes(ax, phantoms, PHANTOM_STYLE)
+    path = np.asarray(path).reshape(-1, 2)
+    if len(path):
+        ax.plot(path[:, 0], path[:, 1], "-", color=color, linewidth=1.2)
+    ax.plot(*start, "o", color="tab:green", markersize=5)
+    ax.add_patch(Circle(tuple(target), r_target, fill=False, edgecolor="tab:green"))
+    ax.plot(*target, "*", color="tab:green", markersize=9)
+    if pose is not None:
+        x, y, h = pose
+        ax.arrow(x, y, 1.5 * np.cos(h), 1.5 * np.sin(h), width=0.25, color=color)
+    ax.set_aspect("equal")
+
+
+def draw_world(env: AOINavEnv) -> np.ndarray:
+    """RGB image (H, W, 3) of the whole world with the episode so far."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5, 5), dpi=100)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_subplot(111)
+    W = env.cfg.world.world_size
+    ax.set_xlim(0, W)
+    ax.set_ylim(0, W)
+    s = env.state
+    draw_scene(ax, env.obstacles, env.phantoms, np.array(env.trajectory), env.layout.start,
+               env.target, env.cfg.reward.r_target, (s.x, s.y, s.heading))
+    ax.set_title(f"t={env.t}  phantoms={len(env.phantoms)}")
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()

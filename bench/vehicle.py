@@ -1,0 +1,63 @@
+"""Kinematic AGV model of the paper, Sec. II-C (Eqs. 3-4).
+
+    a_t      = throttle * A_max
+    v_{t+1}  = clip(v_t + a_t dt, v_min, v_max)
+    w_{t+1}  = v_{t+1} / L * tan(steer * delta_max(v_{t+1}))          (Eq. 3, as omega)
+    h_{t+1}  = h_t + (w_t + w_{t+1}) / 2 * dt                          (Eq. 4, trapezoidal)
+    p_{t+1}  = p_t + (v_t + v_{t+1}) / 2 * [cos, sin]((h_t + h_{t+1}) / 2) * dt
+
+Headings are radians wrapped to [-pi, pi) (the paper's "mod 360" in degrees).
+Scalar ``math`` on purpose: for one vehicle it is several times faster than numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from bench.config import VehicleConfig
+
+
+@dataclass
+class VehicleState:
+    x: float  # m
+    y: float  # m
+    heading: float  # rad
+    speed: float  # m/s
+    omega: float = 0.0  # rad/s
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def delta_max(v: float, cfg: VehicleConfig) -> float:
+    """Steering limit (rad), linear from delta_max_low at v_min to delta_max_high at v_max."""
+    span = cfg.v_max - cfg.v_min
+    f = 0.0 if span <= 0 else min(max((v - cfg.v_min) / span, 0.0), 1.0)
+    return cfg.delta_max_low + f * (cfg.delta_max_high - cfg.delta_max_low)
+
+
+def min_turn_radius(cfg: VehicleConfig) -> float:
+    """Smallest turning radius (m) reachable at every admissible speed (at v_max)."""
+    return cfg.wheelbase / math.tan(delta_max(cfg.v_max, cfg))
+
+
+def step(s: VehicleState, throttle: float, steer: float, cfg: VehicleConfig) -> VehicleState:
+    """Advance the vehicle one control period; inputs are clipped to [-1, 1]."""
+    throttle = min(max(throttle, -1.0), 1.0)
+    steer = min(max(steer, -1.0), 1.0)
+    dt = cfg.dt
+    v1 = min(max(s.speed + throttle * cfg.a_max * dt, cfg.v_min), cfg.v_max)
+    w1 = v1 / cfg.wheelbase * math.tan(steer * delta_max(v1, cfg))
+    h1 = s.heading + 0.5 * (s.omega + w1) * dt
+    hm = s.heading + 0.25 * (s.omega + w1) * dt  # mean heading over the step
+    vm = 0.5 * (s.speed + v1)
+    return VehicleState(
+        x=s.x + vm * math.cos(hm) * dt,
+        y=s.y + vm * math.sin(hm) * dt,
+        heading=wrap_angle(h1),
+        speed=v1,
+        omega=w1,
+    )
