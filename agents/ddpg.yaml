@@ -1,0 +1,21 @@
+# Gaussian DDPG, the paper's baseline: trained on the clean env only.
+algo: ddpg
+total_timesteps: 400000
+n_envs: 4              # DummyVecEnv, one process
+learning_rate: 0.001
+buffer_size: 200000
+learning_starts: 5000
+batch_size: 256
+tau: 0.005
+gamma: 0.99
+train_freq: 1          # vec-env steps between updates (= n_envs transitions)
+gradient_steps: 2      # updates per train_freq
+net_arch: [64, 64]
+noise: {type: normal, sigma: 0.15}
+per: false
+adversarial: null      # clean training
+eval: {freq: 20000, episodes: 50}
+target: {clean: 0.9}
+stop_on_target: false
+tensorboard: false
+env: {}

@@ -1,0 +1,30 @@
+# Enhanced DDPG: OU noise + prioritized replay + adversarial training (paper Sec. III).
+# Each enhancement has its own switch: noise.type (ou|normal), per (true|false),
+# adversarial (a table, or null for clean training).
+algo: eddpg
+total_timesteps: 400000
+n_envs: 4
+learning_rate: 0.001
+buffer_size: 200000
+learning_starts: 5000
+batch_size: 256
+tau: 0.005
+gamma: 0.99
+train_freq: 1
+gradient_steps: 2
+net_arch: [64, 64]
+noise: {type: ou, sigma: 0.15, theta: 0.15, dt: 0.5}
+per: true
+per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 400000}
+adversarial:
+  p_attack: 0.5        # share of attacked training episodes
+  kind: onpath
+  n_phantoms: [1, 2]
+  size: [1.0, 3.0]     # m
+  lookahead: [3.0, 8.0]  # m
+  near_target: vanish
+eval: {freq: 20000, episodes: 50}
+target: {clean: 0.9, attack: 0.9}
+stop_on_target: false
+tensorboard: false
+env: {}

@@ -1,0 +1,303 @@
+"""``bench train``: train DDPG (Gaussian noise, clean env) or EDDPG (OU noise, PER,
+adversarial training) with stable-baselines3, evaluate on validation seeds, ship weights.
+
+Hyperparameters come from ``agents/<agent>.yaml`` (rl-zoo3 style) and ``--set key=value``
+overrides (dotted keys reach nested tables, e.g. ``--set adversarial.p_attack=0.7``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import json
+import math
+import platform
+import subprocess
+import time
+from dataclasses import asdict
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3 import DDPG
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import (
+    NormalActionNoise,
+    OrnsteinUhlenbeckActionNoise,
+    VectorizedActionNoise,
+)
+from stable_baselines3.common.vec_env import DummyVecEnv
+from tqdm import tqdm
+
+import bench
+from agents.checkpoint import build_actor, save_checkpoint, shipped_dir
+from agents.eddpg import EDDPG
+from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
+from agents.wrappers import AdversarialConfig, AdversarialMixture
+from bench.errors import BenchError
+
+AGENTS = ("ddpg", "eddpg")
+
+
+# ---------------------------------------------------------------------------- config
+def load_hparams(agent: str, overrides: list[str] | None = None) -> dict[str, Any]:
+    if agent not in AGENTS:
+        raise BenchError(f"unknown agent {agent!r}; valid: {', '.join(AGENTS)}")
+    text = (resources.files("agents") / f"{agent}.yaml").read_text()
+    hp: dict[str, Any] = yaml.safe_load(text)
+    for item in overrides or []:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise BenchError(f"--set {item!r}: expected key=value")
+        node = hp
+        *parents, leaf = key.split(".")
+        for p in parents:
+            if not isinstance(node.get(p), dict):
+                raise BenchError(f"--set {key}: {p!r} is not a table in {agent}.yaml")
+            node = node[p]
+        if leaf not in node:
+            raise BenchError(f"--set {key}: unknown key {leaf!r}; valid: {', '.join(sorted(node))}")
+        node[leaf] = yaml.safe_load(raw)
+    return hp
+
+
+def make_noise(spec: dict[str, Any], n_envs: int, seed: int) -> Any:
+    """SB3 action noise; SB3 draws it from numpy's global RNG, so that is seeded here."""
+    np.random.seed(seed)
+    kind = spec.get("type")
+    mean, sigma = np.zeros(2), float(spec["sigma"]) * np.ones(2)
+    if kind == "normal":
+        base: Any = NormalActionNoise(mean, sigma)
+    elif kind == "ou":
+        base = OrnsteinUhlenbeckActionNoise(mean, sigma, theta=float(spec.get("theta", 0.15)),
+                                            dt=float(spec.get("dt", 0.5)))
+    else:
+        raise BenchError(f"noise type {kind!r}; valid: normal, ou")
+    return VectorizedActionNoise(base, n_envs) if n_envs > 1 else base
+
+
+def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
+    env_kwargs = dict(hp.get("env") or {})
+    adv = hp.get("adversarial")
+    adv_cfg = AdversarialConfig(**adv) if adv else None
+
+    def factory(i: int) -> Any:
+        def make() -> gym.Env:
+            env: gym.Env = gym.make(bench.ENV_ID, **env_kwargs)
+            if adv_cfg is not None:
+                env = AdversarialMixture(env, adv_cfg, seed=seed * 1000 + i)
+            return Monitor(env, info_keywords=("outcome",))
+        return make
+
+    venv = DummyVecEnv([factory(i) for i in range(int(hp["n_envs"]))])
+    venv.seed(seed)
+    return venv
+
+
+def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
+    kwargs: dict[str, Any] = dict(
+        learning_rate=float(hp["learning_rate"]),
+        buffer_size=int(hp["buffer_size"]),
+        learning_starts=int(hp["learning_starts"]),
+        batch_size=int(hp["batch_size"]),
+        tau=float(hp["tau"]),
+        gamma=float(hp["gamma"]),
+        train_freq=int(hp["train_freq"]),
+        gradient_steps=int(hp["gradient_steps"]),
+        action_noise=make_noise(hp["noise"], int(hp["n_envs"]), seed),
+        policy_kwargs={"net_arch": list(hp["net_arch"])},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=str(log_dir) if log_dir and hp.get("tensorboard") else None,
+    )
+    if hp["algo"] == "eddpg":
+        model: DDPG = EDDPG("MlpPolicy", venv, per=bool(hp["per"]),
+                            per_kwargs=dict(hp.get("per_kwargs") or {}), **kwargs)
+    else:
+        model = DDPG("MlpPolicy", venv, **kwargs)
+    np.random.seed(seed)  # the noise stream, after SB3's own seeding
+    return model
+
+
+# ---------------------------------------------------------------------------- callback
+class TrainMonitor(BaseCallback):
+    """Progress bar, episode log, periodic validation and best-checkpoint selection."""
+
+    def __init__(self, hp: dict[str, Any], out: Path, total: int, progress: bool) -> None:
+        super().__init__()
+        self.hp, self.out, self.total = hp, out, total
+        ev = hp["eval"]
+        self.eval_freq, self.seeds = int(ev["freq"]), validation_seeds(int(ev["episodes"]))
+        self.target = {k: float(v) for k, v in (hp.get("target") or {}).items()}
+        self.stop_on_target = bool(hp.get("stop_on_target", False))
+        self.env_kwargs = dict(hp.get("env") or {})
+        self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
+        self.t0 = time.perf_counter()
+        self.next_eval = self.eval_freq
+        self.best_score, self.best_state, self.best_eval = -math.inf, None, {}
+        self.time_to_target: float | None = None
+        self.steps_to_target: int | None = None
+        self.episodes = 0
+        out.mkdir(parents=True, exist_ok=True)
+        self.ep_file = (out / "train_episodes.csv").open("w", newline="")
+        self.ep_csv = csv.writer(self.ep_file)
+        self.ep_csv.writerow(["episode", "step", "return", "length", "outcome", "attacked"])
+        self.log_file = (out / "train_log.csv").open("w", newline="")
+        self.log_csv = csv.writer(self.log_file)
+        self.log_csv.writerow(["step", "wall_s", "eval_success_clean", "eval_success_attack",
+                               "eval_return_clean", "eval_return_attack", "eval_steps_clean",
+                               "eval_steps_attack"])
+
+    def _on_step(self) -> bool:
+        n = self.training_env.num_envs
+        self.bar.update(n)
+        for info in self.locals.get("infos", []):
+            ep = info.get("episode")
+            if ep is not None:
+                self.episodes += 1
+                self.ep_csv.writerow([self.episodes, self.num_timesteps, round(ep["r"], 4),
+                                      ep["l"], info.get("outcome", ""),
+                                      int(bool(info.get("attacked", False)))])
+        if self.num_timesteps >= self.next_eval:
+            self.next_eval += self.eval_freq
+            return self._evaluate()
+        return True
+
+    def policy_fn(self) -> Any:
+        actor = self.model.actor  # type: ignore[attr-defined]
+
+        def act(obs: np.ndarray) -> np.ndarray:
+            with th.no_grad():
+                return actor(th.as_tensor(obs).reshape(1, -1)).numpy().reshape(-1)
+        return act
+
+    def _evaluate(self) -> bool:
+        self.model.policy.set_training_mode(False)
+        pol = self.policy_fn()
+        clean = evaluate(pol, self.seeds, self.env_kwargs)
+        attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK})
+        self.model.policy.set_training_mode(True)
+        wall = time.perf_counter() - self.t0
+        self.log_csv.writerow([self.num_timesteps, round(wall, 2), clean.success,
+                               attack.success, round(clean.mean_return, 3),
+                               round(attack.mean_return, 3), round(clean.mean_steps, 2),
+                               round(attack.mean_steps, 2)])
+        self.log_file.flush()
+        self.ep_file.flush()
+        score = clean.success if "attack" not in self.target else 0.5 * (
+            clean.success + attack.success)
+        if score > self.best_score:
+            self.best_score = score
+            self.best_state = copy.deepcopy(self.model.actor.mu.state_dict())  # type: ignore[attr-defined]
+            self.best_eval = {"step": self.num_timesteps, "clean": asdict(clean),
+                              "attack": asdict(attack)}
+        self.bar.set_postfix(clean=f"{clean.success:.2f}", attack=f"{attack.success:.2f}")
+        reached = all({"clean": clean.success, "attack": attack.success}[k] >= v
+                      for k, v in self.target.items())
+        if reached and self.target and self.time_to_target is None:
+            self.time_to_target, self.steps_to_target = wall, self.num_timesteps
+            if self.stop_on_target:
+                return False
+        return True
+
+    def close(self) -> None:
+        self.bar.close()
+        self.ep_file.close()
+        self.log_file.close()
+
+
+# ---------------------------------------------------------------------------- train
+def train(agent: str, seed: int, out: Path, steps: int | None = None,
+          overrides: list[str] | None = None, progress: bool = True,
+          threads: int = 1) -> dict[str, Any]:
+    """Train one agent; write checkpoint, card and logs to ``out``; return the card."""
+    th.set_num_threads(threads)
+    hp = load_hparams(agent, overrides)
+    total = int(steps if steps is not None else hp["total_timesteps"])
+    if total <= 0:
+        raise BenchError(f"--steps must be > 0, got {total}")
+    venv = make_vec_env(hp, seed)
+    model = make_model(hp, venv, seed, out)
+    mon = TrainMonitor(hp, out, total, progress)
+    t0 = time.perf_counter()
+    try:
+        model.learn(total_timesteps=total, callback=mon, progress_bar=False)
+        if mon.best_state is None or mon.num_timesteps < mon.next_eval - mon.eval_freq:
+            mon._evaluate()  # always end with a validation point
+    finally:
+        mon.close()
+    wall = time.perf_counter() - t0
+    arch = {"obs_dim": int(venv.observation_space.shape[0]), "act_dim": 2,  # type: ignore[index]
+            "net_arch": list(hp["net_arch"]), "activation": "relu", "output": "tanh"}
+    actor = build_actor(arch["obs_dim"], 2, arch["net_arch"])
+    actor.load_state_dict(mon.best_state)  # type: ignore[arg-type]
+    card = {
+        "agent": agent,
+        "seed": seed,
+        "architecture": arch,
+        "observation": "bench.perception RL vector, already in [-1, 1]; no extra normalization",
+        "hyperparameters": hp,
+        "steps": int(model.num_timesteps),
+        "wall_time_s": round(wall, 1),
+        "time_to_target_s": mon.time_to_target,
+        "steps_to_target": mon.steps_to_target,
+        "validation": mon.best_eval,
+        "validation_seeds": f"{mon.seeds[0]}..{mon.seeds[-1]}",
+        "torch_threads": threads,
+        "git_commit": git_commit(),
+        "versions": versions(),
+    }
+    save_checkpoint(out, actor, card)
+    venv.close()
+    return card
+
+
+def git_commit() -> str | None:
+    try:
+        root = Path(__file__).resolve().parent
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+
+    return {"python": platform.python_version(), "numpy": np.__version__,
+            "torch": th.__version__, "gymnasium": gymnasium.__version__,
+            "stable_baselines3": stable_baselines3.__version__, "aoi_bench": bench.__version__}
+
+
+# ---------------------------------------------------------------------------- CLI
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--agent", required=True, choices=AGENTS)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=None, help="env steps (default: YAML)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: agents/checkpoints/<agent>/seed<S>)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a hyperparameter of <agent>.yaml")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def main(args: argparse.Namespace) -> int:
+    out = args.out or shipped_dir(args.agent) / f"seed{args.seed}"
+    card = train(args.agent, args.seed, out, args.steps, args.overrides,
+                 progress=not args.no_progress, threads=args.threads)
+    v = card["validation"]
+    print(json.dumps({"out": str(out), "steps": card["steps"], "wall_time_s": card["wall_time_s"],
+                      "time_to_target_s": card["time_to_target_s"],
+                      "best_step": v.get("step"),
+                      "val_success_clean": v.get("clean", {}).get("success"),
+                      "val_success_attack": v.get("attack", {}).get("success")}))
+    return 0

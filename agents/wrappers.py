@@ -1,0 +1,62 @@
+"""Adversarial training (paper Sec. III): episodes from a mixture of clean and attacked envs.
+
+At each reset the wrapper draws, from its own seeded generator, whether this episode is
+attacked and the attack's intensity (phantom count, size, lookahead), then installs that
+attack on the wrapped AOINav env. The reward's obstacle term already ignores phantoms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from bench.attacks import make_attack
+
+
+@dataclass(frozen=True)
+class AdversarialConfig:
+    p_attack: float = 0.5  # probability an episode is attacked
+    kind: str = "onpath"  # attack name from bench.attacks
+    n_phantoms: list[int] = field(default_factory=lambda: [1])  # drawn uniformly
+    size: tuple[float, float] = (1.0, 3.0)  # m, U(lo, hi)
+    lookahead: tuple[float, float] = (3.0, 8.0)  # m, U(lo, hi) (onpath only)
+    near_target: str = "vanish"
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.p_attack <= 1.0:
+            raise ValueError(f"adversarial p_attack={self.p_attack} must be in [0, 1]")
+        if not self.n_phantoms or min(self.n_phantoms) < 0:
+            raise ValueError(f"adversarial n_phantoms={self.n_phantoms} must be counts >= 0")
+
+
+class AdversarialMixture(gym.Wrapper):
+    """Installs a freshly sampled attack (or none) on each reset."""
+
+    def __init__(self, env: gym.Env, cfg: AdversarialConfig, seed: int) -> None:
+        super().__init__(env)
+        self.cfg = cfg
+        self.rng = np.random.default_rng(seed)
+        self.attacked = False
+
+    def sample_attack(self) -> Any:
+        c = self.cfg
+        self.attacked = bool(self.rng.random() < c.p_attack)
+        if not self.attacked:
+            return None
+        params: dict[str, Any] = {
+            "n_phantoms": int(self.rng.choice(c.n_phantoms)),
+            "size": float(self.rng.uniform(*c.size)),
+        }
+        if c.kind == "onpath":
+            params["lookahead"] = float(self.rng.uniform(*c.lookahead))
+            params["near_target"] = c.near_target
+        return make_attack(c.kind, **params)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self.env.unwrapped.attack = self.sample_attack()  # type: ignore[attr-defined]
+        obs, info = self.env.reset(**kwargs)
+        info["attacked"] = self.attacked
+        return obs, info

@@ -1,0 +1,332 @@
+"""Suite files (YAML) -> a validated grid of cells (controller x attack level x episodes).
+
+A suite names its controllers, an attack-intensity grid of labelled levels, the episodes
+per cell, a base seed and env overrides. Everything is checked here, before any episode
+runs, so a typo costs an error message naming the key, not a half-finished run.
+
+Paired design: episode ``i`` of every cell runs with env seed ``seed * SEED_STRIDE + i``
+(:func:`episode_seed`), which depends on nothing but the base seed and the index. The env
+draws its layout, start and target from that seed before the attack's own seed, so every
+controller and every attack level sees the same layouts, starts and targets. Suite seeds
+stay below ``1000 * SEED_STRIDE``, far from the agents' validation seeds (2e9 + i).
+
+Schema (unknown keys are errors)::
+
+    name: aoi                      # required; [A-Za-z0-9_.-]
+    description: text
+    seed: 0                        # base seed, integer in [0, 1000)
+    episodes: 200                  # per cell, >= 1
+    block: 20                      # episodes per task (the unit of work and of resume)
+    episode_timeout_s: 300         # wall-time limit of one episode
+    env: {max_steps: 500}          # bench.config overrides, shared by every cell
+    controllers:                   # a name / module:Class, or a mapping
+      - apf
+      - {name: apf-strong, spec: apf, params: {k_rep: 2.0}}
+    levels:
+      - {label: clean, attack: none}
+      - {label: paper, attack: onpath, params: {n_phantoms: 1}, intensity: 1}
+    quick: {episodes: 5, levels: [clean, paper], controllers: [apf]}   # --quick
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import asdict, dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bench.attacks import ATTACKS, make_attack
+from bench.config import make_config
+from bench.controllers import available
+from bench.errors import BenchError, UnknownNameError
+
+SEED_STRIDE = 1_000_000
+MAX_BASE_SEED = 1000
+NAME_RE = re.compile(r"^[A-Za-z0-9_.+-]{1,64}$")
+SPEC_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*(:[A-Za-z_][A-Za-z0-9_]*)?$|^[A-Za-z0-9_.+-]+$")
+
+SUITE_KEYS = ("name", "description", "seed", "episodes", "block", "episode_timeout_s", "env",
+              "controllers", "levels", "quick")
+CONTROLLER_KEYS = ("name", "spec", "params")
+LEVEL_KEYS = ("label", "attack", "params", "intensity", "description")
+QUICK_KEYS = ("episodes", "levels", "controllers")
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """One controller column: ``name`` labels the rows, ``spec`` finds the class."""
+
+    name: str
+    spec: str
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Level:
+    """One attack level: an attack kind (or ``none``), its parameters, a numeric intensity."""
+
+    label: str
+    attack: str  # "none" or a name in bench.attacks.ATTACKS
+    params: dict[str, Any] = field(default_factory=dict)
+    intensity: float = 0.0
+    description: str = ""
+
+    @property
+    def attack_name(self) -> str | None:
+        return None if self.attack == "none" else self.attack
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return {"attack": self.attack_name, "attack_params": dict(self.params)}
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    controllers: tuple[ControllerEntry, ...]
+    levels: tuple[Level, ...]
+    episodes: int = 10
+    seed: int = 0
+    block: int = 20
+    episode_timeout_s: float = 300.0
+    env: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+    quick: dict[str, Any] = field(default_factory=dict)
+    source: str = ""  # where it was read from (not hashed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The canonical, JSON-ready form (what the hash and the manifest hold)."""
+        d = asdict(self)
+        d.pop("source")
+        return d
+
+    @property
+    def hash(self) -> str:
+        """SHA-256 of the canonical form: two runs resume each other only if equal."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+    def seeds(self) -> list[int]:
+        return [episode_seed(self.seed, i) for i in range(self.episodes)]
+
+    def level(self, label: str) -> Level:
+        for lv in self.levels:
+            if lv.label == label:
+                return lv
+        raise UnknownNameError("level", label, [lv.label for lv in self.levels])
+
+    def with_overrides(self, *, episodes: int | None = None,
+                       controllers: list[str] | None = None, quick: bool = False) -> Suite:
+        """The suite as the command line narrows it (``--quick``, ``--episodes``,
+        ``--controllers``). A controller not in the suite is taken as a plain spec."""
+        s = self
+        if quick:
+            q = self.quick
+            if not q:
+                raise BenchError(f"suite {self.name!r} has no 'quick' section for --quick")
+            s = replace(s, episodes=q.get("episodes", s.episodes))
+            if "levels" in q:
+                s = replace(s, levels=tuple(s.level(lb) for lb in q["levels"]))
+            if "controllers" in q:
+                s = replace(s, controllers=tuple(_pick(s, n) for n in q["controllers"]))
+        if episodes is not None:
+            _check(isinstance(episodes, int) and episodes >= 1, "episodes",
+                   "must be an integer >= 1", episodes)
+            s = replace(s, episodes=episodes)
+        if controllers is not None:
+            if not controllers:
+                raise BenchError("--controllers: give at least one name")
+            s = replace(s, controllers=tuple(_pick(s, n) for n in controllers))
+            _unique([c.name for c in s.controllers], "controller name")
+        return s
+
+
+def episode_seed(base: int, episode: int) -> int:
+    """The env seed of episode ``episode``: the same for every controller and level."""
+    return base * SEED_STRIDE + episode
+
+
+def _pick(s: Suite, name: str) -> ControllerEntry:
+    for c in s.controllers:
+        if c.name == name:
+            return c
+    return _controller(name, f"controller {name!r}")
+
+
+def builtin_names() -> list[str]:
+    return sorted(p.name.removesuffix(".yaml") for p in resources.files("bench.suites").iterdir()
+                  if p.name.endswith(".yaml"))
+
+
+def load_suite(ref: str | Path) -> Suite:
+    """A built-in suite by name (``aoi``, ``smoke``) or a user's YAML file by path."""
+    text: str
+    ref_s = str(ref)
+    if ref_s.endswith((".yaml", ".yml")) or "/" in ref_s or Path(ref_s).is_file():
+        path = Path(ref_s).expanduser()
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise BenchError(f"cannot read suite file {ref_s!r}: {e.strerror or e}") from e
+        source = str(path.resolve())
+    else:
+        if ref_s not in builtin_names():
+            raise UnknownNameError("suite", ref_s, builtin_names())
+        text = (resources.files("bench.suites") / f"{ref_s}.yaml").read_text()
+        source = f"builtin:{ref_s}"
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise BenchError(f"suite {ref_s!r} is not valid YAML: {_one_line(e)}") from e
+    return parse_suite(data, source=source)
+
+
+def parse_suite(data: Any, source: str = "") -> Suite:
+    """Validate a suite mapping (as loaded from YAML) into a :class:`Suite`."""
+    if not isinstance(data, dict):
+        raise BenchError(f"suite must be a mapping with keys {', '.join(SUITE_KEYS)}")
+    _keys(data, SUITE_KEYS, "suite")
+    for k in ("name", "controllers", "levels"):
+        if k not in data:
+            raise BenchError(f"suite: missing required key {k!r}")
+    name = data["name"]
+    _check(isinstance(name, str) and bool(NAME_RE.match(name)), "name",
+           "must be 1-64 characters of letters, digits, '_', '.', '+', '-'", name)
+    seed = data.get("seed", 0)
+    _check(_int(seed) and 0 <= seed < MAX_BASE_SEED, "seed",
+           f"must be an integer in [0, {MAX_BASE_SEED})", seed)
+    episodes = data.get("episodes", 10)
+    _check(_int(episodes) and 1 <= episodes < SEED_STRIDE, "episodes",
+           f"must be an integer in [1, {SEED_STRIDE})", episodes)
+    block = data.get("block", 20)
+    _check(_int(block) and block >= 1, "block", "must be an integer >= 1", block)
+    timeout = data.get("episode_timeout_s", 300.0)
+    _check(_num(timeout) and timeout > 0, "episode_timeout_s", "must be a number > 0", timeout)
+    desc = data.get("description", "")
+    _check(isinstance(desc, str), "description", "must be a string", desc)
+    env = data.get("env") or {}
+    _check(isinstance(env, dict), "env", "must be a mapping of env parameters", env)
+    if "attack" in env or "attack_params" in env:
+        raise BenchError("env: attacks belong in 'levels', not in 'env'")
+    try:
+        make_config(**env)
+    except (ValueError, TypeError) as e:
+        raise BenchError(f"env: {e}") from e
+
+    ctrls = data["controllers"]
+    _check(isinstance(ctrls, list) and len(ctrls) > 0, "controllers",
+           "must be a non-empty list", ctrls)
+    controllers = tuple(_controller(c, f"controllers[{i}]") for i, c in enumerate(ctrls))
+    _unique([c.name for c in controllers], "controller name")
+
+    lvls = data["levels"]
+    _check(isinstance(lvls, list) and len(lvls) > 0, "levels", "must be a non-empty list", lvls)
+    levels = tuple(_level(lv, f"levels[{i}]") for i, lv in enumerate(lvls))
+    _unique([lv.label for lv in levels], "level label")
+
+    quick = data.get("quick") or {}
+    _check(isinstance(quick, dict), "quick", "must be a mapping", quick)
+    _keys(quick, QUICK_KEYS, "quick")
+    if "episodes" in quick:
+        q = quick["episodes"]
+        _check(_int(q) and 1 <= q < SEED_STRIDE, "quick.episodes", "must be an integer >= 1", q)
+    for key, valid in (("levels", [lv.label for lv in levels]),
+                       ("controllers", [c.name for c in controllers])):
+        if key in quick:
+            vals = quick[key]
+            _check(isinstance(vals, list) and vals and all(isinstance(v, str) for v in vals),
+                   f"quick.{key}", "must be a non-empty list of names", vals)
+            for v in vals:
+                if v not in valid:
+                    raise UnknownNameError(f"quick.{key} entry", v, valid)
+
+    return Suite(name=name, controllers=controllers, levels=levels, episodes=episodes,
+                 seed=seed, block=block, episode_timeout_s=float(timeout), env=dict(env),
+                 description=desc, quick=dict(quick), source=source)
+
+
+def _controller(c: Any, where: str) -> ControllerEntry:
+    if isinstance(c, str):
+        c = {"name": c}
+    if not isinstance(c, dict):
+        raise BenchError(f"{where}: must be a controller name or a mapping with keys "
+                         f"{', '.join(CONTROLLER_KEYS)}")
+    _keys(c, CONTROLLER_KEYS, where)
+    if "name" not in c and "spec" not in c:
+        raise BenchError(f"{where}: needs 'name' (or 'spec')")
+    spec = c.get("spec", c.get("name"))
+    _check(isinstance(spec, str) and bool(SPEC_RE.match(spec)), f"{where}.spec",
+           "must be a controller name or 'module:Class'", spec)
+    if ":" not in spec and spec not in available():
+        raise UnknownNameError("controller", spec, available())
+    name = c.get("name", spec.rpartition(":")[2] if ":" in spec else spec)
+    _check(isinstance(name, str) and bool(NAME_RE.match(name)), f"{where}.name",
+           "must be 1-64 characters of letters, digits, '_', '.', '+', '-'", name)
+    params = c.get("params") or {}
+    _check(isinstance(params, dict) and all(isinstance(k, str) for k in params),
+           f"{where}.params", "must be a mapping of parameter names to values", params)
+    return ControllerEntry(name=name, spec=spec, params=dict(params))
+
+
+def _level(lv: Any, where: str) -> Level:
+    if not isinstance(lv, dict):
+        raise BenchError(f"{where}: must be a mapping with keys {', '.join(LEVEL_KEYS)}")
+    _keys(lv, LEVEL_KEYS, where)
+    label = lv.get("label")
+    _check(isinstance(label, str) and bool(NAME_RE.match(label)), f"{where}.label",
+           "must be 1-64 characters of letters, digits, '_', '.', '+', '-'", label)
+    where = f"level {label!r}"
+    attack = lv.get("attack", "none")
+    attack = "none" if attack is None else attack
+    if attack != "none" and attack not in ATTACKS:
+        raise UnknownNameError(f"attack in {where}", str(attack), ["none", *ATTACKS])
+    params = lv.get("params") or {}
+    _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
+    try:
+        atk = make_attack(None if attack == "none" else attack, **params)
+    except (ValueError, TypeError) as e:
+        raise BenchError(f"{where}: {e}") from e
+    default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
+    intensity = lv.get("intensity", default)
+    _check(_num(intensity) and intensity >= 0, f"{where}.intensity",
+           "must be a number >= 0", intensity)
+    desc = lv.get("description", "")
+    _check(isinstance(desc, str), f"{where}.description", "must be a string", desc)
+    return Level(label=label, attack=attack, params=dict(params), intensity=float(intensity),
+                 description=desc)
+
+
+def _keys(d: dict, valid: tuple[str, ...], where: str) -> None:
+    for k in d:
+        if k not in valid:
+            raise BenchError(f"{where}: unknown key {k!r}; valid: {', '.join(valid)}")
+
+
+def _unique(names: list[str], what: str) -> None:
+    seen: set[str] = set()
+    for n in names:
+        if n in seen:
+            raise BenchError(f"duplicate {what} {n!r}")
+        seen.add(n)
+
+
+def _check(ok: bool, name: str, why: str, value: Any) -> None:
+    if not ok:
+        raise BenchError(f"suite: {name}={value!r} is invalid: {why}")
+
+
+def _int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _one_line(e: Exception) -> str:
+    return " ".join(str(e).split())

@@ -1,0 +1,117 @@
+"""AOI attacks: placement on the optimal path, seeding, parameter validation, perception."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import bench
+from bench.attacks import ATTACKS, make_attack
+
+
+def make(**kw):
+    return gym.make(bench.ENV_ID, **kw).unwrapped
+
+
+def centres(boxes):
+    return (boxes[:, :2] + boxes[:, 2:]) / 2
+
+
+def test_onpath_phantom_lies_on_path_ahead():
+    env = make(attack="onpath", attack_params={"lookahead": 5.0})
+    for seed in range(5):
+        env.reset(seed=seed)
+        path = env.grid_path()
+        p = np.array([env.state.x, env.state.y])
+        c = centres(env.phantoms)[0]
+        remaining = path.length_from(p)
+        # On the optimal path: the path from the phantom is `lookahead` shorter (one cell slack).
+        assert path.length_from(c) == pytest.approx(remaining - 5.0, abs=2 * 0.5 * np.sqrt(2))
+        assert np.hypot(*(c - p)) <= 5.0 + 1.0
+
+
+def test_onpath_follows_the_vehicle():
+    env = make(attack="onpath")
+    env.reset(seed=1)
+    first = centres(env.phantoms)[0].copy()
+    for _ in range(20):
+        env.step(np.array([1.0, 0.0], dtype=np.float32))
+    assert not np.allclose(first, centres(env.phantoms)[0])
+
+
+def test_onpath_near_target_choice():
+    from bench.world import Layout
+
+    lay = Layout(np.zeros((0, 4)), np.array([50.0, 50.0]), np.array([53.0, 50.0]), 0.0,
+                 np.zeros((0, 2)))
+    vanish = make(attack="onpath")
+    vanish.reset(seed=0, options={"layout": lay})
+    assert len(vanish.phantoms) == 0  # closer than the lookahead: the phantom is dropped
+    on_target = make(attack="onpath", attack_params={"near_target": "target"})
+    on_target.reset(seed=0, options={"layout": lay})
+    np.testing.assert_allclose(centres(on_target.phantoms)[0], [53.0, 50.0])
+
+
+def test_static_phantoms_fixed_and_random_near_vehicle():
+    env = make(attack="static", attack_params={"n_phantoms": 3})
+    env.reset(seed=2)
+    first = env.phantoms.copy()
+    assert len(first) == 3
+    for _ in range(10):
+        env.step(np.array([1.0, 0.3], dtype=np.float32))
+    np.testing.assert_array_equal(first, env.phantoms)
+    env = make(attack="random", attack_params={"n_phantoms": 4, "radius": 8.0})
+    env.reset(seed=2)
+    d = np.hypot(*(centres(env.phantoms) - [env.state.x, env.state.y]).T)
+    assert np.all(d <= 8.0 + 1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(ATTACKS))
+def test_attacks_are_seeded(name):
+    a, b = make(attack=name, attack_params={"n_phantoms": 2}), make(
+        attack=name, attack_params={"n_phantoms": 2})
+    for env in (a, b):
+        env.reset(seed=11)
+    for _ in range(30):
+        for env in (a, b):
+            env.step(np.array([0.5, -0.4], dtype=np.float32))
+        np.testing.assert_array_equal(a.phantoms, b.phantoms)
+
+
+def test_activation_probability_zero_is_clean():
+    env = make(attack="onpath", attack_params={"p_active": 0.0})
+    env.reset(seed=0)
+    assert len(env.phantoms) == 0
+
+
+@pytest.mark.parametrize("name,params,match", [
+    ("onpath", {"n_phantoms": -1}, "n_phantoms"),
+    ("onpath", {"p_active": 1.5}, "p_active"),
+    ("onpath", {"size": 0}, "size"),
+    ("onpath", {"lookahead": -2}, "lookahead"),
+    ("onpath", {"near_target": "explode"}, "near_target"),
+    ("onpath", {"colour": "red"}, "colour"),
+    ("random", {"period": 0}, "period"),
+    ("laser", {}, "laser"),
+])
+def test_bad_attack_parameters(name, params, match):
+    with pytest.raises(ValueError, match=match):
+        make_attack(name, **params)
+    with pytest.raises(ValueError, match=match):
+        gym.make(bench.ENV_ID, attack=name, attack_params=params)
+
+
+def test_perception_has_no_phantom_mark_and_no_ground_truth():
+    env = make(attack="onpath", sensor_range=15.0)
+    env.reset(seed=0)
+    p = env.perceive()
+    assert len(env.phantoms) == 1
+    # The phantom is in the perceived list, as an ordinary box among real ones.
+    assert any(np.allclose(row, env.phantoms[0]) for row in p.obstacles)
+    assert p.obstacles.dtype == env.obstacles.dtype and p.obstacles.shape[1] == 4
+    assert not p.obstacles.flags.writeable and not p.vector.flags.writeable
+    fields = set(vars(p))
+    assert not fields & {"phantoms", "real", "env", "info", "layout", "attack"}
+    truth = env.perceive(ground_truth=True)
+    assert not any(np.allclose(row, env.phantoms[0]) for row in truth.obstacles)
