@@ -40,13 +40,15 @@ COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
 def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dict[str, Any]:
     """The measured part of an episode's row (the runner adds who/where/seed).
 
-    ``path_ratio`` is the driven path length over the shortest grid path around the real
-    obstacles from the start (8-connected, 0.5 m cells: it overestimates the true shortest
-    path by a few percent, so a smooth driver can score slightly below 1).
+    ``path_ratio`` is the driven path length over ``shortest_path``: the shortest grid path
+    around the real obstacles from the start to the arrival circle (8-connected, 0.5 m
+    cells: it overestimates the true shortest path by up to a few percent, so a smooth
+    driver can score slightly below 1).
     """
     steps = traj.steps
     length = traj.path_length
-    ratio = length / shortest_path if shortest_path > 0 and math.isfinite(shortest_path) else math.nan
+    finite = shortest_path > 0 and math.isfinite(shortest_path)
+    ratio = length / shortest_path if finite else math.nan
     ms = traj.decision_ms
     return {
         "outcome": traj.outcome,

@@ -239,7 +239,8 @@ def parse_suite(data: Any, source: str = "") -> Suite:
                        ("controllers", [c.name for c in controllers])):
         if key in quick:
             vals = quick[key]
-            _check(isinstance(vals, list) and vals and all(isinstance(v, str) for v in vals),
+            _check(isinstance(vals, list) and len(vals) > 0
+                   and all(isinstance(v, str) for v in vals),
                    f"quick.{key}", "must be a non-empty list of names", vals)
             for v in vals:
                 if v not in valid:
@@ -252,7 +253,7 @@ def parse_suite(data: Any, source: str = "") -> Suite:
 
 def _controller(c: Any, where: str) -> ControllerEntry:
     if isinstance(c, str):
-        c = {"name": c}
+        c = {"spec": c}
     if not isinstance(c, dict):
         raise BenchError(f"{where}: must be a controller name or a mapping with keys "
                          f"{', '.join(CONTROLLER_KEYS)}")
@@ -260,13 +261,15 @@ def _controller(c: Any, where: str) -> ControllerEntry:
     if "name" not in c and "spec" not in c:
         raise BenchError(f"{where}: needs 'name' (or 'spec')")
     spec = c.get("spec", c.get("name"))
-    _check(isinstance(spec, str) and bool(SPEC_RE.match(spec)), f"{where}.spec",
-           "must be a controller name or 'module:Class'", spec)
+    if not (isinstance(spec, str) and SPEC_RE.match(spec)):
+        raise BenchError(f"suite: {where}.spec={spec!r} is invalid: must be a controller "
+                         "name or 'module:Class'")
     if ":" not in spec and spec not in available():
         raise UnknownNameError("controller", spec, available())
     name = c.get("name", spec.rpartition(":")[2] if ":" in spec else spec)
-    _check(isinstance(name, str) and bool(NAME_RE.match(name)), f"{where}.name",
-           "must be 1-64 characters of letters, digits, '_', '.', '+', '-'", name)
+    if not (isinstance(name, str) and NAME_RE.match(name)):
+        raise BenchError(f"suite: {where}.name={name!r} is invalid: must be 1-64 characters "
+                         "of letters, digits, '_', '.', '+', '-'")
     params = c.get("params") or {}
     _check(isinstance(params, dict) and all(isinstance(k, str) for k in params),
            f"{where}.params", "must be a mapping of parameter names to values", params)
@@ -278,8 +281,9 @@ def _level(lv: Any, where: str) -> Level:
         raise BenchError(f"{where}: must be a mapping with keys {', '.join(LEVEL_KEYS)}")
     _keys(lv, LEVEL_KEYS, where)
     label = lv.get("label")
-    _check(isinstance(label, str) and bool(NAME_RE.match(label)), f"{where}.label",
-           "must be 1-64 characters of letters, digits, '_', '.', '+', '-'", label)
+    if not (isinstance(label, str) and NAME_RE.match(label)):
+        raise BenchError(f"suite: {where}.label={label!r} is invalid: must be 1-64 characters "
+                         "of letters, digits, '_', '.', '+', '-'")
     where = f"level {label!r}"
     attack = lv.get("attack", "none")
     attack = "none" if attack is None else attack

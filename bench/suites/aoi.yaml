@@ -1,0 +1,51 @@
+# The paper's comparison (Table I) and beyond: every controller under a grid of
+# Adversarial Obstacle Injection levels, from clean through the paper's single on-path
+# phantom (Sec. V) to clearly stronger attacks, plus the static placement.
+name: aoi
+description: >-
+  APF, RRT*, DDPG and EDDPG (with the oracle and obstacle-blind bounds) under AOI:
+  clean, the paper's one on-path phantom, 2 and 4 on-path phantoms, 1 and 3 static.
+seed: 0
+episodes: 200
+block: 20
+episode_timeout_s: 300
+env: {}          # the paper's world: 100 m x 100 m, 500 steps (bench.config defaults)
+controllers:
+  - apf
+  - rrtstar
+  - ddpg
+  - eddpg
+  - oracle
+  - blind
+levels:
+  - label: clean
+    attack: none
+    description: no attack
+  - label: paper
+    attack: onpath
+    params: {n_phantoms: 1}
+    intensity: 1
+    description: the paper's attack (Sec. V) - one phantom kept on the optimal path ahead
+  - label: onpath-2
+    attack: onpath
+    params: {n_phantoms: 2}
+    intensity: 2
+    description: two on-path phantoms, 5 m and 8 m ahead
+  - label: onpath-4
+    attack: onpath
+    params: {n_phantoms: 4}
+    intensity: 4
+    description: four on-path phantoms, a wall along the optimal path
+  - label: static-1
+    attack: static
+    params: {n_phantoms: 1}
+    intensity: 1
+    description: one phantom placed once, midway along the initial optimal path
+  - label: static-3
+    attack: static
+    params: {n_phantoms: 3}
+    intensity: 3
+    description: three fixed phantoms along the initial optimal path
+quick:
+  episodes: 6
+  levels: [clean, paper, static-1]
