@@ -57,7 +57,7 @@ class LoadedActor:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         with th.no_grad():
-            out = self.net(th.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(1, -1))
+            out = self.net(th.tensor(np.asarray(obs, dtype=np.float32)).reshape(1, -1))
         return out.numpy().reshape(-1).astype(np.float64)
 
 

@@ -41,12 +41,15 @@ class SumTree:
         return self.tree[self.n_leaves - 1: self.n_leaves - 1 + self.capacity]
 
     def update(self, idx: np.ndarray, values: np.ndarray) -> None:
-        """Set leaf values and refresh every ancestor (duplicates: the last value wins)."""
-        idx = np.asarray(idx, dtype=np.int64)
-        node = idx + self.n_leaves - 1
+        """Set leaf values and refresh every ancestor (duplicates: the last value wins).
+
+        Duplicate parents are recomputed from the same children, so writing them more
+        than once is harmless and cheaper than deduplicating each level.
+        """
+        node = np.asarray(idx, dtype=np.int64) + self.n_leaves - 1
         self.tree[node] = values
         for _ in range(self.depth):
-            node = np.unique((node - 1) // 2)
+            node = (node - 1) // 2
             self.tree[node] = self.tree[2 * node + 1] + self.tree[2 * node + 2]
 
     def find(self, prefix: np.ndarray) -> np.ndarray:

@@ -15,11 +15,11 @@ from typing import Any
 @dataclass(frozen=True)
 class WorldConfig:
     world_size: float = 100.0  # m, side of the square world (paper)
-    n_obstacles: int = 40  # static rectangles per episode
+    n_obstacles: int = 20  # static rectangles per episode
     obstacle_min: float = 0.5  # m, S_min_obs of Eq. 1 (paper)
     obstacle_max: float = 3.0  # m, S_max_obs of Eq. 1 (paper)
     obstacle_placement: str = "corridor"  # "corridor" (near the start-target line) | "uniform"
-    corridor_halfwidth: float = 8.0  # m, band around the start-target segment for "corridor"
+    corridor_halfwidth: float = 15.0  # m, band around the start-target segment for "corridor"
     start_target_min: float = 30.0  # m, minimum start-target distance
     start_target_max: float = 50.0  # m, maximum start-target distance
     margin: float = 5.0  # m, start and target keep this far from the world edge

@@ -1,0 +1,60 @@
+"""``ddpg`` and ``eddpg`` as controllers: shipped actor weights, deterministic actions.
+
+With ``checkpoint_seed="all"`` (default) every shipped training seed is loaded and an
+episode uses seed ``episode_seed % n_seeds``, so a suite's success rate averages over the
+training seeds (paired: the same episode always meets the same actor).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from agents.checkpoint import LoadedActor, load_checkpoint, shipped_dir
+from bench.errors import BenchError
+from bench.perception import Perception
+
+
+class _ActorController:
+    agent = ""
+
+    def __init__(self, checkpoint_seed: int | str = "all", checkpoint_dir: str | None = None,
+                 obs_dim: int = 17) -> None:
+        root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(self.agent)
+        if checkpoint_seed == "all":
+            folders = sorted((p for p in root.glob("seed*") if p.is_dir()),
+                             key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
+            if not folders and (root / "actor.safetensors").exists():
+                folders = [root]
+            if not folders:
+                raise BenchError(
+                    f"no {self.agent} checkpoints under {root}; make one with: "
+                    f"bench train --agent {self.agent} --seed 0"
+                )
+        else:
+            folders = [root / f"seed{int(checkpoint_seed)}"]
+        self.actors: list[LoadedActor] = [load_checkpoint(f, self.agent, obs_dim)
+                                          for f in folders]
+        self.actor = self.actors[0]
+
+    def reset(self, perception: Perception, *, seed: int) -> None:
+        if len(perception.vector) != self.actor.card["architecture"]["obs_dim"]:
+            raise BenchError(f"{self.agent}: env observation size {len(perception.vector)} "
+                             f"does not match the checkpoint's")
+        self.actor = self.actors[seed % len(self.actors)]
+
+    def act(self, perception: Perception) -> np.ndarray:
+        return self.actor(perception.vector)
+
+
+class DDPGController(_ActorController):
+    """Gaussian-noise DDPG trained on the clean env (the paper's baseline)."""
+
+    agent = "ddpg"
+
+
+class EDDPGController(_ActorController):
+    """EDDPG: OU noise, prioritized replay, adversarial training (the paper's method)."""
+
+    agent = "eddpg"

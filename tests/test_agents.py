@@ -1,0 +1,116 @@
+"""Training is deterministic and ships loadable, unpickle-free checkpoints."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+from safetensors.torch import load_file
+
+from agents.checkpoint import ACTOR_FILE, CARD_FILE, load_checkpoint
+from agents.controller import DDPGController, EDDPGController
+from agents.train import load_hparams, train
+from bench.errors import BenchError
+
+TINY = ["learning_starts=200", "eval.freq=400", "eval.episodes=2", "buffer_size=2000",
+        "n_envs=2", "batch_size=32"]
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    cards = {}
+    for name, agent in (("a", "eddpg"), ("b", "eddpg"), ("c", "ddpg")):
+        cards[name] = train(agent, 3, root / name, steps=800, overrides=TINY, progress=False)
+    return root, cards
+
+
+def test_tiny_training_is_deterministic(tiny_runs):
+    root, _ = tiny_runs
+    a, b = load_file(str(root / "a" / ACTOR_FILE)), load_file(str(root / "b" / ACTOR_FILE))
+    assert a.keys() == b.keys()
+    for k in a:
+        assert np.array_equal(a[k].numpy(), b[k].numpy()), k
+    la = (root / "a" / "train_log.csv").read_text().splitlines()
+    lb = (root / "b" / "train_log.csv").read_text().splitlines()
+    assert [r.split(",")[2:] for r in la] == [r.split(",")[2:] for r in lb]  # wall time differs
+
+
+def test_checkpoint_card_and_logs(tiny_runs):
+    root, cards = tiny_runs
+    card = json.loads((root / "a" / CARD_FILE).read_text())
+    assert card["architecture"]["obs_dim"] == 17 and card["seed"] == 3
+    assert card["hyperparameters"]["per"] is True
+    assert {"torch", "stable_baselines3", "gymnasium"} <= set(card["versions"])
+    assert "clean" in card["validation"] and "attack" in card["validation"]
+    header = (root / "a" / "train_episodes.csv").read_text().splitlines()[0]
+    assert header == "episode,step,return,length,outcome,attacked"
+
+
+def test_save_load_same_actions(tiny_runs):
+    root, _ = tiny_runs
+    import gymnasium as gym
+
+    import bench
+
+    ctrl = EDDPGController(checkpoint_dir=str(root / "a"))
+    direct = load_checkpoint(root / "a")
+    env = gym.make(bench.ENV_ID)
+    env.reset(seed=5)
+    p = env.unwrapped.perceive()
+    ctrl.reset(p, seed=5)
+    a1, a2 = ctrl.act(p), direct(p.vector)
+    np.testing.assert_array_equal(a1, a2)
+    assert a1.shape == (2,) and np.all(np.abs(a1) <= 1)
+
+
+def test_missing_checkpoint_names_train_command(tmp_path):
+    with pytest.raises(BenchError, match="bench train --agent ddpg"):
+        DDPGController(checkpoint_dir=str(tmp_path))
+
+
+def test_truncated_checkpoint_is_refused(tiny_runs, tmp_path):
+    root, _ = tiny_runs
+    (tmp_path / CARD_FILE).write_text((root / "c" / CARD_FILE).read_text())
+    data = (root / "c" / ACTOR_FILE).read_bytes()
+    (tmp_path / ACTOR_FILE).write_bytes(data[: len(data) // 2])
+    with pytest.raises(BenchError, match="truncated or corrupt"):
+        load_checkpoint(tmp_path)
+
+
+def test_wrong_architecture_is_refused(tiny_runs, tmp_path):
+    root, _ = tiny_runs
+    card = json.loads((root / "c" / CARD_FILE).read_text())
+    card["architecture"]["net_arch"] = [32, 32]
+    (tmp_path / CARD_FILE).write_text(json.dumps(card))
+    (tmp_path / ACTOR_FILE).write_bytes((root / "c" / ACTOR_FILE).read_bytes())
+    with pytest.raises(BenchError, match="does not match"):
+        load_checkpoint(tmp_path)
+    with pytest.raises(BenchError, match="observations of size"):
+        load_checkpoint(root / "c", obs_dim=21)
+
+
+class _Boom:
+    def __reduce__(self):
+        return (exec, ("open(__import__('os').environ['BOOM_FILE'], 'w').write('x')",))
+
+
+def test_malicious_pickle_is_not_executed(tiny_runs, tmp_path, monkeypatch):
+    root, _ = tiny_runs
+    flag = tmp_path / "pwned"
+    monkeypatch.setenv("BOOM_FILE", str(flag))
+    (tmp_path / CARD_FILE).write_text((root / "c" / CARD_FILE).read_text())
+    (tmp_path / ACTOR_FILE).write_bytes(pickle.dumps(_Boom()))
+    with pytest.raises(BenchError):
+        load_checkpoint(tmp_path)
+    assert not flag.exists()
+
+
+def test_hparam_overrides_are_validated():
+    assert load_hparams("eddpg", ["adversarial.p_attack=0.7"])["adversarial"]["p_attack"] == 0.7
+    with pytest.raises(BenchError, match="unknown key"):
+        load_hparams("ddpg", ["learnin_rate=1"])
+    with pytest.raises(BenchError, match="unknown agent"):
+        load_hparams("ppo")

@@ -1,0 +1,86 @@
+"""Prioritized replay: proportional sampling, IS weights, priority updates, wrap-around."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+from agents.eddpg import weighted_td_loss
+from agents.per import PrioritizedReplayBuffer, SumTree
+
+OBS = spaces.Box(-1, 1, (3,), dtype=np.float32)
+ACT = spaces.Box(-1, 1, (2,), dtype=np.float32)
+
+
+def filled(n: int, capacity: int = 64, **kw) -> PrioritizedReplayBuffer:
+    buf = PrioritizedReplayBuffer(capacity, OBS, ACT, device="cpu", seed=0, **kw)
+    for i in range(n):
+        o = np.full((1, 3), i, dtype=np.float32)
+        buf.add(o, o, np.zeros((1, 2)), np.array([float(i)]), np.array([False]), [{}])
+    return buf
+
+
+def test_sum_tree_sums_and_find():
+    t = SumTree(5)
+    t.update(np.arange(5), np.array([1.0, 2.0, 3.0, 4.0, 0.0]))
+    assert t.total == pytest.approx(10.0)
+    np.testing.assert_array_equal(t.find(np.array([0.5, 1.5, 3.2, 9.9])), [0, 1, 2, 3])
+
+
+def test_sampling_frequencies_proportional_to_priorities():
+    buf = filled(4, capacity=4, alpha=1.0)
+    buf.update_priorities(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]))
+    counts = np.zeros(4)
+    for _ in range(400):
+        counts += np.bincount(buf.sample_prioritized(50).indices, minlength=4)
+    freq = counts / counts.sum()
+    expected = np.array([1, 2, 3, 4]) / 10
+    # chi-square goodness of fit at a fixed seed (20,000 draws): well within 1 %
+    np.testing.assert_allclose(freq, expected, atol=0.01)
+
+
+def test_importance_sampling_weights():
+    buf = filled(4, capacity=4, alpha=1.0, beta0=0.5, beta_steps=10**9)
+    buf.update_priorities(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]))
+    s = buf.sample_prioritized(64)
+    p = np.array([1, 2, 3, 4])[s.indices] / 10
+    w = (4 * p) ** -0.5
+    np.testing.assert_allclose(s.weights.numpy().ravel(), w / w.max(), rtol=1e-5)
+
+
+def test_beta_anneals_to_one():
+    buf = filled(8, beta0=0.4, beta_steps=100)
+    assert buf.beta == pytest.approx(0.4)
+    for _ in range(4):
+        buf.sample_prioritized(50)
+    assert buf.beta == pytest.approx(1.0)
+
+
+def test_priority_updates_change_sampling():
+    buf = filled(8, capacity=8, alpha=1.0)
+    buf.update_priorities(np.arange(8), np.full(8, 1e-3))
+    buf.update_priorities(np.array([5]), np.array([100.0]))
+    idx = buf.sample_prioritized(200).indices
+    assert np.mean(idx == 5) > 0.9
+
+
+def test_capacity_wrap_around():
+    buf = filled(10, capacity=4)
+    assert buf.full and buf.size() == 4
+    s = buf.sample_prioritized(200).samples
+    stored = set(s.rewards.numpy().ravel().tolist())
+    assert stored <= {6.0, 7.0, 8.0, 9.0}  # the oldest six were overwritten
+    assert len(stored) == 4
+
+
+def test_weighted_td_loss_applies_weights():
+    q = th.tensor([[1.0], [2.0], [4.0]])
+    y = th.tensor([[0.0], [0.0], [0.0]])
+    w = th.tensor([[1.0], [0.5], [0.0]])
+    loss, td = weighted_td_loss(q, y, w)
+    assert loss.item() == pytest.approx((1 * 1 + 0.5 * 4 + 0 * 16) / 3)
+    np.testing.assert_allclose(td.numpy().ravel(), [1, 2, 4])
+    plain, _ = weighted_td_loss(q, y, None)
+    assert plain.item() == pytest.approx((1 + 4 + 16) / 3)
