@@ -1,0 +1,138 @@
+"""Small geometry kernels shared by the classical planners.
+
+Boxes are rows ``[xmin, ymin, xmax, ymax]`` (m); polylines are (P, 2) arrays (m).
+Inflating a box by ``r`` on every side over-approximates its Minkowski sum with a disk of
+radius ``r`` (square corners instead of round ones): conservative, and exact for the slab
+tests below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bench.world import box_distance
+
+
+def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
+                   eps: float = 0.05) -> np.ndarray:
+    """Boxes inflated by ``inflation``, but never so much that (x, y) ends up inside.
+
+    A box the vehicle is already near is inflated only up to ``eps`` short of the
+    vehicle, so the planner can always leave it; a box that contains (x, y) is dropped
+    (the vehicle is inside it: for a real obstacle the episode has already ended, so it
+    is a phantom, and planning around it is impossible).
+    """
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    if len(boxes) == 0:
+        return boxes.copy()
+    d = box_distance(x, y, boxes)
+    keep = d > 0.0
+    r = np.minimum(inflation, np.maximum(d - eps, 0.0))[keep, None]
+    b = boxes[keep]
+    return np.concatenate([b[:, :2] - r, b[:, 2:] + r], axis=1)
+
+
+def segment_free(x0: float, y0: float, x1: float, y1: float,
+                 boxes: list[tuple[float, float, float, float]]) -> bool:
+    """Whether the segment (x0, y0)-(x1, y1) misses every (open) box: a slab test.
+
+    Pure Python on purpose: OMPL calls it once per motion with a handful of perceived
+    boxes, where a loop beats numpy's per-call overhead several times.
+    """
+    dx, dy = x1 - x0, y1 - y0
+    for a, b, c, d in boxes:
+        t0, t1 = 0.0, 1.0
+        if dx == 0.0:
+            if x0 <= a or x0 >= c:
+                continue
+        else:
+            ta, tb = (a - x0) / dx, (c - x0) / dx
+            if ta > tb:
+                ta, tb = tb, ta
+            t0, t1 = max(t0, ta), min(t1, tb)
+            if t0 >= t1:
+                continue
+        if dy == 0.0:
+            if y0 <= b or y0 >= d:
+                continue
+        else:
+            ta, tb = (b - y0) / dy, (d - y0) / dy
+            if ta > tb:
+                ta, tb = tb, ta
+            t0, t1 = max(t0, ta), min(t1, tb)
+            if t0 >= t1:
+                continue
+        return False
+    return True
+
+
+def point_free(x: float, y: float, boxes: list[tuple[float, float, float, float]]) -> bool:
+    """Whether (x, y) is outside every (open) box."""
+    for a, b, c, d in boxes:
+        if a < x < c and b < y < d:
+            return False
+    return True
+
+
+def polyline_hits(path: np.ndarray, boxes: np.ndarray) -> bool:
+    """Whether any segment of ``path`` crosses the interior of any box (vectorized slab)."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    if len(boxes) == 0 or len(path) == 0:
+        return False
+    if len(path) == 1:
+        path = np.concatenate([path, path])
+    p0 = path[:-1, None, :]  # (S, 1, 2)
+    d = (path[1:] - path[:-1])[:, None, :]  # (S, 1, 2)
+    lo, hi = boxes[None, :, :2], boxes[None, :, 2:]  # (1, M, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta, tb = (lo - p0) / d, (hi - p0) / d
+    tmin, tmax = np.minimum(ta, tb), np.maximum(ta, tb)
+    flat = d == 0.0  # segment parallel to that slab: inside it or not, for all t
+    inside = (p0 > lo) & (p0 < hi)
+    tmin = np.where(flat, np.where(inside, -np.inf, np.inf), tmin)
+    tmax = np.where(flat, np.where(inside, np.inf, -np.inf), tmax)
+    t0 = np.maximum(np.max(tmin, axis=2), 0.0)
+    t1 = np.minimum(np.min(tmax, axis=2), 1.0)
+    return bool(np.any(t0 < t1))
+
+
+def project_on_polyline(path: np.ndarray, p: np.ndarray, first: int = 0
+                        ) -> tuple[int, np.ndarray, float]:
+    """Closest point to ``p`` on segments ``first..`` of ``path``.
+
+    Returns (segment index, the point, its distance to p). Searching from ``first`` only
+    keeps the tracker from jumping back onto an earlier part of a path that loops.
+    """
+    a = path[first:-1]
+    b = path[first + 1:]
+    if len(a) == 0:
+        q = path[-1]
+        return len(path) - 2 if len(path) > 1 else 0, q.copy(), float(np.hypot(*(p - q)))
+    d = b - a
+    L2 = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    q = a + t[:, None] * d
+    dist = np.hypot(*(q - p).T)
+    k = int(np.argmin(dist))
+    return first + k, q[k], float(dist[k])
+
+
+def point_along(path: np.ndarray, seg: int, q: np.ndarray, s: float) -> np.ndarray:
+    """The point ``s`` metres along ``path`` from ``q`` (on segment ``seg``); its end if short."""
+    cur = np.asarray(q, dtype=float)
+    for k in range(seg + 1, len(path)):
+        nxt = path[k]
+        step = math.hypot(nxt[0] - cur[0], nxt[1] - cur[1])
+        if step >= s:
+            return cur + (nxt - cur) * (s / step if step > 0 else 0.0)
+        s -= step
+        cur = nxt
+    return path[-1].copy()
+
+
+def remaining_length(path: np.ndarray, seg: int, q: np.ndarray) -> float:
+    """Path length (m) from ``q`` on segment ``seg`` to the end of ``path``."""
+    rest = np.concatenate([np.reshape(q, (1, 2)), path[seg + 1:]])
+    return float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
