@@ -1,0 +1,105 @@
+"""Intervals against known values, and the aggregates built on them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.metrics import (
+    add_derived,
+    bootstrap_mean,
+    max_deviation,
+    paired_differences,
+    summarize,
+    wilson,
+)
+
+
+@pytest.mark.parametrize(("k", "n", "lo", "hi"), [
+    # Wilson score intervals, z = 1.96 (e.g. Newcombe 1998, Table I; Brown, Cai & DasGupta 2001)
+    (8, 10, 0.4902, 0.9433),
+    (0, 10, 0.0, 0.2775),
+    (10, 10, 0.7225, 1.0),
+    (81, 263, 0.2553, 0.3662),
+    (15, 148, 0.0624, 0.1605),
+    (1, 29, 0.0061, 0.1718),
+])
+def test_wilson_known_values(k, n, lo, hi):
+    got = wilson(k, n)
+    assert got == pytest.approx((lo, hi), abs=1e-4)
+
+
+def test_wilson_properties():
+    assert all(math.isnan(v) for v in wilson(0, 0))
+    for n in (1, 7, 50):
+        for k in range(n + 1):
+            lo, hi = wilson(k, n)
+            assert 0 <= lo <= k / n <= hi <= 1
+    # Narrower with more data at the same rate.
+    assert np.diff(wilson(50, 100)) < np.diff(wilson(5, 10))
+
+
+def test_bootstrap_mean_matches_normal_theory_and_is_seeded():
+    rng = np.random.default_rng(0)
+    x = rng.normal(10.0, 2.0, size=400)
+    m, lo, hi = bootstrap_mean(x)
+    se = x.std(ddof=1) / math.sqrt(len(x))
+    assert m == pytest.approx(x.mean())
+    assert lo == pytest.approx(m - 1.96 * se, abs=0.25 * se)
+    assert hi == pytest.approx(m + 1.96 * se, abs=0.25 * se)
+    assert bootstrap_mean(x) == (m, lo, hi)  # same seed, same interval
+    assert bootstrap_mean(x, seed=1) != (m, lo, hi)
+
+
+def test_bootstrap_edge_cases():
+    assert bootstrap_mean([5.0, 5.0, 5.0]) == (5.0, 5.0, 5.0)
+    assert bootstrap_mean([7.0]) == (7.0, 7.0, 7.0)
+    assert all(math.isnan(v) for v in bootstrap_mean([]))
+    assert bootstrap_mean([1.0, float("nan"), 3.0])[0] == 2.0  # NaN rows are ignored
+
+
+def _rows(controller, level, outcomes, steps, paths):
+    return [{"controller": controller, "level": level, "attack": "none" if level == "clean"
+             else "onpath", "intensity": 0.0 if level == "clean" else 1.0, "episode": i,
+             "seed": i, "outcome": o, "steps": s, "path_length": p, "path_ratio": p / 10,
+             "phantom_contacts": 0, "clipped_actions": 0, "mean_decision_ms": 1.0}
+            for i, (o, s, p) in enumerate(zip(outcomes, steps, paths, strict=True))]
+
+
+def test_summarize_and_paired():
+    df = pd.DataFrame(
+        _rows("a", "clean", ["success"] * 4, [100, 110, 90, 100], [10, 11, 9, 10])
+        + _rows("a", "paper", ["success", "trapped", "success", "collision"],
+                [150, 200, 130, 40], [15, 20, 13, 4])
+        + _rows("b", "clean", ["success"] * 4, [100] * 4, [10] * 4)
+        + _rows("b", "paper", ["success"] * 3 + ["error"], [100] * 3 + [-1],
+                [10] * 3 + [float("nan")]))
+    df = add_derived(df, "clean", {("a", "paper", 0): 3.5})
+    assert df.loc[(df.controller == "a") & (df.level == "paper"), "extra_path_vs_clean"].tolist() \
+        == [5.0, 9.0, 4.0, -6.0]
+    assert math.isnan(df.loc[(df.controller == "b") & (df.episode == 3)
+                             & (df.level == "paper"), "extra_steps_vs_clean"].item())
+    s = summarize(df, ["a", "b"], ["clean", "paper"])
+    assert len(s) == 4
+    r = s[(s.controller == "a") & (s.level == "paper")].iloc[0]
+    assert r.success_rate == 0.5 and r.successes == 2
+    assert (r.success_lo, r.success_hi) == pytest.approx(wilson(2, 4))
+    assert r.steps_mean == 140.0  # successes only
+    assert r.trapped_rate == 0.25 and r.collision_rate == 0.25
+    assert r.deviation_mean == 3.5
+    rb = s[(s.controller == "b") & (s.level == "paper")].iloc[0]
+    assert rb.errors == 1 and rb.error_rate == 0.25
+    p = paired_differences(df, "paper", ["a", "b"]).iloc[0]
+    assert (p.a, p.b, p.episodes, p.a_only, p.b_only) == ("a", "b", 4, 0, 1)
+    assert p["diff"] == pytest.approx(0.5 - 0.75)
+
+
+def test_max_deviation():
+    ref = np.stack([np.linspace(0, 10, 101), np.zeros(101)], axis=1)
+    path = ref.copy()
+    path[50, 1] = 3.0
+    assert max_deviation(path, ref) == pytest.approx(3.0)
+    assert max_deviation(ref, ref) == 0.0

@@ -1,0 +1,203 @@
+"""The suite runner end to end: files and row counts, determinism, resume after kill -9,
+local vs Ray, a user's suite with a plugin controller, and the output-folder rules.
+
+Runs drive the real CLI in a subprocess (as a user would) with ``--workers 2`` at most.
+The plugin controllers live in ``tests/plugins.py``, found through PYTHONPATH like any
+user's module.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.metrics import COLUMNS, TIMING_COLUMNS
+from bench.runner import load_trajectories
+from bench.suite import load_suite
+
+TESTS = Path(__file__).resolve().parent
+BENCH = [sys.executable, "-m", "bench.cli"]
+
+USER_SUITE = """\
+name: user
+seed: 1
+episodes: {episodes}
+block: {block}
+env: {{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_steps: 150}}
+controllers:
+  - {{name: homing, spec: "plugins:Homing", params: {{delay_ms: {delay}}}}}
+  - {{name: dodger, spec: "plugins:Dodger", params: {{delay_ms: {delay}}}}}
+levels:
+  - {{label: clean, attack: none}}
+  - {{label: paper, attack: onpath, params: {{n_phantoms: 1}}}}
+  - {{label: static-2, attack: static, params: {{n_phantoms: 2}}}}
+"""
+
+
+def env() -> dict[str, str]:
+    e = dict(os.environ)
+    e["PYTHONPATH"] = os.pathsep.join([str(TESTS), e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return e
+
+
+def bench(*args: str, check: bool = True, **kw) -> subprocess.CompletedProcess:
+    r = subprocess.run([*BENCH, *args], capture_output=True, text=True, env=env(),
+                       timeout=240, **kw)
+    if check and r.returncode != 0:
+        raise AssertionError(f"bench {' '.join(args)} -> {r.returncode}\n{r.stderr[-3000:]}")
+    return r
+
+
+def user_suite(tmp_path: Path, episodes: int = 4, block: int = 2, delay: float = 0.0) -> Path:
+    p = tmp_path / "user.yaml"
+    p.write_text(USER_SUITE.format(episodes=episodes, block=block, delay=delay))
+    return p
+
+
+def csv_without_timing(path: Path) -> pd.DataFrame:
+    return pd.read_csv(path).drop(columns=list(TIMING_COLUMNS))
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("smoke") / "run"
+    r = bench("run", "--suite", "smoke", "--out", str(out), "--workers", "2")
+    assert f"-> {out}/" in r.stdout.strip().splitlines()[-1]
+    assert "ep/s" in r.stderr  # the tqdm bar: episodes done, rate, ETA
+    return out
+
+
+def test_smoke_end_to_end(smoke_run):
+    out = smoke_run
+    suite = load_suite("smoke")
+    n_c, n_l, n_e = len(suite.controllers), len(suite.levels), suite.episodes
+    df = pd.read_csv(out / "episodes.csv")
+    assert list(df.columns) == list(COLUMNS)
+    assert len(df) == n_c * n_l * n_e
+    assert not df.duplicated(["controller", "level", "episode"]).any()
+    assert set(df["outcome"]) <= {"success", "collision", "out_of_bounds", "trapped", "timeout"}
+    # Paired design: one seed per episode index, whatever the controller or level.
+    assert (df.groupby("episode")["seed"].nunique() == 1).all()
+    clean = df[df.level == "clean"]
+    assert (clean["extra_path_vs_clean"] == 0).all() and (clean["deviation_vs_clean"] == 0).all()
+    assert (df[df.outcome == "success"]["path_ratio"] > 0.8).all()
+
+    summary = pd.read_csv(out / "summary.csv")
+    assert len(summary) == n_c * n_l
+    assert (summary["episodes"] == n_e).all()
+    for r in summary.itertuples():
+        g = df[(df.controller == r.controller) & (df.level == r.level)]
+        assert r.successes == (g.outcome == "success").sum()
+        assert r.success_lo <= r.success_rate <= r.success_hi
+
+    md = (out / "table1.md").read_text()
+    assert "Table I: level `paper`" in md and "Success (paper)" in md
+    assert "30 %" in md or "apf" not in {c.name for c in suite.controllers}  # paper's APF
+    assert "\\begin{tabular}" in (out / "table1.tex").read_text()
+    assert (out / "figures" / "success_vs_intensity.png").stat().st_size > 5000
+    assert (out / "figures" / "trajectories_paper_ep0.png").stat().st_size > 5000
+
+    # Every episode's poses, one more than its steps, starting at the start.
+    trajs = sorted((out / "trajectories").glob("*.npz"))
+    assert len(trajs) == len(list((out / "shards").glob("*.json")))
+    n = 0
+    for shard in (out / "shards").glob("*.json"):
+        s = json.loads(shard.read_text())
+        t = load_trajectories(out, s["task"])
+        for row in s["rows"]:
+            a = t[row["episode"]]
+            assert a["poses"].shape == (row["steps"] + 1, 4)
+            np.testing.assert_allclose(a["poses"][0, :2], a["start"])
+            n += 1
+    assert n == len(df)
+
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["status"] == "complete" and m["suite_hash"] == suite.hash
+    assert m["suite"]["name"] == "smoke" and m["backend"] == "local"
+    for key in ("git_commit", "versions", "host", "cpu", "start_time", "end_time", "seeds"):
+        assert m[key] is not None, key
+    assert {"numpy", "gymnasium", "python"} <= set(m["versions"])
+
+
+def test_report_regenerates_from_csv(smoke_run, tmp_path):
+    out = smoke_run
+    before = (out / "summary.csv").read_text()
+    (out / "summary.csv").unlink()
+    (out / "figures" / "success_vs_intensity.png").unlink()
+    r = bench("report", str(out))
+    assert "table1.md" in r.stdout
+    assert (out / "summary.csv").read_text() == before
+    assert (out / "figures" / "success_vs_intensity.png").exists()
+
+
+def test_same_command_same_csv_and_ray_agrees(tmp_path):
+    suite = user_suite(tmp_path)
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "ray"
+    bench("run", "--suite", str(suite), "--out", str(a), "--workers", "2", "--no-progress")
+    bench("run", "--suite", str(suite), "--out", str(b), "--workers", "1", "--no-progress",
+          "--no-report")
+    pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
+                                  csv_without_timing(b / "episodes.csv"))
+    pytest.importorskip("ray")
+    bench("run", "--suite", str(suite), "--out", str(c), "--workers", "2", "--backend", "ray",
+          "--no-progress", "--no-report")
+    pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
+                                  csv_without_timing(c / "episodes.csv"))
+    assert json.loads((c / "manifest.json").read_text())["ray"]["nodes"] >= 1
+    # The plugin's phantom-dodging shows up as a deviation from its clean run.
+    df = pd.read_csv(a / "episodes.csv")
+    assert (df[df.controller == "homing"]["deviation_vs_clean"] == 0).all()
+    assert df[(df.controller == "dodger") & (df.level != "clean")]["deviation_vs_clean"].max() > 0
+
+
+def test_resume_after_kill_gives_identical_csv(tmp_path):
+    suite = user_suite(tmp_path, episodes=6, block=1, delay=3.0)
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    proc = subprocess.Popen([*BENCH, "run", "--suite", str(suite), "--out", str(cut),
+                             "--workers", "2", "--no-progress"], env=env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(list((cut / "shards").glob("*.json"))) < 4:
+            assert proc.poll() is None, "the run finished before it could be interrupted"
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, at once
+        proc.wait()
+    shards = len(list((cut / "shards").glob("*.json")))
+    assert 4 <= shards < 36 and not (cut / "episodes.csv").exists()
+    r = bench("run", "--suite", str(suite), "--out", str(cut), "--workers", "2", "--resume")
+    assert f"ran {36 - shards} in" in r.stdout  # only the missing tasks (1 episode each)
+    bench("run", "--suite", str(suite), "--out", str(full), "--workers", "2", "--no-progress",
+          "--no-report")
+    pd.testing.assert_frame_equal(csv_without_timing(cut / "episodes.csv"),
+                                  csv_without_timing(full / "episodes.csv"))
+
+
+def test_output_folder_rules(tmp_path):
+    suite = user_suite(tmp_path, episodes=1, block=1)
+    out = tmp_path / "run"
+    bench("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-progress",
+          "--no-report")
+    r = bench("run", "--suite", str(suite), "--out", str(out), check=False)
+    assert r.returncode == 2 and "already holds a run; use --resume" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", "--episodes", "2",
+              check=False)
+    assert r.returncode == 2 and "different suite" in r.stderr
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", "--no-progress")
+    assert "ran 0 in" in r.stdout  # nothing left to do
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--force", "--episodes", "2",
+              "--no-progress", "--no-report")
+    assert len(pd.read_csv(out / "episodes.csv")) == 2 * 2 * 3
