@@ -1,0 +1,120 @@
+"""Tables and figures: the Table I view beside the paper's numbers, LaTeX, the training
+curves from training logs, `bench report` errors, and `bench paper` skipping agents."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.errors import BenchError
+from bench.metrics import COLUMNS
+from bench.paper import paper_suite, usable
+from bench.report import fig_training, load_reference, training_logs, write_tables
+from bench.suite import ControllerEntry
+
+
+def fake_episodes(rates: dict[str, float], n: int = 50) -> pd.DataFrame:
+    rows = []
+    for c, rate in rates.items():
+        for lv in ("clean", "paper"):
+            k = round(rate * n) if lv == "paper" else n
+            for i in range(n):
+                ok = i < k
+                rows.append({col: np.nan for col in COLUMNS} | {
+                    "controller": c, "level": lv, "attack": "none" if lv == "clean" else "onpath",
+                    "intensity": 0.0 if lv == "clean" else 1.0, "episode": i, "seed": i,
+                    "outcome": "success" if ok else "trapped", "steps": 100 + i if ok else 500,
+                    "path_length": 40.0, "path_ratio": 1.1, "phantom_contacts": 0,
+                    "clipped_actions": 0, "error": ""})
+    return pd.DataFrame(rows)
+
+
+MANIFEST = {"suite": {"name": "t", "seed": 0, "controllers": [
+    {"name": "apf", "spec": "apf"}, {"name": "ddpg", "spec": "ddpg"},
+    {"name": "eddpg", "spec": "eddpg"}],
+    "levels": [{"label": "clean", "attack": "none", "params": {}},
+               {"label": "paper", "attack": "onpath", "params": {"n_phantoms": 1}}]},
+    "suite_hash": "ab" * 32, "argv": ["bench", "run", "--suite", "t.yaml"], "episodes": 300}
+
+
+def test_reference_file_holds_table1():
+    ref = load_reference()
+    assert ref is not None and ref["level"] == "paper"
+    c = ref["controllers"]
+    assert (c["apf"]["success_rate"], c["ddpg"]["success_rate"], c["eddpg"]["success_rate"]) \
+        == (0.30, 0.85, 0.98)
+    assert (c["apf"]["steps_value"], c["ddpg"]["steps_value"], c["eddpg"]["steps_value"]) \
+        == (450, 150, 100)
+
+
+def test_table1_beside_the_paper(tmp_path):
+    df = fake_episodes({"apf": 0.3, "ddpg": 0.86, "eddpg": 0.98})
+    summary, t1 = write_tables(tmp_path, df, MANIFEST, load_reference())
+    lines = {ln.split("|")[1].strip(): ln for ln in t1.splitlines()[2:]}
+    assert set(lines) == {"apf", "ddpg", "eddpg"}
+    assert "| 30 % [19, 44] | 30 % |" in lines["apf"]  # ours [Wilson], then the paper's
+    assert "| 86 % [74, 93] | 85 % |" in lines["ddpg"]
+    assert "| 98 % [90, 100] | 98 % |" in lines["eddpg"]
+    assert "High (>450 steps)" in lines["apf"] and "Low (~100 steps)" in lines["eddpg"]
+    assert "| 107 [" in lines["apf"]  # mean steps of the 15 successes: 100..114
+    md = (tmp_path / "table1.md").read_text()
+    assert "## All levels" in md and "bench run --suite t.yaml" in md
+    tex = (tmp_path / "table1.tex").read_text()
+    assert r"30 \% {[}19, 44{]}" in tex and r"High ($>$450 steps)" in tex
+    assert tex.count(r"\begin{tabular}") == 2
+    assert len(pd.read_csv(tmp_path / "summary.csv")) == 6
+    paired = pd.read_csv(tmp_path / "paired.csv")
+    row = paired[(paired.level == "paper") & (paired.a == "apf") & (paired.b == "eddpg")].iloc[0]
+    assert row["diff"] == pytest.approx(0.30 - 0.98) and row.diff_hi < 0
+
+
+def test_training_curves_from_logs(tmp_path):
+    rng = np.random.default_rng(0)
+    for agent in ("ddpg", "eddpg"):
+        for seed, n in ((0, 300), (1, 280)):
+            d = tmp_path / agent / f"seed{seed}"
+            d.mkdir(parents=True)
+            ep = np.arange(n)
+            pd.DataFrame({"episode": ep, "step": ep * 100, "return": np.log1p(ep)
+                          + rng.normal(0, 1, n), "length": 100, "outcome": "success",
+                          "attacked": agent == "eddpg"}).to_csv(d / "train_episodes.csv",
+                                                                index=False)
+            k = np.arange(1, 6)
+            pd.DataFrame({"step": k * 5000, "wall_s": k * 10.0, "eval_success_clean": k / 6,
+                          "eval_success_attack": k / 7, "eval_return_clean": k,
+                          "eval_return_attack": k, "eval_steps_clean": 100,
+                          "eval_steps_attack": 120}).to_csv(d / "train_log.csv", index=False)
+    (tmp_path / "ddpg" / "seed9").mkdir()  # a seed folder without logs is ignored
+    logs = training_logs(root=tmp_path)
+    assert {a: len(s) for a, s in logs.items()} == {"ddpg": 2, "eddpg": 2}
+    assert fig_training(logs, tmp_path / "fig3.png")
+    assert (tmp_path / "fig3.png").stat().st_size > 10000
+    assert not fig_training({}, tmp_path / "none.png")
+
+
+def test_paper_skips_agents_without_checkpoints(tmp_path):
+    s = paper_suite(episodes=2, baselines=False)
+    assert [c.name for c in s.controllers] == ["apf", "ddpg", "eddpg"]
+    assert [lv.label for lv in s.levels] == ["clean", "paper"]
+    missing = {"checkpoint_dir": str(tmp_path / "nothing-here")}
+    s = replace(s, controllers=(s.controllers[0],
+                                *(ControllerEntry(c.name, c.spec, missing)
+                                  for c in s.controllers[1:])))
+    kept, notes = usable(s)
+    assert [c.name for c in kept.controllers] == ["apf"]
+    assert len(notes) == 2 and all("bench train --agent" in n for n in notes)
+    with pytest.raises(BenchError, match="no controller of the paper"):
+        usable(replace(s, controllers=s.controllers[1:]))
+
+
+def test_report_cli_errors(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "bench.cli", "report", str(tmp_path)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.strip() == f"bench report: error: {tmp_path} has no episodes.csv " \
+                               "(is it a finished 'bench run' folder?)"
