@@ -85,7 +85,9 @@ def load_checkpoint(folder: Path, agent: str = "ddpg", obs_dim: int | None = Non
         net.load_state_dict(state, strict=True)
     except RuntimeError as e:
         msg = str(e).splitlines()[0]
-        raise BenchError(f"checkpoint {weights} does not match its card's architecture: {msg}") from e
+        raise BenchError(
+            f"checkpoint {weights} does not match its card's architecture: {msg}"
+        ) from e
     if obs_dim is not None and int(arch["obs_dim"]) != obs_dim:
         raise BenchError(
             f"checkpoint {folder} expects observations of size {arch['obs_dim']}, "

@@ -48,16 +48,16 @@ class EDDPG(DDPG):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         buffer = self.replay_buffer
-        prioritized = isinstance(buffer, PrioritizedReplayBuffer)
+        assert buffer is not None
         actor_losses, critic_losses = [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
             weights, indices = None, None
-            if prioritized:
+            if isinstance(buffer, PrioritizedReplayBuffer):
                 batch = buffer.sample_prioritized(batch_size, env=self._vec_normalize_env)
                 data, weights, indices = batch.samples, batch.weights, batch.indices
             else:
-                data = buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+                data = buffer.sample(batch_size, env=self._vec_normalize_env)
             with th.no_grad():
                 next_q = self.critic_target(data.next_observations,
                                             self.actor_target(data.next_observations))[0]
@@ -68,8 +68,8 @@ class EDDPG(DDPG):
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
             self.critic.optimizer.step()
-            if prioritized:
-                buffer.update_priorities(indices, td.cpu().numpy())  # type: ignore[arg-type]
+            if isinstance(buffer, PrioritizedReplayBuffer) and indices is not None:
+                buffer.update_priorities(indices, td.cpu().numpy())
 
             if self._n_updates % self.policy_delay == 0:
                 actor_loss = -self.critic.q1_forward(data.observations,

@@ -35,7 +35,8 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray], seeds: list[int],
              env_kwargs: dict[str, Any] | None = None) -> EvalResult:
     """Run one episode per seed with ``policy(obs) -> action``."""
     env = gym.make("bench/AOINav-v0", **(env_kwargs or {}))
-    returns, steps_ok, outcomes = [], [], {}
+    returns, steps_ok = [], []
+    outcomes: dict[str, int] = {}
     for s in seeds:
         obs, _ = env.reset(seed=s)
         total, t = 0.0, 0

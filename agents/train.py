@@ -69,7 +69,7 @@ def load_hparams(agent: str, overrides: list[str] | None = None) -> dict[str, An
 
 def make_noise(spec: dict[str, Any], n_envs: int, seed: int) -> Any:
     """SB3 action noise; SB3 draws it from numpy's global RNG, so that is seeded here."""
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (SB3 noise uses the legacy global RNG)
     kind = spec.get("type")
     mean, sigma = np.zeros(2), float(spec["sigma"]) * np.ones(2)
     if kind == "normal":
@@ -122,7 +122,7 @@ def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path |
                             per_kwargs=dict(hp.get("per_kwargs") or {}), **kwargs)
     else:
         model = DDPG("MlpPolicy", venv, **kwargs)
-    np.random.seed(seed)  # the noise stream, after SB3's own seeding
+    np.random.seed(seed)  # noqa: NPY002 (the noise stream, after SB3's own seeding)
     return model
 
 
@@ -141,7 +141,8 @@ class TrainMonitor(BaseCallback):
         self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
         self.t0 = time.perf_counter()
         self.next_eval = self.eval_freq
-        self.best_score, self.best_state, self.best_eval = -math.inf, None, {}
+        self.best_score, self.best_state = -math.inf, None
+        self.best_eval: dict[str, Any] = {}
         self.time_to_target: float | None = None
         self.steps_to_target: int | None = None
         self.episodes = 0
@@ -234,9 +235,10 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     finally:
         mon.close()
     wall = time.perf_counter() - t0
-    arch = {"obs_dim": int(venv.observation_space.shape[0]), "act_dim": 2,  # type: ignore[index]
-            "net_arch": list(hp["net_arch"]), "activation": "relu", "output": "tanh"}
-    actor = build_actor(arch["obs_dim"], 2, arch["net_arch"])
+    obs_dim, net_arch = int(venv.observation_space.shape[0]), [int(w) for w in hp["net_arch"]]  # type: ignore[index]
+    arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
+            "activation": "relu", "output": "tanh"}
+    actor = build_actor(obs_dim, 2, net_arch)
     actor.load_state_dict(mon.best_state)  # type: ignore[arg-type]
     card = {
         "agent": agent,

@@ -79,7 +79,8 @@ class OnPathAttack(Attack):
         _require(_num(spacing) and spacing >= 0, "spacing", "a number >= 0 (m)", spacing)
         _require(near_target in self.NEAR_TARGET, "near_target",
                  "one of " + ", ".join(self.NEAR_TARGET), near_target)
-        self.lookahead, self.spacing, self.near_target = float(lookahead), float(spacing), near_target
+        self.lookahead, self.spacing = float(lookahead), float(spacing)
+        self.near_target = near_target
 
     def params(self) -> dict[str, Any]:
         return {**super().params(), "lookahead": self.lookahead, "spacing": self.spacing,

@@ -93,7 +93,7 @@ def make_controller(spec: str, **params: Any) -> Controller:
     """Instantiate a controller by name or ``module:Class`` with keyword parameters."""
     cls = resolve(spec)
     try:
-        return cls(**params)  # type: ignore[no-any-return]
+        return cls(**params)
     except TypeError as e:
         raise BenchError(f"controller {spec!r}: bad parameters {sorted(params)}: {e}") from e
 

@@ -7,7 +7,7 @@ Adversarial Attack", Sec. II (world, vehicle, threat model) and Sec. IV (reward)
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -64,7 +64,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     ``reset(options={"layout": Layout})`` runs a fixed layout instead of a sampled one.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -121,7 +121,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         c = self.cfg
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be 2 finite numbers [throttle, steering], got {action!r}")
+            raise ValueError(f"action must be 2 finite numbers [throttle, steering]: {action!r}")
         self.state = s = veh.step(self.state, float(a[0]), float(a[1]), c.vehicle)
         self.t += 1
         if self._moving:
@@ -211,7 +211,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             pd = np.hypot(pcx - px, pcy - py)
             if pd.min() <= c.vehicle.radius:
                 self.phantom_contacts += 1
-            cx, cy, d = np.concatenate([cx, pcx]), np.concatenate([cy, pcy]), np.concatenate([d, pd])
+            cx, cy = np.concatenate([cx, pcx]), np.concatenate([cy, pcy])
+            d = np.concatenate([d, pd])
         idx = np.flatnonzero(d <= c.sensor.sensor_range)
         if len(idx) > 1:
             idx = idx[np.argsort(d[idx], kind="stable")]
@@ -299,7 +300,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         return info
 
     # ------------------------------------------------------------------ render
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
         from bench.render import draw_world

@@ -181,8 +181,8 @@ def _sample_obstacles(
         across = rng.uniform(-cfg.corridor_halfwidth, cfg.corridor_halfwidth, size=(k, 1))
         centres = start + along * u + across * perp
     boxes = np.concatenate([centres - sides / 2, centres + sides / 2], axis=1)
-    ok = (box_distance(*start, boxes) > cfg.clearance) & (
-        box_distance(*target, boxes) > cfg.clearance
+    ok = (box_distance(start[0], start[1], boxes) > cfg.clearance) & (
+        box_distance(target[0], target[1], boxes) > cfg.clearance
     )
     return boxes[ok][:n].copy()
 

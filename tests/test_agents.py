@@ -39,7 +39,7 @@ def test_tiny_training_is_deterministic(tiny_runs):
 
 
 def test_checkpoint_card_and_logs(tiny_runs):
-    root, cards = tiny_runs
+    root, _ = tiny_runs
     card = json.loads((root / "a" / CARD_FILE).read_text())
     assert card["architecture"]["obs_dim"] == 17 and card["seed"] == 3
     assert card["hyperparameters"]["per"] is True

@@ -48,7 +48,7 @@ def rollout_actions(env, seed, actions):
     out = [obs]
     infos = [info]
     for a in actions:
-        obs, r, term, trunc, info = env.step(a)
+        obs, _, term, trunc, info = env.step(a)
         out.append(obs)
         infos.append({k: v for k, v in info.items()})
         if term or trunc:
@@ -213,7 +213,8 @@ def test_out_of_bounds_outcome():
 
 def test_trapped_outcome():
     info = drive(make(), [0.0, 1.0], open_layout())  # circles on the spot
-    assert info["outcome"] == "trapped" and info["t"] == make().unwrapped.cfg.termination.trap_window
+    assert info["outcome"] == "trapped"
+    assert info["t"] == make().unwrapped.cfg.termination.trap_window
 
 
 def test_timeout_outcome():
