@@ -54,7 +54,7 @@ def test_reference_file_holds_table1():
 
 def test_table1_beside_the_paper(tmp_path):
     df = fake_episodes({"apf": 0.3, "ddpg": 0.86, "eddpg": 0.98})
-    summary, t1 = write_tables(tmp_path, df, MANIFEST, load_reference())
+    _, t1 = write_tables(tmp_path, df, MANIFEST, load_reference())
     lines = {ln.split("|")[1].strip(): ln for ln in t1.splitlines()[2:]}
     assert set(lines) == {"apf", "ddpg", "eddpg"}
     assert "| 30 % [19, 44] | 30 % |" in lines["apf"]  # ours [Wilson], then the paper's
