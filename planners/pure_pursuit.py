@@ -94,13 +94,22 @@ class PathTracker:
         self.seg = 0
         self.cross_track = 0.0  # m, distance from the vehicle to the path, last step
 
+    search_ahead = 5.0  # m of path beyond the current segment searched for the projection
+
     def set_path(self, path: np.ndarray) -> None:
         self.path = np.asarray(path, dtype=float).reshape(-1, 2)
         self.seg = 0
+        steps = np.hypot(*np.diff(self.path, axis=0).T) if len(self.path) > 1 else []
+        self._cum = np.concatenate([[0.0], np.cumsum(steps)])
 
     def progress(self, x: float, y: float) -> tuple[int, np.ndarray]:
-        """Segment index and closest point on the path (updates the stored progress)."""
-        seg, q, dist = project_on_polyline(self.path, np.array([x, y]), self.seg)
+        """Segment index and closest point on the path (updates the stored progress).
+
+        Only ``search_ahead`` metres past the current segment are searched, so a path that
+        comes back near itself (a loop) is not short-circuited.
+        """
+        end = int(np.searchsorted(self._cum, self._cum[self.seg] + self.search_ahead)) + 1
+        seg, q, dist = project_on_polyline(self.path[: end + 1], np.array([x, y]), self.seg)
         self.seg, self.cross_track = seg, dist
         return seg, q
 

@@ -30,7 +30,7 @@ class DWAConfig:
     w_clearance: float = 0.4  # weight of the smallest clearance, capped at clear_cap (m)
     w_speed: float = 0.3  # weight of the final speed (m/s)
     clear_cap: float = 2.0  # m, clearance beyond this earns nothing more
-    min_clearance: float = 0.15  # m, rollouts closer than this to a box are rejected
+    min_clearance: float = 0.3  # m, rollouts closer than this to a box are rejected
 
 
 class DWAController:
