@@ -11,6 +11,7 @@ gamma: 0.99
 train_freq: 1          # vec-env steps between updates (= n_envs transitions)
 gradient_steps: 2      # updates per train_freq
 net_arch: [64, 64]
+optimizer_kwargs: {fused: true}  # fused Adam: ~3x faster updates on small nets (bench perf --train)
 noise: {type: normal, sigma: 0.15}
 per: false
 adversarial: null      # clean training

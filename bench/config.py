@@ -54,11 +54,12 @@ class RewardConfig:
     r_target: float = 1.5  # m, arrival radius
     R_goal: float = 100.0  # r1 on arrival (paper: R_goal >> 0)
     r2_min: float = -5.0  # lower clip of r2 = -1/min(D_obs) (Eq. 11)
-    kappa3: float = 0.05  # scale of the progress term r3 (Eq. 12)
+    kappa3: float = 0.2  # scale of the progress term r3 (Eq. 12): time pressure
     R_bound: float = 50.0  # r4 penalty for leaving the world (Eq. 13)
     kappa5: float = 0.05  # scale of the heading term r5 (Eq. 14)
     heading_form: str = "cos"  # "cos" (fixed) | "cos2" (paper's cos(2*dh), see FIDELITY)
     R_collision: float = 50.0  # penalty on a real collision (not in the paper, see FIDELITY)
+    R_trapped: float = 50.0  # penalty when trapped (not in the paper, see FIDELITY)
     # One weight per reward term, keyed by the term's name in info["reward_terms"].
     reward_weights: dict[str, float] = field(
         default_factory=lambda: {
@@ -68,6 +69,7 @@ class RewardConfig:
             "bound": 1.0,  # w4 * r4
             "heading": 1.0,  # w5 * r5
             "collision": 1.0,  # extra term: -R_collision on a real collision
+            "trapped": 1.0,  # extra term: -R_trapped when the trap detector ends the episode
             "approach": 1.0,  # extra term: previous minus current distance to target (m)
         }
     )
@@ -90,7 +92,8 @@ class EnvConfig:
 
 
 _SECTIONS = ("world", "vehicle", "sensor", "reward", "termination")
-REWARD_TERMS = ("goal", "obstacle", "progress", "bound", "heading", "collision", "approach")
+REWARD_TERMS = ("goal", "obstacle", "progress", "bound", "heading", "collision", "trapped",
+                "approach")
 
 
 def config_keys() -> dict[str, str]:

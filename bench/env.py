@@ -48,8 +48,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Rewards
     ``R = sum_k reward_weights[k] * r_k`` over the named terms in ``info["reward_terms"]``:
     ``goal`` (r1, Eq. 10), ``obstacle`` (r2, Eq. 11, **real obstacles only**), ``progress``
-    (r3, Eq. 12), ``bound`` (r4, Eq. 13), ``heading`` (r5, Eq. 14) and two additions
-    documented in paper/FIDELITY.md: ``collision`` and ``approach``.
+    (r3, Eq. 12), ``bound`` (r4, Eq. 13), ``heading`` (r5, Eq. 14) and three additions
+    documented in paper/FIDELITY.md: ``collision``, ``trapped`` and ``approach``.
 
     ## Termination
     Terminated on success (within ``r_target`` of the target), a real collision, leaving
@@ -150,7 +150,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         truncated = not terminated and self.t >= c.termination.max_steps
         if truncated:
             outcome = "timeout"
-        terms = self._reward_terms(d, d_real, success, collision, out)
+        terms = self._reward_terms(d, d_real, success, collision, out,
+                                   outcome == "trapped")
         self._d_prev = d
         w = c.reward.reward_weights
         reward = float(sum(w[k] * v for k, v in terms.items()))
@@ -158,7 +159,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------------ reward
     def _reward_terms(self, d: float, d_real: float, success: bool, collision: bool,
-                      out: bool) -> dict[str, float]:
+                      out: bool, trapped: bool) -> dict[str, float]:
         r = self.cfg.reward
         s = self.state
         if d_real <= self.cfg.sensor.sensor_range:
@@ -175,6 +176,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             "bound": -r.R_bound if out else 0.0,
             "heading": r.kappa5 * r5,
             "collision": -r.R_collision if collision else 0.0,
+            "trapped": -r.R_trapped if trapped else 0.0,
             "approach": self._d_prev - d,
         }
 
