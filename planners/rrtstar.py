@@ -58,7 +58,7 @@ class RRTStarConfig:
     goal_tolerance: float = 0.5  # m, the plan ends this close to the target
     max_iterations: int = 200  # RRT* iterations per plan, hard cap
     improve_iterations: int = 30  # iterations spent improving after the first solution
-    time_budget: float = 0.1  # s, wall-clock cap per plan (safety net, see module doc)
+    time_budget: float = 0.25  # s, wall-clock cap per plan (safety net, see module doc)
     goal_bias: float = 0.05  # probability of sampling the goal region (OMPL default)
     range: float = 0.0  # m, longest tree edge; 0 = OMPL's default (0.2 x world diagonal)
     simplify: bool = True  # shorten the path with OMPL's PathSimplifier (reduceVertices)

@@ -161,3 +161,11 @@ def test_perception_gives_no_way_to_ground_truth():
     assert tuple(phantom[0]) not in {tuple(r) for r in truth.obstacles.tolist()}
     assert not make_controller("rrtstar").ground_truth
     assert make_controller("oracle").ground_truth
+
+
+def test_rrtstar_episode_reproducible_for_a_seed():
+    """OMPL is re-seeded per plan and budgets are iteration counts: same seed, same run."""
+    e = env("onpath")
+    a = rollout(e, make_controller("rrtstar"), seed=4)
+    b = rollout(e, make_controller("rrtstar"), seed=4)
+    np.testing.assert_array_equal(a.actions, b.actions)
