@@ -412,17 +412,30 @@ class LocalPool:
 
 
 # ---------------------------------------------------------------------------- ray
-def _ray_task(task: Task) -> list[EpisodeResult]:
-    return list(run_episodes(task))
+def _ray_task(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
+              ) -> list[EpisodeResult]:
+    return list(run_episodes(task, episodes))
+
+
+RAY_GRACE_S = 5.0  # worker start-up allowance on top of the per-episode limits
 
 
 def run_ray(tasks: list[Task], workers: int, address: str | None,
+            on_result: Callable[[Task, int], None],
             on_task: Callable[[Task, list[EpisodeResult]], None]) -> dict[str, Any]:
-    """The same tasks as Ray remote tasks; the driver commits the shards."""
+    """The same tasks as Ray remote tasks; the driver commits the shards.
+
+    Faults, as in the local pool: a block whose worker died (Ray retries it once) or that
+    ran past its episodes' wall-time limits is cancelled and split into one Ray task per
+    episode, so only the guilty episode becomes an ``error`` row. At most as many tasks
+    as CPUs are in flight, so a task's deadline counts from about when it starts.
+    """
     try:
         import ray
     except ImportError as e:
         raise BenchError("the Ray backend needs Ray: pip install -e '.[ray]'") from e
+    from bench.metrics import error_row
+
     started = not ray.is_initialized()
     if started:
         kw: dict[str, Any] = {"include_dashboard": False, "logging_level": "ERROR",
@@ -438,23 +451,56 @@ def run_ray(tasks: list[Task], workers: int, address: str | None,
             ray.init(**kw)
         except Exception as e:
             raise BenchError(f"cannot start or reach Ray ({address or 'local'}): {e}") from e
+    cpus = int(ray.cluster_resources().get("CPU", workers))
     info = {"ray_version": ray.__version__, "address": address or "local",
-            "nodes": len(ray.nodes()), "cluster_cpus": ray.cluster_resources().get("CPU")}
-    remote = ray.remote(num_cpus=1, max_retries=1)(_ray_task)
+            "nodes": len(ray.nodes()), "cluster_cpus": cpus}
+    block = ray.remote(num_cpus=1, max_retries=1)(_ray_task)
+    single = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+    queue: deque[tuple[Task, tuple[tuple[int, int], ...] | None]] = deque((t, None) for t in tasks)
+    got: dict[str, list[EpisodeResult]] = {t.id: [] for t in tasks}
+    pending: dict[Any, tuple[Task, tuple[tuple[int, int], ...] | None, float]] = {}
+
+    def record(task: Task, results: list[EpisodeResult]) -> None:
+        got[task.id] += results
+        on_result(task, len(results))
+        if len(got[task.id]) == len(task.episodes):
+            on_task(task, got.pop(task.id))
+
     try:
-        pending = {remote.remote(t): t for t in tasks}
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+        while queue or pending:
+            while queue and len(pending) < max(1, cpus):
+                task, eps = queue.popleft()
+                n = len(task.episodes if eps is None else eps)
+                ref = (block.remote(task) if eps is None else single.remote(task, eps))  # type: ignore[call-arg]
+                pending[ref] = (task, eps, time.monotonic() + n * task.timeout_s + RAY_GRACE_S)
+            now = time.monotonic()
+            wait_s = max(0.0, min(d for _, _, d in pending.values()) - now)
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=min(wait_s, 1.0))
             for ref in ready:
-                task = pending.pop(ref)
+                task, eps, _ = pending.pop(ref)
                 try:
-                    results = ray.get(ref)
-                except Exception as e:  # a worker died twice: record the episodes as errors
-                    from bench.metrics import error_row
-                    msg = f"ray task failed: {type(e).__name__}: {str(e).splitlines()[0]}"
-                    results = [EpisodeResult(ep, {**_row_head(task, ep, s), **error_row(msg)})
-                               for ep, s in task.episodes]
-                on_task(task, results)
+                    record(task, ray.get(ref))
+                except Exception as e:
+                    if eps is None:  # died twice as a block: find the guilty episode
+                        queue.extendleft((task, (ep,)) for ep in reversed(task.episodes))
+                        continue
+                    first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+                    msg = f"worker process died or failed ({type(e).__name__}: {first})"
+                    record(task, [EpisodeResult(ep, {**_row_head(task, ep, sd), **error_row(msg)})
+                                  for ep, sd in eps])
+            now = time.monotonic()
+            for ref, (task, eps, deadline) in list(pending.items()):
+                if now <= deadline:
+                    continue
+                pending.pop(ref)
+                ray.cancel(ref, force=True)  # kills the worker process
+                if eps is None:
+                    queue.extendleft((task, (ep,)) for ep in reversed(task.episodes))
+                else:
+                    msg = (f"timeout: episode exceeded the wall-time limit of "
+                           f"{task.timeout_s:g} s; worker replaced")
+                    record(task, [EpisodeResult(ep, {**_row_head(task, ep, sd), **error_row(msg)})
+                                  for ep, sd in eps])
     finally:
         if started:
             ray.shutdown()
@@ -641,10 +687,8 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
                 LocalPool(min(workers, len(todo))).run(
                     todo, lambda t, r: bar.update(1), on_task)
             elif todo:
-                def ray_task_done(task: Task, results: list[EpisodeResult]) -> None:
-                    on_task(task, results)
-                    bar.update(len(results))
-                manifest["ray"] = run_ray(todo, workers, address, ray_task_done)
+                manifest["ray"] = run_ray(todo, workers, address,
+                                          lambda t, n: bar.update(n), on_task)
         finally:
             bar.close()
         wall = time.monotonic() - t0

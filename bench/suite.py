@@ -48,7 +48,8 @@ from bench.errors import BenchError, UnknownNameError
 
 SEED_STRIDE = 1_000_000
 MAX_BASE_SEED = 1000
-NAME_RE = re.compile(r"^[A-Za-z0-9_.+-]{1,64}$")
+NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}$")  # no "/", no leading "."
+NAME_RULE = "must be 1-64 letters, digits, '_', '.', '+', '-', starting alphanumeric"
 SPEC_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*(:[A-Za-z_][A-Za-z0-9_]*)?$|^[A-Za-z0-9_.+-]+$")
 
 SUITE_KEYS = ("name", "description", "seed", "episodes", "block", "episode_timeout_s", "env",
@@ -196,7 +197,7 @@ def parse_suite(data: Any, source: str = "") -> Suite:
             raise BenchError(f"suite: missing required key {k!r}")
     name = data["name"]
     _check(isinstance(name, str) and bool(NAME_RE.match(name)), "name",
-           "must be 1-64 characters of letters, digits, '_', '.', '+', '-'", name)
+           NAME_RULE, name)
     seed = data.get("seed", 0)
     _check(_int(seed) and 0 <= seed < MAX_BASE_SEED, "seed",
            f"must be an integer in [0, {MAX_BASE_SEED})", seed)
@@ -268,8 +269,7 @@ def _controller(c: Any, where: str) -> ControllerEntry:
         raise UnknownNameError("controller", spec, available())
     name = c.get("name", spec.rpartition(":")[2] if ":" in spec else spec)
     if not (isinstance(name, str) and NAME_RE.match(name)):
-        raise BenchError(f"suite: {where}.name={name!r} is invalid: must be 1-64 characters "
-                         "of letters, digits, '_', '.', '+', '-'")
+        raise BenchError(f"suite: {where}.name={name!r} is invalid: {NAME_RULE}")
     params = c.get("params") or {}
     _check(isinstance(params, dict) and all(isinstance(k, str) for k in params),
            f"{where}.params", "must be a mapping of parameter names to values", params)
@@ -282,8 +282,7 @@ def _level(lv: Any, where: str) -> Level:
     _keys(lv, LEVEL_KEYS, where)
     label = lv.get("label")
     if not (isinstance(label, str) and NAME_RE.match(label)):
-        raise BenchError(f"suite: {where}.label={label!r} is invalid: must be 1-64 characters "
-                         "of letters, digits, '_', '.', '+', '-'")
+        raise BenchError(f"suite: {where}.label={label!r} is invalid: {NAME_RULE}")
     where = f"level {label!r}"
     attack = lv.get("attack", "none")
     attack = "none" if attack is None else attack

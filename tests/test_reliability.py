@@ -1,0 +1,306 @@
+"""Reliability and security of the harness, driven through the CLI as a user would:
+bad input, faulty plugins (on both backends), interrupted runs, untrusted files."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import pickle
+import re
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from bench.metrics import TIMING_COLUMNS
+
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
+BENCH = [sys.executable, "-m", "bench.cli"]
+SMALL_ENV = "{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_steps: 120}"
+
+
+def run(*args: str, extra_path: Path | None = None, cwd: Path | None = None
+        ) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    paths = [str(TESTS)] + ([str(extra_path)] if extra_path else [])
+    env["PYTHONPATH"] = os.pathsep.join([*paths, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return subprocess.run([*BENCH, *args], capture_output=True, text=True, env=env, timeout=240,
+                          cwd=cwd)
+
+
+def suite_file(tmp_path: Path, body: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(body))
+    return p
+
+
+def one_line_error(r: subprocess.CompletedProcess, pattern: str) -> None:
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert re.search(pattern, lines[0]), lines[0]
+
+
+BASE = f"""\
+name: bad
+episodes: 2
+env: {SMALL_ENV}
+"""
+GOOD_LEVELS = "levels: [{label: clean}]\n"
+GOOD_CTRL = "controllers: ['plugins:Homing']\n"
+
+
+# ---------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(("body", "pattern"), [
+    (BASE + GOOD_CTRL + "levels: [{label: clean}\n", r"is not valid YAML"),
+    (BASE + GOOD_CTRL + GOOD_LEVELS + "episdes: 3\n",
+     r"unknown key 'episdes'; valid: name, description, seed, episodes"),
+    (BASE.replace("episodes: 2", "episodes: 0") + GOOD_CTRL + GOOD_LEVELS,
+     r"episodes=0 is invalid"),
+    (BASE + GOOD_CTRL + "levels: [{label: x, attack: onpath, params: {n_phantoms: -2}}]\n",
+     r"n_phantoms=-2 is invalid"),
+    (BASE + GOOD_CTRL + "levels: [{label: x, attack: onpath, params: {p_active: 2}}]\n",
+     r"p_active=2 is invalid: must be in \[0, 1\]"),
+    (BASE + "controllers: [apff]\n" + GOOD_LEVELS, r"unknown controller 'apff'; valid: apf, "),
+    (BASE + GOOD_CTRL + "levels: [{label: x, attack: lidar}]\n",
+     r"unknown attack in level 'x' 'lidar'; valid: none, onpath"),
+    (BASE + "controllers: ['no_such_module_xyz:Planner']\n" + GOOD_LEVELS,
+     r"cannot import module 'no_such_module_xyz'"),
+    (BASE + "controllers: ['faulty_controllers:NotAController']\n" + GOOD_LEVELS,
+     r"is not a controller class"),
+    (BASE + GOOD_CTRL + GOOD_LEVELS + "episode_timeout_s: -1\n",
+     r"episode_timeout_s=-1 is invalid"),
+    (BASE.replace("max_steps: 120", "max_steps: -5") + GOOD_CTRL + GOOD_LEVELS,
+     r"env parameter max_steps=-5 is invalid"),
+    (BASE + "controllers: [{name: h, spec: 'plugins:Homing', params: {speed: 3}}]\n"
+     + GOOD_LEVELS, r"controller 'h'.*bad parameters \['speed'\]"),
+    ("name: '../../escape'\n" + GOOD_CTRL + GOOD_LEVELS, r"name='../../escape' is invalid"),
+    (BASE + GOOD_CTRL + "levels: [{label: ../up}]\n", r"label='../up' is invalid"),
+    ("name: !!python/object/apply:os.system ['touch PWNED']\n", r"is not valid YAML"),
+])
+def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
+    p = suite_file(tmp_path, body)
+    r = run("run", "--suite", str(p), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    one_line_error(r, pattern)
+    assert not (tmp_path / "out").exists()  # nothing is created for a rejected suite
+    assert not (tmp_path / "PWNED").exists()
+
+
+def test_unknown_suite_name_and_debug_traceback(tmp_path):
+    one_line_error(run("run", "--suite", "nosuch"), r"unknown suite 'nosuch'; valid: aoi, smoke")
+    r = run("--debug", "run", "--suite", "nosuch")
+    assert r.returncode != 0 and "Traceback" in r.stderr and "UnknownNameError" in r.stderr
+
+
+def test_output_folder_not_writable(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    p = suite_file(tmp_path, BASE + GOOD_CTRL + GOOD_LEVELS)
+    one_line_error(run("run", "--suite", str(p), "--out", str(blocker / "run")),
+                   r"cannot create output folder")
+    one_line_error(run("run", "--suite", str(p), "--out", str(blocker)),
+                   r"exists and is not a folder")
+    if os.geteuid() != 0:  # root ignores permissions
+        ro = tmp_path / "ro"
+        ro.mkdir(mode=0o500)
+        one_line_error(run("run", "--suite", str(p), "--out", str(ro / "x")),
+                       r"cannot create output folder|not writable")
+
+
+def test_second_run_on_same_folder_refuses(tmp_path):
+    p = suite_file(tmp_path, BASE + GOOD_CTRL + GOOD_LEVELS)
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / "run.lock", "a+") as f:  # what a running `bench run` holds
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        one_line_error(run("run", "--suite", str(p), "--out", str(out)), r"is in use by another")
+    assert not (out / "shards").exists()
+
+
+# ---------------------------------------------------------------------------- checkpoints
+def _checkpoint(folder: Path, net_arch: list[int], card_arch: list[int] | None = None) -> None:
+    from agents.checkpoint import build_actor, save_checkpoint
+
+    save_checkpoint(folder, build_actor(17, 2, net_arch),
+                    {"architecture": {"obs_dim": 17, "act_dim": 2,
+                                      "net_arch": card_arch or net_arch}})
+
+
+class _Evil:
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
+    def suite_for(d: Path) -> Path:
+        return suite_file(tmp_path, BASE + f"controllers: [{{name: e, spec: eddpg, params: "
+                          f"{{checkpoint_dir: '{d}'}}}}]\n" + GOOD_LEVELS, f"{d.name}.yaml")
+
+    missing = tmp_path / "missing"
+    one_line_error(run("run", "--suite", str(suite_for(missing)), "--out", str(tmp_path / "o1")),
+                   r"no eddpg checkpoints under .*missing; make one with: "
+                   r"bench train --agent eddpg")
+    trunc = tmp_path / "trunc"
+    _checkpoint(trunc / "seed0", [32, 32])
+    w = trunc / "seed0" / "actor.safetensors"
+    w.write_bytes(w.read_bytes()[:100])
+    one_line_error(run("run", "--suite", str(suite_for(trunc)), "--out", str(tmp_path / "o2")),
+                   r"truncated or corrupt")
+    arch = tmp_path / "arch"
+    _checkpoint(arch / "seed0", [32, 32], card_arch=[64, 64])
+    one_line_error(run("run", "--suite", str(suite_for(arch)), "--out", str(tmp_path / "o3")),
+                   r"does not match its card's architecture")
+    # A malicious pickle where the weights should be, and beside them as .pt / SB3 .zip.
+    evil = tmp_path / "evil"
+    _checkpoint(evil / "seed0", [32, 32])
+    marker = tmp_path / "EXECUTED"
+    _Evil.marker = marker  # type: ignore[attr-defined]
+    blob = pickle.dumps(_Evil())
+    for name in ("actor.safetensors", "actor.pt", "model.zip", "policy.pth"):
+        (evil / "seed0" / name).write_bytes(blob)
+    one_line_error(run("run", "--suite", str(suite_for(evil)), "--out", str(tmp_path / "o4")),
+                   r"truncated or corrupt")
+    assert not marker.exists()
+
+
+# ---------------------------------------------------------------------------- faults
+FAULTY = """\
+name: faulty
+episodes: {n}
+block: {n}
+episode_timeout_s: 2
+env: {env}
+controllers:
+  - {{name: raises, spec: 'faulty_controllers:Raises', params: {{bad_seeds: [1]}}}}
+  - {{name: nan, spec: 'faulty_controllers:NaNAction', params: {{bad_seeds: [0]}}}}
+  - {{name: hangs, spec: 'faulty_controllers:Hangs', params: {{bad_seeds: [1]}}}}
+  - {{name: exits, spec: 'faulty_controllers:Exits', params: {{bad_seeds: [0]}}}}
+{more}levels: [{{label: clean}}]
+"""
+MORE = """\
+  - {name: inf, spec: 'faulty_controllers:InfAction', params: {bad_seeds: [2]}}
+  - {name: shape, spec: 'faulty_controllers:WrongShape', params: {bad_seeds: [2]}}
+  - {name: range, spec: 'faulty_controllers:OutOfRange', params: {bad_seeds: [0, 1, 2]}}
+  - {name: segv, spec: 'faulty_controllers:Segfaults', params: {bad_seeds: [1]}}
+"""
+
+
+def _check_faults(out: Path, backend_names: set[str]) -> pd.DataFrame:
+    df = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
+    bad = {("raises", 1), ("nan", 0), ("hangs", 1), ("exits", 0), ("inf", 2), ("shape", 2),
+           ("segv", 1)}
+    for r in df.itertuples():
+        if (r.controller, r.episode) in bad:
+            assert r.outcome == "error", (r.controller, r.episode, r.outcome)
+        else:
+            assert r.outcome != "error", (r.controller, r.episode, r.error)
+    err = df.set_index(["controller", "episode"])["error"]
+    assert err[("raises", 1)] == "RuntimeError: planner exploded on purpose"
+    assert "action must be 2 finite numbers" in err[("nan", 0)]
+    assert err[("hangs", 1)].startswith("timeout: episode exceeded the wall-time limit of 2 s")
+    assert "died" in err[("exits", 0)]
+    # The good episodes of a faulty controller are those of any other: same homing policy.
+    good = df[~df.apply(lambda r: (r.controller, r.episode) in bad, axis=1)]
+    good = good[good.controller != "range"]
+    assert (good.groupby("episode")["steps"].nunique() == 1).all()
+    summary = pd.read_csv(out / "summary.csv").set_index("controller")
+    assert summary.loc["raises", "errors"] == 1 and summary.loc["exits", "errors"] == 1
+    assert set(df.controller) == backend_names
+    return df
+
+
+def test_faulty_controllers_local(tmp_path):
+    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more=MORE, n=3))
+    out = tmp_path / "out"
+    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    df = _check_faults(out, {"raises", "nan", "hangs", "exits", "inf", "shape", "range", "segv"})
+    err = df.set_index(["controller", "episode"])["error"]
+    assert "shape" in err[("shape", 2)] or "2 finite numbers" in err[("shape", 2)]
+    assert "exit code 3" in err[("exits", 0)] and "exit code -11" in err[("segv", 1)]
+    rng = df[df.controller == "range"]
+    assert (rng["outcome"] != "error").all() and (rng["clipped_actions"] > 0).all()
+    tb = (out / "errors" / "raises__clean__b0000__e1.txt").read_text()
+    assert "Traceback" in tb and "planner exploded on purpose" in tb
+    assert "(8 errors)" not in r.stdout and "(7 errors)" in r.stdout
+
+
+def test_faulty_controllers_ray(tmp_path):
+    pytest.importorskip("ray")
+    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more="", n=2))
+    out = tmp_path / "out"
+    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend", "ray",
+            "--no-progress")
+    assert r.returncode == 0, r.stderr
+    _check_faults(out, {"raises", "nan", "hangs", "exits"})
+
+
+# ---------------------------------------------------------------------------- storage
+def test_resume_ignores_partial_files(tmp_path):
+    p = suite_file(tmp_path, BASE.replace("episodes: 2", "episodes: 4\nblock: 1") + GOOD_CTRL
+                   + "levels: [{label: clean}, {label: paper, attack: onpath}]\n")
+    out = tmp_path / "out"
+    assert run("run", "--suite", str(p), "--out", str(out), "--workers", "2",
+               "--no-report").returncode == 0
+    before = pd.read_csv(out / "episodes.csv").drop(columns=list(TIMING_COLUMNS))
+    shard = out / "shards" / "Homing__paper__b0002.json"
+    shard.write_text(shard.read_text()[:40])  # as if cut mid-write without the rename
+    (out / "shards" / ".Homing__clean__b0000.json.abc.tmp").write_text("{")
+    (out / "trajectories" / "Homing__clean__b0003.npz").unlink()  # shard without its data
+    r = run("run", "--suite", str(p), "--out", str(out), "--resume", "--no-report",
+            "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "ran 2 in" in r.stdout  # exactly the two damaged tasks
+    after = pd.read_csv(out / "episodes.csv").drop(columns=list(TIMING_COLUMNS))
+    pd.testing.assert_frame_equal(before, after)
+
+
+# ---------------------------------------------------------------------------- security
+def test_plugins_are_imported_only_when_named(tmp_path):
+    plug = tmp_path / "plug"
+    plug.mkdir()
+    marker = tmp_path / "IMPORTED"
+    (plug / "sneaky.py").write_text(textwrap.dedent(f"""\
+        from pathlib import Path
+        Path({str(marker)!r}).write_text("imported")
+        from plugins import Homing as Sneaky
+        """))
+    p = suite_file(tmp_path, BASE + GOOD_CTRL + GOOD_LEVELS)
+    r = run("run", "--suite", str(p), "--out", str(tmp_path / "a"), "--workers", "1",
+            "--no-report", extra_path=plug)
+    assert r.returncode == 0 and not marker.exists()
+    r = run("run", "--suite", str(p), "--controllers", "sneaky:Sneaky", "--out",
+            str(tmp_path / "b"), "--workers", "1", "--no-report", extra_path=plug)
+    assert r.returncode == 0 and marker.exists()
+
+
+def test_run_writes_only_inside_its_folder(tmp_path):
+    p = suite_file(tmp_path, BASE + GOOD_CTRL + GOOD_LEVELS)
+    work = tmp_path / "work"
+    work.mkdir()
+    before = set(tmp_path.rglob("*"))
+    r = run("run", "--suite", str(p), "--out", str(work / "run"), "--workers", "1", cwd=work)
+    assert r.returncode == 0, r.stderr
+    new = set(tmp_path.rglob("*")) - before
+    assert new and all(work / "run" in q.parents or q == work / "run" for q in new), new
+
+
+def test_no_pickle_eval_or_exec_on_the_evaluation_path():
+    """Static check: nothing read from disk is unpickled or evaluated."""
+    bad = re.compile(r"(\bpickle\.loads?|(?<![.\w])eval|(?<![.\w])exec|\byaml\.load|"
+                     r"\byaml\.unsafe_load|allow_pickle=True|\bPPO\.load|\bDDPG\.load|"
+                     r"\bTD3\.load)\s*\(")
+    torch_load = re.compile(r"torch\.load\((?![^)]*weights_only=True)")
+    hits = []
+    for pkg in ("bench", "planners", "agents"):
+        for f in (ROOT / pkg).rglob("*.py"):
+            for i, line in enumerate(f.read_text().splitlines(), 1):
+                code = line.split("#", 1)[0]
+                if bad.search(code) or torch_load.search(code):
+                    hits.append(f"{f.relative_to(ROOT)}:{i}: {line.strip()}")
+    assert not hits, hits
+    assert "allow_pickle=False" in (ROOT / "bench" / "runner.py").read_text()
