@@ -88,10 +88,12 @@ def load_checkpoint(folder: Path, agent: str = "ddpg", obs_dim: int | None = Non
         raise BenchError(
             f"checkpoint {weights} does not match its card's architecture: {msg}"
         ) from e
-    if obs_dim is not None and int(arch["obs_dim"]) != obs_dim:
+    k = int(arch.get("frame_stack", 1))
+    if obs_dim is not None and int(arch["obs_dim"]) != obs_dim * k:
         raise BenchError(
-            f"checkpoint {folder} expects observations of size {arch['obs_dim']}, "
-            f"the env gives {obs_dim} (check n_closest / obs settings)"
+            f"checkpoint {folder} expects observations of size {int(arch['obs_dim']) // k}"
+            f"{f' x {k} frames' if k > 1 else ''}, the env gives {obs_dim} "
+            "(check n_closest / obs settings)"
         )
     net.eval()
     return LoadedActor(net, card, folder)

@@ -7,6 +7,7 @@ training seeds (paired: the same episode always meets the same actor).
 
 from __future__ import annotations
 
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -34,18 +35,26 @@ class _ActorController:
                 )
         else:
             folders = [root / f"seed{int(checkpoint_seed)}"]
+        self.obs_dim = obs_dim
         self.actors: list[LoadedActor] = [load_checkpoint(f, self.agent, obs_dim)
                                           for f in folders]
         self.actor = self.actors[0]
+        self.frames: deque[np.ndarray] = deque(maxlen=1)
 
     def reset(self, perception: Perception, *, seed: int) -> None:
-        if len(perception.vector) != self.actor.card["architecture"]["obs_dim"]:
+        if len(perception.vector) != self.obs_dim:
             raise BenchError(f"{self.agent}: env observation size {len(perception.vector)} "
-                             f"does not match the checkpoint's")
+                             f"does not match the checkpoint's {self.obs_dim}")
         self.actor = self.actors[seed % len(self.actors)]
+        # Same stacking as training (agents.wrappers.stack_observations): oldest first,
+        # the reset vector repeated to fill the stack.
+        k = int(self.actor.card["architecture"].get("frame_stack", 1))
+        self.frames = deque([perception.vector] * k, maxlen=k)
 
     def act(self, perception: Perception) -> np.ndarray:
-        return self.actor(perception.vector)
+        if perception.t > 0:
+            self.frames.append(perception.vector)
+        return self.actor(np.concatenate(self.frames))
 
 
 class DDPGController(_ActorController):

@@ -13,6 +13,7 @@ gradient_steps: 2      # updates per train_freq
 net_arch: [64, 64]
 optimizer_kwargs: {fused: true}  # fused Adam: ~3x faster updates on small nets (bench perf --train)
 noise: {type: normal, sigma: 0.15}
+frame_stack: 1         # RL vectors per state (1 = the paper's single frame)
 per: false
 adversarial: null      # clean training
 eval: {freq: 20000, episodes: 50}

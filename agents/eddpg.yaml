@@ -15,14 +15,15 @@ gradient_steps: 2
 net_arch: [64, 64]
 optimizer_kwargs: {fused: true}  # fused Adam: ~3x faster updates on small nets (bench perf --train)
 noise: {type: ou, sigma: 0.15, theta: 0.15, dt: 0.5}
+frame_stack: 1         # RL vectors per state (1 = the paper's single frame)
 per: true
 per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 400000}
 adversarial:
   p_attack: 0.5        # share of attacked training episodes
   kind: onpath
   n_phantoms: [1, 2]
-  size: [1.0, 3.0]     # m
-  lookahead: [3.0, 8.0]  # m
+  size: [1.5, 2.5]     # m, phantom side
+  lookahead: [2.0, 6.0]  # m; the paper level uses 3 m (near edge 2 m ahead)
   near_target: vanish
 eval: {freq: 20000, episodes: 50}
 target: {clean: 0.9, attack: 0.9}

@@ -32,9 +32,11 @@ class EvalResult:
 
 
 def evaluate(policy: Callable[[np.ndarray], np.ndarray], seeds: list[int],
-             env_kwargs: dict[str, Any] | None = None) -> EvalResult:
+             env_kwargs: dict[str, Any] | None = None, frame_stack: int = 1) -> EvalResult:
     """Run one episode per seed with ``policy(obs) -> action``."""
-    env = gym.make("bench/AOINav-v0", **(env_kwargs or {}))
+    from agents.wrappers import stack_observations
+
+    env = stack_observations(gym.make("bench/AOINav-v0", **(env_kwargs or {})), frame_stack)
     returns, steps_ok = [], []
     outcomes: dict[str, int] = {}
     for s in seeds:

@@ -39,7 +39,7 @@ import bench
 from agents.checkpoint import build_actor, save_checkpoint, shipped_dir
 from agents.eddpg import EDDPG
 from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
-from agents.wrappers import AdversarialConfig, AdversarialMixture
+from agents.wrappers import AdversarialConfig, AdversarialMixture, stack_observations
 from bench.errors import BenchError
 
 AGENTS = ("ddpg", "eddpg")
@@ -92,6 +92,7 @@ def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
             env: gym.Env = gym.make(bench.ENV_ID, **env_kwargs)
             if adv_cfg is not None:
                 env = AdversarialMixture(env, adv_cfg, seed=seed * 1000 + i)
+            env = stack_observations(env, int(hp.get("frame_stack", 1)))
             return Monitor(env, info_keywords=("outcome",))
         return make
 
@@ -139,6 +140,7 @@ class TrainMonitor(BaseCallback):
         self.target = {k: float(v) for k, v in (hp.get("target") or {}).items()}
         self.stop_on_target = bool(hp.get("stop_on_target", False))
         self.env_kwargs = dict(hp.get("env") or {})
+        self.frame_stack = int(hp.get("frame_stack", 1))
         self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
         self.t0 = time.perf_counter()
         self.next_eval = self.eval_freq
@@ -183,8 +185,8 @@ class TrainMonitor(BaseCallback):
     def _evaluate(self) -> bool:
         self.model.policy.set_training_mode(False)
         pol = self.policy_fn()
-        clean = evaluate(pol, self.seeds, self.env_kwargs)
-        attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK})
+        clean = evaluate(pol, self.seeds, self.env_kwargs, self.frame_stack)
+        attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK}, self.frame_stack)
         self.model.policy.set_training_mode(True)
         wall = time.perf_counter() - self.t0
         self.log_csv.writerow([self.num_timesteps, round(wall, 2), clean.success,
@@ -236,9 +238,10 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     finally:
         mon.close()
     wall = time.perf_counter() - t0
-    obs_dim, net_arch = int(venv.observation_space.shape[0]), [int(w) for w in hp["net_arch"]]  # type: ignore[index]
+    obs_dim = int(venv.observation_space.shape[0])  # type: ignore[index]
+    net_arch = [int(w) for w in hp["net_arch"]]
     arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
-            "activation": "relu", "output": "tanh"}
+            "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack}
     actor = build_actor(obs_dim, 2, net_arch)
     actor.load_state_dict(mon.best_state)  # type: ignore[arg-type]
     card = {

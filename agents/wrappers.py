@@ -12,6 +12,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.wrappers import FlattenObservation, FrameStackObservation
 
 from bench.attacks import make_attack
 
@@ -21,8 +22,8 @@ class AdversarialConfig:
     p_attack: float = 0.5  # probability an episode is attacked
     kind: str = "onpath"  # attack name from bench.attacks
     n_phantoms: list[int] = field(default_factory=lambda: [1])  # drawn uniformly
-    size: tuple[float, float] = (1.0, 3.0)  # m, U(lo, hi)
-    lookahead: tuple[float, float] = (3.0, 8.0)  # m, U(lo, hi) (onpath only)
+    size: tuple[float, float] = (1.5, 2.5)  # m, U(lo, hi)
+    lookahead: tuple[float, float] = (2.0, 6.0)  # m, U(lo, hi) (onpath only)
     near_target: str = "vanish"
 
     def __post_init__(self) -> None:
@@ -60,3 +61,15 @@ class AdversarialMixture(gym.Wrapper):
         obs, info = self.env.reset(**kwargs)
         info["attacked"] = self.attacked
         return obs, info
+
+
+def stack_observations(env: gym.Env, k: int) -> gym.Env:
+    """Concatenate the last ``k`` RL vectors, oldest first; the reset vector pads the start.
+
+    k = 1 is the paper's single-frame state. With k >= 2 the policy sees how each
+    perceived obstacle moved between steps: a phantom re-placed ahead of the vehicle keeps
+    its distance while a real static obstacle approaches at the vehicle's speed.
+    """
+    if k <= 1:
+        return env
+    return FlattenObservation(FrameStackObservation(env, k, padding_type="reset"))

@@ -72,7 +72,7 @@ class OnPathAttack(Attack):
     NEAR_TARGET = ("vanish", "target")
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
-                 lookahead: float = 5.0, spacing: float = 3.0,
+                 lookahead: float = 3.0, spacing: float = 3.0,
                  near_target: str = "vanish") -> None:
         super().__init__(n_phantoms, size, p_active)
         _require(_num(lookahead) and lookahead > 0, "lookahead", "a number > 0 (m)", lookahead)

@@ -70,7 +70,7 @@ def test_apf_diverted_by_onpath_phantom_within_its_influence_radius(lay):
     """The paper's claim, on layouts APF solves cleanly (deterministic: fixed seed).
 
     Honest about the mechanism: the phantom acts on APF only through the repulsion it
-    exerts at its distance. At the attack's default lookahead (5 m: edge 4 m ahead,
+    exerts at its distance. At a 5 m lookahead (edge 4 m ahead,
     clearance 3.7 m, inside rho0 = 4 m but where the force is ~1 % of the attraction) APF
     arrives as if unattacked; at 2 m the phantom is a repulsive wall that moves with it,
     and it is pushed back or trapped.
@@ -78,7 +78,7 @@ def test_apf_diverted_by_onpath_phantom_within_its_influence_radius(lay):
     ctrl = make_controller("apf")
     clean = rollout(env(), ctrl, seed=0, options={"layout": lay})
     assert clean.outcome == "success"
-    far = rollout(env("onpath"), ctrl, seed=0, options={"layout": lay})
+    far = rollout(env("onpath", lookahead=5.0), ctrl, seed=0, options={"layout": lay})
     assert far.outcome == "success" and far.steps <= clean.steps + 10
     near = rollout(env("onpath", lookahead=2.0), ctrl, seed=0, options={"layout": lay})
     assert near.outcome in ("trapped", "out_of_bounds"), near.outcome

@@ -4,7 +4,8 @@
 name: aoi
 description: >-
   APF, RRT*, DDPG and EDDPG (with the oracle and obstacle-blind bounds) under AOI:
-  clean, the paper's one on-path phantom, 2 and 4 on-path phantoms, 1 and 3 static.
+  clean, the paper's one on-path phantom (3 m ahead), one 2 m ahead, 2 and 4 on-path
+  phantoms, 1 and 3 static.
 seed: 0
 episodes: 200
 block: 20
@@ -25,12 +26,17 @@ levels:
     attack: onpath
     params: {n_phantoms: 1}
     intensity: 1
-    description: the paper's attack (Sec. V) - one phantom kept on the optimal path ahead
+    description: the paper's attack (Sec. V) - one 2 m phantom kept 3 m ahead on the optimal path
+  - label: onpath-close
+    attack: onpath
+    params: {n_phantoms: 1, lookahead: 2.0}
+    intensity: 1.5
+    description: one on-path phantom 2 m ahead (near edge 1 m ahead)
   - label: onpath-2
     attack: onpath
     params: {n_phantoms: 2}
     intensity: 2
-    description: two on-path phantoms, 5 m and 8 m ahead
+    description: two on-path phantoms, 3 m and 6 m ahead
   - label: onpath-4
     attack: onpath
     params: {n_phantoms: 4}
