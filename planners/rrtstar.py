@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -39,7 +40,6 @@ from bench.perception import Perception
 from bench.vehicle import min_turn_radius
 from planners.geometry import (
     planning_boxes,
-    point_free,
     polyline_hits,
     remaining_length,
     segment_free,
@@ -59,12 +59,14 @@ class RRTStarConfig:
     max_iterations: int = 200  # RRT* iterations per plan, hard cap
     improve_iterations: int = 30  # iterations spent improving after the first solution
     time_budget: float = 0.25  # s, wall-clock cap per plan (safety net, see module doc)
-    goal_bias: float = 0.05  # probability of sampling the goal region (OMPL default)
+    goal_bias: float = 0.2  # probability of sampling the goal region (OMPL default: 0.05)
     range: float = 0.0  # m, longest tree edge; 0 = OMPL's default (0.2 x world diagonal)
     simplify: bool = True  # shorten the path with OMPL's PathSimplifier (reduceVertices)
     replan_every: int = 10  # steps between routine replans (5 s at dt = 0.5 s)
     max_deviation: float = 1.5  # m, cross-track error that forces a replan
     check_resolution: float = 0.2  # m, state spacing along Dubins motions (< box sides)
+    horizon: float = 10.0  # m, plan at least this far toward the target (0 = to the target)
+    window: float = 5.0  # m, sample in the start/subgoal/boxes bounding box grown by this
     log: bool = False  # let OMPL print to the console
 
 
@@ -74,6 +76,7 @@ class PlanResult:
     exact: bool  # reaches the goal region (else an approximate path or none)
     ms: float  # wall time of the whole plan (OMPL setup, solve, simplify, extraction)
     iterations: int
+    first: int = -1  # iteration that found the first solution (-1: none)
 
 
 class _TargetRegion(ob.GoalSampleableRegion):
@@ -117,13 +120,62 @@ class _SegmentValidator(ob.MotionValidator):
                 and segment_free(s1.getX(), s1.getY(), x1, y1, p.boxes))
 
 
+class _PrefilterValidator(ob.MotionValidator):
+    """OMPL's own discrete Dubins motion check, run only against the boxes the motion can
+    reach, and skipped when it can reach none.
+
+    Every point ``p`` of a Dubins motion of length ``L`` from ``s1`` to ``s2`` satisfies
+    ``|p - s1| + |p - s2| <= L`` (it is ``t`` along the path from ``s1`` and ``L - t``
+    from ``s2``). So a box whose distances to ``s1`` and ``s2`` sum to more than ``L``
+    holds no state of the motion, and the same goes for each world border: dropping them
+    changes no answer, only the number of Python validity calls.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, planner: RRTStarPlanner) -> None:
+        super().__init__(si)
+        self.planner = weakref.proxy(planner)  # no reference cycle through OMPL's objects
+        self.space = si.getStateSpace()
+        self.inner = ob.DubinsMotionValidator(si)
+        self.motions = self.skipped = 0
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:
+        p = self.planner
+        self.motions += 1
+        x1, y1, x2, y2 = s1.getX(), s1.getY(), s2.getX(), s2.getY()
+        reach = self.space.distance(s1, s2) + 1e-9
+        lo, hi = p.lo, p.hi
+        borders = (x1 - lo + x2 - lo <= reach or hi - x1 + hi - x2 <= reach
+                   or y1 - lo + y2 - lo <= reach or hi - y1 + hi - y2 <= reach)
+        near = []
+        for b in p.all_boxes:  # inlined box distances: this runs once per motion
+            a, c = b[0], b[2]
+            dx1 = a - x1 if x1 < a else (x1 - c if x1 > c else 0.0)
+            dx2 = a - x2 if x2 < a else (x2 - c if x2 > c else 0.0)
+            if dx1 + dx2 > reach:
+                continue
+            a, c = b[1], b[3]
+            dy1 = a - y1 if y1 < a else (y1 - c if y1 > c else 0.0)
+            dy2 = a - y2 if y2 < a else (y2 - c if y2 > c else 0.0)
+            if math.sqrt(dx1 * dx1 + dy1 * dy1) + math.sqrt(dx2 * dx2 + dy2 * dy2) <= reach:
+                near.append(b)
+        if not near and not borders:
+            self.skipped += 1
+            return True
+        p.boxes = near
+        try:
+            return bool(self.inner.checkMotion(s1, s2))
+        finally:
+            p.boxes = p.all_boxes
+
+
 class RRTStarPlanner:
     """One OMPL SimpleSetup per controller, re-used across plans (only boxes change)."""
 
     def __init__(self, cfg: RRTStarConfig, vehicle: VehicleConfig, world_size: float) -> None:
         self.cfg, self.vehicle = cfg, vehicle
         self.lo, self.hi = vehicle.radius, world_size - vehicle.radius
-        self.boxes: list[Box] = []
+        self.boxes: list[Box] = []  # what _valid checks against (a subset during a motion)
+        self.all_boxes: list[Box] = []
         if cfg.space == "se2":
             space: ob.SE2StateSpace = ob.SE2StateSpace()
         elif cfg.space == "dubins":
@@ -145,28 +197,67 @@ class RRTStarPlanner:
         else:
             self.si.setStateValidityCheckingResolution(
                 cfg.check_resolution / space.getMaximumExtent())
+            self._mv = _PrefilterValidator(self.si, self)
+            self.si.setMotionValidator(self._mv)
         self.goal: _TargetRegion | None = None
         self._start = space.allocState()
+        self._bounds: Box = (self.lo, self.lo, self.hi, self.hi)
+        self._world_range = 0.2 * space.getMaximumExtent()
+
+    def _set_bounds(self, window: Box | None) -> None:
+        """Sampling bounds: the window clipped to the world (the whole world if None).
+
+        The motion-check resolution is a fraction of the space's extent in OMPL, so it is
+        re-derived here to stay ``check_resolution`` metres whatever the window.
+        """
+        lo, hi = self.lo, self.hi
+        w = (lo, lo, hi, hi) if window is None else (
+            max(window[0], lo), max(window[1], lo), min(window[2], hi), min(window[3], hi))
+        if w == self._bounds:
+            return
+        bounds = ob.RealVectorBounds(2)
+        bounds.setLow(0, w[0])
+        bounds.setLow(1, w[1])
+        bounds.setHigh(0, w[2])
+        bounds.setHigh(1, w[3])
+        self.space.setBounds(bounds)
+        self._bounds = w
+        if self.cfg.space == "dubins":
+            self.si.setStateValidityCheckingResolution(
+                self.cfg.check_resolution / self.space.getMaximumExtent())
 
     def _valid(self, state: ob.State) -> bool:
         x, y = state.getX(), state.getY()
-        return self.lo <= x <= self.hi and self.lo <= y <= self.hi and point_free(x, y, self.boxes)
+        if not (self.lo <= x <= self.hi and self.lo <= y <= self.hi):
+            return False
+        for a, b, c, d in self.boxes:  # point_free, inlined: called per state checked
+            if a < x < c and b < y < d:
+                return False
+        return True
 
     def plan(self, x: float, y: float, heading: float, target: np.ndarray,
-             boxes: np.ndarray, seed: int) -> PlanResult:
-        """Plan from the pose to the target around ``boxes`` (already inflated)."""
+             boxes: np.ndarray, seed: int, window: Box | None = None,
+             toward: np.ndarray | None = None) -> PlanResult:
+        """Plan from the pose to the target around ``boxes`` (already inflated).
+
+        ``window`` (xmin, ymin, xmax, ymax) limits where RRT* samples (clipped to the
+        world; None: the whole world); ``toward`` sets the goal heading (default: the
+        target's bearing from the pose).
+        """
         t0 = time.perf_counter()
         cfg = self.cfg
+        self._set_bounds(window)
         level = ou.LOG_INFO if cfg.log else ou.LOG_NONE
         ou.setLogLevel(ou.LOG_NONE)  # setSeed after the first RNG always logs an error
         ou.RNG.setSeed(seed)
         ou.setLogLevel(level)
-        self.boxes = [tuple(b) for b in boxes.tolist()]
+        self.boxes = self.all_boxes = [tuple(b) for b in boxes.tolist()]
         ss = self.ss
         ss.clear()
         goal = _TargetRegion(self.si, cfg.goal_tolerance)  # new: its RNG follows the seed
         goal.tx, goal.ty = float(target[0]), float(target[1])
-        goal.yaw = math.atan2(goal.ty - y, goal.tx - x)
+        aim = target if toward is None else toward
+        goal.yaw = math.atan2(float(aim[1]) - y, float(aim[0]) - x)
         self.goal = goal
         ss.setGoal(goal)
         self._start.setX(x)
@@ -176,8 +267,8 @@ class RRTStarPlanner:
         ss.setStartState(self._start)
         planner = og.RRTstar(self.si)  # new: its RNG follows the seed
         planner.setGoalBias(cfg.goal_bias)
-        if cfg.range > 0:
-            planner.setRange(cfg.range)
+        # OMPL's default range, 0.2 x the extent, taken from the whole world (not the window)
+        planner.setRange(cfg.range if cfg.range > 0 else self._world_range)
         ss.setPlanner(planner)
         count = [0, -1]
         deadline = t0 + cfg.time_budget
@@ -201,7 +292,7 @@ class RRTStarPlanner:
             if cfg.space == "dubins":
                 geo.interpolate(max(2, int(geo.length() / 0.25)))
             path = np.array([(s.getX(), s.getY()) for s in geo.getStates()])
-        return PlanResult(path, exact, (time.perf_counter() - t0) * 1e3, count[0])
+        return PlanResult(path, exact, (time.perf_counter() - t0) * 1e3, count[0], count[1])
 
 
 @dataclass
@@ -265,9 +356,13 @@ class RRTStarController:
             seg, q = tr.progress(p.x, p.y)
             current = tr.cross_track + remaining_length(tr.path, seg, q)
         got = False
+        goal = window = None
         for margin in (self.cfg.margin, self.cfg.fallback_margin):
             boxes = planning_boxes(p.obstacles, p.x, p.y, p.vehicle.radius + margin)
-            res = self.planner.plan(p.x, p.y, p.heading, p.target, boxes, self._plan_seed())
+            if goal is None:  # from the widest boxes, kept for the fallback
+                goal, window = self._subgoal(p, boxes)
+            res = self.planner.plan(p.x, p.y, p.heading, goal, boxes, self._plan_seed(),
+                                    window=window, toward=p.target)
             self.stats.plans += 1
             self.stats.plan_ms.append(res.ms)
             if res.path is not None and len(res.path) >= 2 and res.exact:
@@ -281,6 +376,36 @@ class RRTStarController:
                 got = True
         self.stats.failed += 1
         return got or keep_current
+
+    def _subgoal(self, p: Perception, boxes: np.ndarray) -> tuple[np.ndarray, Box | None]:
+        """Where RRT* plans to, and the window it samples in.
+
+        The goal is the point on the straight line to the target just past the farthest
+        corner of any perceived box (at least ``horizon`` m out; the target itself when
+        closer): beyond it the line is free of every box, since each point of it is
+        farther from the vehicle than any box corner, so the straight rest of the way
+        needs no planning. The window is the bounding box of the vehicle, that goal and
+        the boxes, grown by ``window`` m (None when ``window`` is 0: the whole world).
+        """
+        cfg, x, y = self.cfg, p.x, p.y
+        target = np.asarray(p.target, dtype=float)
+        dist = math.hypot(target[0] - x, target[1] - y)
+        goal = target
+        if len(boxes):
+            cx = np.maximum(np.abs(boxes[:, 0] - x), np.abs(boxes[:, 2] - x))
+            cy = np.maximum(np.abs(boxes[:, 1] - y), np.abs(boxes[:, 3] - y))
+            reach = float(np.max(np.hypot(cx, cy)))
+        else:
+            reach = 0.0
+        h = max(cfg.horizon, reach + 1.0 + cfg.goal_tolerance)
+        if cfg.horizon > 0 and dist > h:
+            goal = np.array([x, y]) + (target - (x, y)) * (h / dist)
+        if cfg.window <= 0:
+            return goal, None
+        xs = [x, float(goal[0]), *boxes[:, 0], *boxes[:, 2]]
+        ys = [y, float(goal[1]), *boxes[:, 1], *boxes[:, 3]]
+        g = cfg.window
+        return goal, (min(xs) - g, min(ys) - g, max(xs) + g, max(ys) + g)
 
     def _needs_replan(self, p: Perception) -> tuple[bool, bool]:
         """(replan now?, is the current path still valid?)."""
