@@ -7,7 +7,7 @@ Adversarial Attack", Sec. II (world, vehicle, threat model) and Sec. IV (reward)
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -64,7 +64,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     ``reset(options={"layout": Layout})`` runs a fixed layout instead of a sampled one.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium API)
 
     def __init__(
         self,
