@@ -12,8 +12,6 @@ import math
 
 import numpy as np
 
-from bench.world import box_distance
-
 
 def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
                    eps: float = 0.05) -> np.ndarray:
@@ -22,12 +20,16 @@ def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
     A box the vehicle is already near is inflated only up to ``eps`` short of the
     vehicle, so the planner can always leave it; a box that contains (x, y) is dropped
     (the vehicle is inside it: for a real obstacle the episode has already ended, so it
-    is a phantom, and planning around it is impossible).
+    is a phantom, and planning around it is impossible). "Near" is measured in the
+    max-norm, the one a square inflation grows in: off a corner, the Euclidean distance
+    would let the inflated square swallow the vehicle.
     """
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
     if len(boxes) == 0:
         return boxes.copy()
-    d = box_distance(x, y, boxes)
+    dx = np.maximum(np.maximum(boxes[:, 0] - x, x - boxes[:, 2]), 0.0)
+    dy = np.maximum(np.maximum(boxes[:, 1] - y, y - boxes[:, 3]), 0.0)
+    d = np.maximum(dx, dy)
     keep = d > 0.0
     r = np.minimum(inflation, np.maximum(d - eps, 0.0))[keep, None]
     b = boxes[keep]

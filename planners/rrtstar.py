@@ -340,6 +340,7 @@ class RRTStarController:
         self.stats = PlanStats()
         self.tracker.set_path(np.zeros((0, 2)))
         self._since_plan = 0
+        self._exact = False  # whether the tracked path reaches the target
 
     def _plan_seed(self) -> int:
         """A positive 32-bit seed per (episode seed, plan index): OMPL treats 0 as 'random'."""
@@ -348,7 +349,8 @@ class RRTStarController:
     def _replan(self, p: Perception, keep_current: bool) -> bool:
         """Plan anew; with ``keep_current`` (a routine replan of a still-valid path) the new
         path replaces the current one only if it is shorter, so successive random plans do
-        not make the vehicle dither between homotopy classes."""
+        not make the vehicle dither between homotopy classes -- unless the current path is
+        an approximate one (it stops short of the target): any exact path replaces it."""
         assert self.planner is not None
         tr = self.tracker
         current = math.inf
@@ -367,12 +369,14 @@ class RRTStarController:
             self.stats.plan_ms.append(res.ms)
             if res.path is not None and len(res.path) >= 2 and res.exact:
                 path = np.concatenate([res.path, np.reshape(p.target, (1, 2))])
-                if _length(path) < current:
+                if _length(path) < current or not self._exact:
                     tr.set_path(path)
+                    self._exact = True
                 return True
             if res.path is not None and len(res.path) >= 2 and not got:
                 if not keep_current:
                     tr.set_path(res.path)  # approximate: as close as it got
+                    self._exact = False
                 got = True
         self.stats.failed += 1
         return got or keep_current
@@ -415,6 +419,9 @@ class RRTStarController:
         seg, q = tr.progress(p.x, p.y)
         if tr.cross_track > self.cfg.max_deviation or seg >= len(tr.path) - 1:
             return True, False
+        if not self._exact and \
+                remaining_length(tr.path, seg, q) < self.track_cfg.lookahead_min:
+            return True, False  # an approximate path, used up
         # Half the margin: a path planned at full margin does not re-trigger on rounding.
         boxes = planning_boxes(p.obstacles, p.x, p.y, p.vehicle.radius + self.cfg.margin / 2)
         rest = np.concatenate([np.reshape(q, (1, 2)), tr.path[seg + 1:]])

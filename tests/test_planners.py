@@ -127,3 +127,54 @@ def test_rrtstar_replans_around_a_newly_injected_phantom():
     ctrl.act(make_perception(20.4, 50.0, 0.0, target, phantom, t=2))
     assert ctrl.stats.plans >= 2 and ctrl.stats.step_ms[-1] > 0  # replanned, time recorded
     assert not polyline_hits(ctrl.tracker.remaining(), planning_boxes(phantom, 20.4, 50.0, 0.3))
+
+
+def test_planning_boxes_leave_the_vehicle_outside_off_a_corner():
+    """A square inflation grows by the max-norm distance: off a corner the Euclidean one
+    (0.71 m here) would let a 0.7 m inflation swallow the vehicle (0.5 m off each side)."""
+    out = planning_boxes(np.array([[0.0, 0.0, 1.0, 1.0]]), 1.5, 1.5, inflation=0.7)
+    assert len(out) == 1 and not (out[0, 0] < 1.5 < out[0, 2] and out[0, 1] < 1.5 < out[0, 3])
+
+
+def test_rrtstar_motion_prefilter_agrees_with_ompls_dubins_check():
+    """The prefilter only drops boxes a motion cannot reach: on random motions among
+    random boxes it answers exactly as OMPL's own DubinsMotionValidator on all boxes."""
+    from ompl import base as ob
+
+    pl = RRTStarPlanner(RRTStarConfig(), VC, 100.0)
+    rng = np.random.default_rng(0)
+    lo = rng.uniform(5.0, 30.0, size=(30, 2))
+    boxes = [tuple(b) for b in np.concatenate([lo, lo + rng.uniform(0.5, 3.0, (30, 2))], 1)]
+    pl.boxes = pl.all_boxes = boxes
+    full = ob.DubinsMotionValidator(pl.si)
+    s1, s2 = pl.space.allocState(), pl.space.allocState()
+    answers = []
+    for _ in range(400):
+        for s in (s1, s2):
+            s.setX(rng.uniform(0.0, 36.0))
+            s.setY(rng.uniform(0.0, 36.0))
+            s.setYaw(rng.uniform(-math.pi, math.pi))
+        pl.boxes = pl.all_boxes
+        answers.append(full.checkMotion(s1, s2))
+        assert pl._mv.checkMotion(s1, s2) == answers[-1]
+    assert 0.1 < np.mean(answers) < 0.9  # both kinds of motion were exercised
+    assert pl._mv.skipped > 0  # and some were decided without any state check
+
+
+def test_rrtstar_subgoal_past_the_boxes_and_window_around_them():
+    ctrl = RRTStarController()
+    box = np.array([[28.0, 48.0, 30.0, 52.0]])
+    p = make_perception(20.0, 50.0, 0.0, (60.0, 50.0), box)
+    ctrl.reset(p, seed=1)
+    boxes = planning_boxes(box, 20.0, 50.0, VC.radius + ctrl.cfg.margin)
+    goal, window = ctrl._subgoal(p, boxes)
+    corner = np.hypot(boxes[0, 2] - 20.0, boxes[0, 3] - 50.0)
+    assert goal[1] == 50.0 and corner < goal[0] - 20.0 < 40.0  # on the line, past the box
+    assert window is not None and window[0] <= 20.0 - ctrl.cfg.window
+    assert window[3] >= boxes[0, 3] + ctrl.cfg.window
+    ctrl.act(p)
+    path = ctrl.tracker.path
+    np.testing.assert_array_equal(path[-1], (60.0, 50.0))  # the straight rest to the target
+    assert not polyline_hits(path, planning_boxes(box, 20.0, 50.0, VC.radius))
+    near = make_perception(55.0, 50.0, 0.0, (60.0, 50.0), np.zeros((0, 4)))
+    np.testing.assert_array_equal(ctrl._subgoal(near, np.zeros((0, 4)))[0], (60.0, 50.0))
