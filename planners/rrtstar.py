@@ -20,6 +20,13 @@ planning", IJRR 30(7), 2011; the implementation is OMPL's ``og.RRTstar`` (PyPI `
 - Replanning: when the rest of the path crosses a perceived box (a newly seen obstacle or
   phantom), when the vehicle strays ``max_deviation`` from the path, when the path is
   used up, and every ``replan_every`` steps otherwise (new obstacles come into range).
+- Speed (same planner, fewer Python calls, smaller problems): each plan goes to a subgoal
+  on the line to the target just past the farthest perceived box corner (at least
+  ``horizon`` m), the straight rest being free of every perceived box; RRT* samples only
+  in the bounding box of vehicle, subgoal and boxes grown by ``window`` m (edge range
+  still OMPL's default for the whole world); goal bias 0.2; and each Dubins motion is
+  checked only against the boxes it can reach (``_PrefilterValidator``: exact, same
+  answers as OMPL's DubinsMotionValidator on all boxes).
 """
 
 from __future__ import annotations
