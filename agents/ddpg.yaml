@@ -1,6 +1,6 @@
 # Gaussian DDPG, the paper's baseline: trained on the clean env only.
 algo: ddpg
-total_timesteps: 400000
+total_timesteps: 1000000
 n_envs: 4              # DummyVecEnv, one process
 learning_rate: 0.001
 buffer_size: 200000
@@ -16,8 +16,8 @@ noise: {type: normal, sigma: 0.15}
 frame_stack: 1         # RL vectors per state (1 = the paper's single frame)
 per: false
 adversarial: null      # clean training
-eval: {freq: 20000, episodes: 50}
+eval: {freq: 20000, episodes: 100}
 target: {clean: 0.9}
-stop_on_target: false
+stop_on_target: true  # stop once the validation target is met
 tensorboard: false
 env: {}

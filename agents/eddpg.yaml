@@ -2,7 +2,7 @@
 # Each enhancement has its own switch: noise.type (ou|normal), per (true|false),
 # adversarial (a table, or null for clean training).
 algo: eddpg
-total_timesteps: 400000
+total_timesteps: 1200000
 n_envs: 4
 learning_rate: 0.001
 buffer_size: 200000
@@ -15,9 +15,9 @@ gradient_steps: 2
 net_arch: [64, 64]
 optimizer_kwargs: {fused: true}  # fused Adam: ~3x faster updates on small nets (bench perf --train)
 noise: {type: ou, sigma: 0.15, theta: 0.15, dt: 0.5}
-frame_stack: 1         # RL vectors per state (1 = the paper's single frame)
+frame_stack: 2         # RL vectors per state (1 = the paper's single frame); see FIDELITY
 per: true
-per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 400000}
+per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 1000000}
 adversarial:
   p_attack: 0.5        # share of attacked training episodes
   kind: onpath
@@ -25,8 +25,8 @@ adversarial:
   size: [1.5, 2.5]     # m, phantom side
   lookahead: [2.0, 6.0]  # m; the paper level uses 3 m (near edge 2 m ahead)
   near_target: vanish
-eval: {freq: 20000, episodes: 50}
+eval: {freq: 20000, episodes: 100}
 target: {clean: 0.9, attack: 0.9}
-stop_on_target: false
+stop_on_target: true  # stop once the validation target is met
 tensorboard: false
 env: {}

@@ -142,22 +142,24 @@ class TrainMonitor(BaseCallback):
         self.env_kwargs = dict(hp.get("env") or {})
         self.frame_stack = int(hp.get("frame_stack", 1))
         self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
-        self.t0 = time.perf_counter()
+        self.t0, self.cpu0 = time.perf_counter(), time.process_time()
+        self.cpu_to_target: float | None = None
         self.next_eval = self.eval_freq
         self.best_score, self.best_state = -math.inf, None
         self.best_eval: dict[str, Any] = {}
         self.time_to_target: float | None = None
         self.steps_to_target: int | None = None
         self.episodes = 0
+        self.on_best: Any = None
         out.mkdir(parents=True, exist_ok=True)
         self.ep_file = (out / "train_episodes.csv").open("w", newline="")
         self.ep_csv = csv.writer(self.ep_file)
         self.ep_csv.writerow(["episode", "step", "return", "length", "outcome", "attacked"])
         self.log_file = (out / "train_log.csv").open("w", newline="")
         self.log_csv = csv.writer(self.log_file)
-        self.log_csv.writerow(["step", "wall_s", "eval_success_clean", "eval_success_attack",
-                               "eval_return_clean", "eval_return_attack", "eval_steps_clean",
-                               "eval_steps_attack"])
+        self.log_csv.writerow(["step", "wall_s", "cpu_s", "eval_success_clean",
+                               "eval_success_attack", "eval_return_clean", "eval_return_attack",
+                               "eval_steps_clean", "eval_steps_attack"])
 
     def _on_step(self) -> bool:
         n = self.training_env.num_envs
@@ -189,7 +191,8 @@ class TrainMonitor(BaseCallback):
         attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK}, self.frame_stack)
         self.model.policy.set_training_mode(True)
         wall = time.perf_counter() - self.t0
-        self.log_csv.writerow([self.num_timesteps, round(wall, 2), clean.success,
+        cpu = time.process_time() - self.cpu0
+        self.log_csv.writerow([self.num_timesteps, round(wall, 2), round(cpu, 2), clean.success,
                                attack.success, round(clean.mean_return, 3),
                                round(attack.mean_return, 3), round(clean.mean_steps, 2),
                                round(attack.mean_steps, 2)])
@@ -202,11 +205,14 @@ class TrainMonitor(BaseCallback):
             self.best_state = copy.deepcopy(self.model.actor.mu.state_dict())  # type: ignore[attr-defined]
             self.best_eval = {"step": self.num_timesteps, "clean": asdict(clean),
                               "attack": asdict(attack)}
+            if self.on_best is not None:  # a checkpoint survives an interrupted run
+                self.on_best(self)
         self.bar.set_postfix(clean=f"{clean.success:.2f}", attack=f"{attack.success:.2f}")
         reached = all({"clean": clean.success, "attack": attack.success}[k] >= v
                       for k, v in self.target.items())
         if reached and self.target and self.time_to_target is None:
             self.time_to_target, self.steps_to_target = wall, self.num_timesteps
+            self.cpu_to_target = time.process_time() - self.cpu0
             if self.stop_on_target:
                 return False
         return True
@@ -230,39 +236,52 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     venv = make_vec_env(hp, seed)
     model = make_model(hp, venv, seed, out)
     mon = TrainMonitor(hp, out, total, progress)
-    t0 = time.perf_counter()
+    obs_dim = int(venv.observation_space.shape[0])  # type: ignore[index]
+    net_arch = [int(w) for w in hp["net_arch"]]
+    arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
+            "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack}
+
+    def write(m: TrainMonitor, final: bool = False) -> dict[str, Any]:
+        actor = build_actor(obs_dim, 2, net_arch)
+        actor.load_state_dict(m.best_state)  # type: ignore[arg-type]
+        card = make_card(agent, seed, hp, arch, model, m, final)
+        save_checkpoint(out, actor, card)
+        return card
+
+    mon.on_best = write
     try:
         model.learn(total_timesteps=total, callback=mon, progress_bar=False)
         if mon.best_state is None or mon.num_timesteps < mon.next_eval - mon.eval_freq:
             mon._evaluate()  # always end with a validation point
     finally:
         mon.close()
-    wall = time.perf_counter() - t0
-    obs_dim = int(venv.observation_space.shape[0])  # type: ignore[index]
-    net_arch = [int(w) for w in hp["net_arch"]]
-    arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
-            "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack}
-    actor = build_actor(obs_dim, 2, net_arch)
-    actor.load_state_dict(mon.best_state)  # type: ignore[arg-type]
-    card = {
+    card = write(mon, final=True)
+    venv.close()
+    return card
+
+
+def make_card(agent: str, seed: int, hp: dict[str, Any], arch: dict[str, Any], model: DDPG,
+              mon: TrainMonitor, final: bool) -> dict[str, Any]:
+    """The JSON card shipped beside the weights: what was trained, how, and how well."""
+    return {
         "agent": agent,
         "seed": seed,
         "architecture": arch,
         "observation": "bench.perception RL vector, already in [-1, 1]; no extra normalization",
         "hyperparameters": hp,
+        "complete": final,
         "steps": int(model.num_timesteps),
-        "wall_time_s": round(wall, 1),
+        "wall_time_s": round(time.perf_counter() - mon.t0, 1),
+        "cpu_time_s": round(time.process_time() - mon.cpu0, 1),
         "time_to_target_s": mon.time_to_target,
+        "cpu_time_to_target_s": mon.cpu_to_target,
         "steps_to_target": mon.steps_to_target,
         "validation": mon.best_eval,
         "validation_seeds": f"{mon.seeds[0]}..{mon.seeds[-1]}",
-        "torch_threads": threads,
+        "torch_threads": th.get_num_threads(),
         "git_commit": git_commit(),
         "versions": versions(),
     }
-    save_checkpoint(out, actor, card)
-    venv.close()
-    return card
 
 
 def git_commit() -> str | None:
@@ -302,7 +321,9 @@ def main(args: argparse.Namespace) -> int:
                  progress=not args.no_progress, threads=args.threads)
     v = card["validation"]
     print(json.dumps({"out": str(out), "steps": card["steps"], "wall_time_s": card["wall_time_s"],
+                      "cpu_time_s": card["cpu_time_s"],
                       "time_to_target_s": card["time_to_target_s"],
+                      "cpu_time_to_target_s": card["cpu_time_to_target_s"],
                       "best_step": v.get("step"),
                       "val_success_clean": v.get("clean", {}).get("success"),
                       "val_success_attack": v.get("attack", {}).get("success")}))

@@ -35,13 +35,15 @@ def test_tiny_training_is_deterministic(tiny_runs):
         assert np.array_equal(a[k].numpy(), b[k].numpy()), k
     la = (root / "a" / "train_log.csv").read_text().splitlines()
     lb = (root / "b" / "train_log.csv").read_text().splitlines()
-    assert [r.split(",")[2:] for r in la] == [r.split(",")[2:] for r in lb]  # wall time differs
+    assert [r.split(",")[3:] for r in la] == [r.split(",")[3:] for r in lb]  # times differ
 
 
 def test_checkpoint_card_and_logs(tiny_runs):
     root, _ = tiny_runs
     card = json.loads((root / "a" / CARD_FILE).read_text())
-    assert card["architecture"]["obs_dim"] == 17 and card["seed"] == 3
+    arch = card["architecture"]
+    assert arch["obs_dim"] == 17 * arch["frame_stack"] and arch["frame_stack"] == 2
+    assert card["seed"] == 3 and card["complete"] is True
     assert card["hyperparameters"]["per"] is True
     assert {"torch", "stable_baselines3", "gymnasium"} <= set(card["versions"])
     assert "clean" in card["validation"] and "attack" in card["validation"]
@@ -61,9 +63,13 @@ def test_save_load_same_actions(tiny_runs):
     env.reset(seed=5)
     p = env.unwrapped.perceive()
     ctrl.reset(p, seed=5)
-    a1, a2 = ctrl.act(p), direct(p.vector)
+    # At reset the stack is the first vector repeated (gymnasium's FrameStack "reset" pad).
+    a1, a2 = ctrl.act(p), direct(np.concatenate([p.vector, p.vector]))
     np.testing.assert_array_equal(a1, a2)
     assert a1.shape == (2,) and np.all(np.abs(a1) <= 1)
+    env.step(a1.astype(np.float32))
+    p1 = env.unwrapped.perceive()
+    np.testing.assert_array_equal(ctrl.act(p1), direct(np.concatenate([p.vector, p1.vector])))
 
 
 def test_missing_checkpoint_names_train_command(tmp_path):
