@@ -8,6 +8,7 @@ training seeds (paired: the same episode always meets the same actor).
 from __future__ import annotations
 
 from collections import deque
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,13 @@ import numpy as np
 from agents.checkpoint import LoadedActor, load_checkpoint, shipped_dir
 from bench.errors import BenchError
 from bench.perception import Perception
+
+
+@lru_cache(maxsize=32)
+def _load(folder: str, mtime_ns: int, agent: str, obs_dim: int) -> LoadedActor:
+    """Checkpoints are read once per process (the runner builds a controller per episode);
+    the file's mtime is part of the key, so a retrained checkpoint is read again."""
+    return load_checkpoint(Path(folder), agent, obs_dim)
 
 
 class _ActorController:
@@ -36,8 +44,10 @@ class _ActorController:
         else:
             folders = [root / f"seed{int(checkpoint_seed)}"]
         self.obs_dim = obs_dim
-        self.actors: list[LoadedActor] = [load_checkpoint(f, self.agent, obs_dim)
-                                          for f in folders]
+        self.actors: list[LoadedActor] = [
+            _load(str(f), (f / "actor.safetensors").stat().st_mtime_ns
+                  if (f / "actor.safetensors").exists() else 0, self.agent, obs_dim)
+            for f in folders]
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
 
