@@ -84,3 +84,30 @@ def test_weighted_td_loss_applies_weights():
     np.testing.assert_allclose(td.numpy().ravel(), [1, 2, 4])
     plain, _ = weighted_td_loss(q, y, None)
     assert plain.item() == pytest.approx((1 + 4 + 16) / 3)
+
+
+def test_eddpg_train_uses_weights_and_updates_priorities():
+    import gymnasium as gym
+
+    import bench
+    from agents.eddpg import EDDPG
+
+    model = EDDPG("MlpPolicy", gym.make(bench.ENV_ID), learning_starts=64, batch_size=32,
+                  buffer_size=500, policy_kwargs={"net_arch": [16]}, seed=0, device="cpu")
+    buf = model.replay_buffer
+    assert isinstance(buf, PrioritizedReplayBuffer)
+    seen = []
+    original = buf.sample_prioritized
+
+    def spy(*a, **kw):
+        out = original(*a, **kw)
+        seen.append(out.weights)
+        return out
+
+    buf.sample_prioritized = spy  # record what train() asked for
+    model.learn(200)
+    assert seen, "EDDPG.train() must draw prioritized batches"
+    leaves = buf.tree.leaves()[: buf.size()]
+    assert len(np.unique(np.round(leaves, 8))) > 10  # priorities now follow the TD errors
+    no_per = EDDPG("MlpPolicy", gym.make(bench.ENV_ID), per=False, seed=0, device="cpu")
+    assert not isinstance(no_per.replay_buffer, PrioritizedReplayBuffer)
