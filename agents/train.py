@@ -13,6 +13,7 @@ import csv
 import json
 import math
 import platform
+import signal
 import subprocess
 import time
 from dataclasses import asdict
@@ -241,23 +242,35 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
             "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack}
 
-    def write(m: TrainMonitor, final: bool = False) -> dict[str, Any]:
+    def write(m: TrainMonitor, final: bool = False, interrupted: bool = False) -> dict[str, Any]:
         actor = build_actor(obs_dim, 2, net_arch)
         actor.load_state_dict(m.best_state)  # type: ignore[arg-type]
         card = make_card(agent, seed, hp, arch, model, m, final)
+        card["interrupted"] = interrupted
         save_checkpoint(out, actor, card)
         return card
 
     mon.on_best = write
+    interrupted = False
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         model.learn(total_timesteps=total, callback=mon, progress_bar=False)
-        if mon.best_state is None or mon.num_timesteps < mon.next_eval - mon.eval_freq:
-            mon._evaluate()  # always end with a validation point
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the best checkpoint so far
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    try:
+        if mon.best_state is None:
+            mon._evaluate()  # at least one validation point, so a checkpoint exists
     finally:
         mon.close()
-    card = write(mon, final=True)
+    card = write(mon, final=True, interrupted=interrupted)
     venv.close()
     return card
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 def make_card(agent: str, seed: int, hp: dict[str, Any], arch: dict[str, Any], model: DDPG,
