@@ -84,7 +84,11 @@ def train_report(steps: int) -> dict[str, Any]:
 
 
 def shipped_times_to_target() -> dict[str, list[Any]]:
-    """Wall time to the competence target as recorded in each shipped checkpoint card."""
+    """Time to the competence target recorded in each shipped checkpoint card.
+
+    CPU time is the one-core figure (the shipped runs trained several seeds side by side,
+    so their wall time includes waiting for a core); null = target not reached.
+    """
     from agents.checkpoint import shipped_dir
 
     res: dict[str, list[Any]] = {}
@@ -92,8 +96,10 @@ def shipped_times_to_target() -> dict[str, list[Any]]:
         for card in sorted(shipped_dir(agent).glob("seed*/card.json")):
             c = json.loads(card.read_text())
             res.setdefault(agent, []).append(
-                {"seed": c["seed"], "time_to_target_s": c.get("time_to_target_s"),
-                 "wall_time_s": c.get("wall_time_s")})
+                {"seed": c["seed"], "steps_to_target": c.get("steps_to_target"),
+                 "cpu_time_to_target_s": c.get("cpu_time_to_target_s"),
+                 "wall_time_to_target_s": c.get("time_to_target_s"),
+                 "cpu_time_s": c.get("cpu_time_s"), "steps": c.get("steps")})
     return res
 
 

@@ -94,25 +94,31 @@ class Grid:
 
 
 def occupancy(boxes: np.ndarray, inflate: float, grid: Grid) -> np.ndarray:
-    """Boolean grid (rows = y, cols = x) of cells whose centre is within ``inflate`` of a box."""
+    """Boolean grid (rows = y, cols = x) of cells whose centre lies in a box grown by
+    ``inflate`` on every side.
+
+    The grown box keeps square corners, a superset of the exact rounded inflation, so a
+    route found on this grid is clear by at least ``inflate``. Filled with a 2-D difference
+    array and two cumulative sums: no Python loop over boxes (this runs at every reset).
+    """
     res = grid.res
-    xs = grid.x0 + (np.arange(grid.cols) + 0.5) * res
-    ys = grid.y0 + (np.arange(grid.rows) + 0.5) * res
-    occ = np.zeros((grid.rows, grid.cols), dtype=bool)
-    # Per box, only the index window of its inflated bounding rectangle is tested (O(N)
-    # slices at reset time; nothing here runs per step).
-    lo = np.floor((boxes[:, :2] - inflate - (grid.x0, grid.y0)) / res).astype(int)
-    hi = np.ceil((boxes[:, 2:] + inflate - (grid.x0, grid.y0)) / res).astype(int)
-    lo = np.clip(lo, 0, (grid.cols, grid.rows))
-    hi = np.clip(hi, 0, (grid.cols, grid.rows))
-    for (c0, r0), (c1, r1), b in zip(lo, hi, boxes, strict=True):
-        if c1 <= c0 or r1 <= r0:
-            continue
-        gx, gy = np.meshgrid(xs[c0:c1], ys[r0:r1])
-        dx = np.maximum(np.maximum(b[0] - gx, gx - b[2]), 0.0)
-        dy = np.maximum(np.maximum(b[1] - gy, gy - b[3]), 0.0)
-        occ[r0:r1, c0:c1] |= dx * dx + dy * dy <= inflate * inflate
-    return occ
+    if len(boxes) == 0:
+        return np.zeros((grid.rows, grid.cols), dtype=bool)
+    # First and one-past-last cell whose centre x0 + (i + 0.5) res lies inside [lo, hi].
+    c0 = np.ceil((boxes[:, 0] - inflate - grid.x0) / res - 0.5).astype(int).clip(0, grid.cols)
+    c1 = (np.floor((boxes[:, 2] + inflate - grid.x0) / res - 0.5).astype(int) + 1).clip(
+        0, grid.cols)
+    r0 = np.ceil((boxes[:, 1] - inflate - grid.y0) / res - 0.5).astype(int).clip(0, grid.rows)
+    r1 = (np.floor((boxes[:, 3] + inflate - grid.y0) / res - 0.5).astype(int) + 1).clip(
+        0, grid.rows)
+    ok = (c1 > c0) & (r1 > r0)
+    c0, c1, r0, r1 = c0[ok], c1[ok], r0[ok], r1[ok]
+    diff = np.zeros((grid.rows + 1, grid.cols + 1), dtype=np.int32)
+    np.add.at(diff, (r0, c0), 1)
+    np.add.at(diff, (r0, c1), -1)
+    np.add.at(diff, (r1, c0), -1)
+    np.add.at(diff, (r1, c1), 1)
+    return diff.cumsum(axis=0).cumsum(axis=1)[: grid.rows, : grid.cols] > 0
 
 
 def path_grid(boxes: np.ndarray, start: np.ndarray, target: np.ndarray, pad: float,

@@ -280,3 +280,19 @@ def test_bad_action_raises():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(np.array([np.nan, 0.0]))
+
+
+def test_occupancy_matches_brute_force():
+    from bench.world import Grid, occupancy
+
+    rng = np.random.default_rng(0)
+    g = Grid(3.0, 7.0, 0.5, 60, 80)
+    lo = rng.uniform(0, 45, (30, 2))
+    boxes = np.concatenate([lo, lo + rng.uniform(0.5, 3, (30, 2))], axis=1)
+    xs = g.x0 + (np.arange(g.cols) + 0.5) * g.res
+    ys = g.y0 + (np.arange(g.rows) + 0.5) * g.res
+    gx, gy = np.meshgrid(xs, ys)
+    ref = np.zeros((g.rows, g.cols), dtype=bool)
+    for b in boxes:
+        ref |= (gx >= b[0] - 0.3) & (gx <= b[2] + 0.3) & (gy >= b[1] - 0.3) & (gy <= b[3] + 0.3)
+    np.testing.assert_array_equal(occupancy(boxes, 0.3, g), ref)
