@@ -130,8 +130,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         leaves = self.tree.leaves()
         flat = np.where(leaves[flat] > 0, flat, self._valid_fallback(flat))
         probs = leaves[flat] / total
-        n = self.size() * self.n_envs if self.full else self.pos * self.n_envs
-        w = (n * probs) ** (-self.beta)
+        w = (self.size() * self.n_envs * probs) ** (-self.beta)
         w = w / w.max()
         self.sampled += batch_size
         batch_inds, env_inds = np.divmod(flat, self.n_envs)
@@ -141,8 +140,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     def _valid_fallback(self, flat: np.ndarray) -> np.ndarray:
         """Replace draws that fell on empty leaves (float round-off) by stored ones."""
-        n = self.pos * self.n_envs if not self.full else self.buffer_size * self.n_envs
-        return self.rng.integers(0, max(n, 1), size=len(flat))
+        return self.rng.integers(0, max(self.size() * self.n_envs, 1), size=len(flat))
 
     def update_priorities(self, indices: np.ndarray, td_errors: np.ndarray) -> None:
         p = np.abs(np.asarray(td_errors, dtype=float).reshape(-1)) + self.eps

@@ -200,12 +200,9 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         d = np.hypot(cx - px, cy - py)
         d_real = float(d.min()) if len(d) else math.inf
         ph = EMPTY_BOXES
-        if truth:
-            pass
-        elif self.attack is not None:
-            ph = self.attack.phantoms(px, py, s.heading, self.t)
-            self.phantoms = ph
-        else:
+        if not truth:
+            if self.attack is not None:
+                ph = self.attack.phantoms(px, py, s.heading, self.t)
             self.phantoms = ph
         if len(ph):
             pcx = np.minimum(np.maximum(px, ph[:, 0]), ph[:, 2])
@@ -221,16 +218,16 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         near = idx[: c.sensor.n_closest]
         ex, ey = cx[near].tolist(), cy[near].tolist()
         inside = d[near] == 0.0
-        boxes = self.obstacles if truth else self._all_boxes()
         if inside.any():  # from inside a box the clamp is not on its boundary
+            boxes = self.obstacles if truth else self._all_boxes()
             fix = closest_boundary_points(px, py, boxes[near[inside]])
             for j, k in enumerate(np.flatnonzero(inside)):
                 ex[k], ey[k] = float(fix[j, 0]), float(fix[j, 1])
         obs = encode(px, py, s.heading, s.speed, self.target, ex, ey, c)
         if truth:
-            self._truth_seen = (boxes, idx)
+            self._truth_seen = idx
         else:
-            self._obs, self._seen = obs, (boxes, idx)
+            self._obs, self._seen = obs, idx
         return obs, d_real
 
     def _all_boxes(self) -> np.ndarray:
@@ -247,11 +244,9 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         s, c = self.state, self.cfg
         if ground_truth:
             obs, _ = self._sense(truth=True)
-            boxes, idx = self._truth_seen
+            seen = self.obstacles[self._truth_seen]  # fancy indexing: a copy
         else:
-            obs = self._obs
-            boxes, idx = self._seen
-        seen = boxes[idx]  # fancy indexing: a copy
+            obs, seen = self._obs, self._all_boxes()[self._seen]
         target, obs = self.target.copy(), obs.copy()
         for arr in (seen, target, obs):
             arr.flags.writeable = False
