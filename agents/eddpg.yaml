@@ -28,5 +28,5 @@ adversarial:
 eval: {freq: 20000, episodes: 100}
 target: {clean: 0.9, attack: 0.9}
 stop_on_target: true  # stop once the validation target is met
-tensorboard: false
+tensorboard: false     # true: SB3 also writes TensorBoard logs (pip install tensorboard)
 env: {}

@@ -103,6 +103,12 @@ def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
 
 
 def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
+    if hp.get("tensorboard"):
+        import importlib.util
+
+        if importlib.util.find_spec("tensorboard") is None:
+            raise BenchError("tensorboard: true needs the tensorboard package "
+                             "(pip install tensorboard); the CSV logs need nothing")
     kwargs: dict[str, Any] = dict(
         learning_rate=float(hp["learning_rate"]),
         buffer_size=int(hp["buffer_size"]),
