@@ -120,3 +120,26 @@ def test_hparam_overrides_are_validated():
         load_hparams("ddpg", ["learnin_rate=1"])
     with pytest.raises(BenchError, match="unknown agent"):
         load_hparams("ppo")
+
+
+@pytest.mark.parametrize("name", ["ddpg", "eddpg"])
+def test_shipped_agents_act_finite_and_bounded(name):
+    import gymnasium as gym
+
+    import bench
+    from bench.controllers import make_controller
+    from bench.rollout import rollout
+
+    ctrl = make_controller(name)  # the shipped checkpoints, all seeds
+    env = gym.make(bench.ENV_ID, attack="random", attack_params={"n_phantoms": 3})
+    for seed in range(3):  # one episode per shipped training seed
+        tr = rollout(env, ctrl, seed=seed)
+        assert np.all(np.isfinite(tr.actions)) and np.all(np.abs(tr.actions) <= 1.0)
+    rng = np.random.default_rng(0)
+    p = env.unwrapped.perceive()
+    from dataclasses import replace
+
+    for _ in range(200):  # arbitrary vectors in the observation box
+        v = rng.uniform(-1, 1, 17).astype(np.float32)
+        a = ctrl.act(replace(p, vector=v, t=p.t + 1))
+        assert a.shape == (2,) and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)
