@@ -3,6 +3,7 @@ algo: ddpg
 total_timesteps: 1000000
 n_envs: 4              # DummyVecEnv, one process
 learning_rate: 0.001
+learning_rate_final: 0.0001  # linear decay over total_timesteps (null: constant); see FIDELITY
 buffer_size: 200000
 learning_starts: 5000
 batch_size: 256
@@ -18,6 +19,6 @@ per: false
 adversarial: null      # clean training
 eval: {freq: 20000, episodes: 100}
 target: {clean: 0.9}
-stop_on_target: true  # stop once the validation target is met
+stop_on_target: false  # run the whole budget; the best validation checkpoint is kept
 tensorboard: false     # true: SB3 also writes TensorBoard logs (pip install tensorboard)
 env: {}

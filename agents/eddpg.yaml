@@ -5,6 +5,7 @@ algo: eddpg
 total_timesteps: 1200000
 n_envs: 4
 learning_rate: 0.001
+learning_rate_final: null  # null: constant; a value: linear decay to it over total_timesteps
 buffer_size: 200000
 learning_starts: 5000
 batch_size: 256

@@ -102,6 +102,26 @@ def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
     return venv
 
 
+class LinearSchedule:
+    """SB3 schedule: ``start`` at the first step to ``end`` at the last, linearly."""
+
+    def __init__(self, start: float, end: float) -> None:
+        self.start, self.end = start, end
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.end + (self.start - self.end) * progress_remaining
+
+
+def learning_rate(hp: dict[str, Any]) -> Any:
+    """A constant rate, or a linear decay to ``learning_rate_final`` when that is set."""
+    lr, final = float(hp["learning_rate"]), hp.get("learning_rate_final")
+    if final is None:
+        return lr
+    if not 0 < float(final) <= lr:
+        raise BenchError(f"learning_rate_final={final} must be in (0, learning_rate={lr}]")
+    return LinearSchedule(lr, float(final))
+
+
 def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
     if hp.get("tensorboard"):
         import importlib.util
@@ -110,7 +130,7 @@ def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path |
             raise BenchError("tensorboard: true needs the tensorboard package "
                              "(pip install tensorboard); the CSV logs need nothing")
     kwargs: dict[str, Any] = dict(
-        learning_rate=float(hp["learning_rate"]),
+        learning_rate=learning_rate(hp),
         buffer_size=int(hp["buffer_size"]),
         learning_starts=int(hp["learning_starts"]),
         batch_size=int(hp["batch_size"]),

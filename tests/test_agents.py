@@ -11,7 +11,7 @@ from safetensors.torch import load_file
 
 from agents.checkpoint import ACTOR_FILE, CARD_FILE, load_checkpoint
 from agents.controller import DDPGController, EDDPGController
-from agents.train import load_hparams, train
+from agents.train import learning_rate, load_hparams, train
 from bench.errors import BenchError
 
 TINY = ["learning_starts=200", "eval.freq=400", "eval.episodes=2", "buffer_size=2000",
@@ -120,6 +120,17 @@ def test_hparam_overrides_are_validated():
         load_hparams("ddpg", ["learnin_rate=1"])
     with pytest.raises(BenchError, match="unknown agent"):
         load_hparams("ppo")
+
+
+def test_learning_rate_decays_linearly_when_asked():
+    assert learning_rate(load_hparams("ddpg", ["learning_rate_final=null"])) == 1e-3
+    sched = learning_rate(load_hparams("ddpg", ["learning_rate_final=1e-4"]))
+    # SB3 passes progress_remaining: 1 at the first step, 0 at the last
+    assert sched(1.0) == pytest.approx(1e-3)
+    assert sched(0.5) == pytest.approx(5.5e-4)
+    assert sched(0.0) == pytest.approx(1e-4)
+    with pytest.raises(BenchError, match="learning_rate_final"):
+        learning_rate(load_hparams("ddpg", ["learning_rate_final=0.01"]))
 
 
 @pytest.mark.parametrize("name", ["ddpg", "eddpg"])
