@@ -62,6 +62,11 @@ class AdversarialMixture(gym.Wrapper):
         info["attacked"] = self.attacked
         return obs, info
 
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, r, term, trunc, info = self.env.step(action)
+        info["attacked"] = self.attacked  # the episode log reads it from the final step
+        return obs, r, term, trunc, info
+
 
 def stack_observations(env: gym.Env, k: int) -> gym.Env:
     """Concatenate the last ``k`` RL vectors, oldest first; the reset vector pads the start.

@@ -154,3 +154,20 @@ def test_shipped_agents_act_finite_and_bounded(name):
         v = rng.uniform(-1, 1, 17).astype(np.float32)
         a = ctrl.act(replace(p, vector=v, t=p.t + 1))
         assert a.shape == (2,) and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)
+
+
+@pytest.mark.parametrize("p_attack", [0.0, 1.0])
+def test_adversarial_flag_reaches_the_final_step(p_attack):
+    """The episode log reads ``attacked`` from the last step's info, not from reset."""
+    import gymnasium as gym
+
+    import bench
+    from agents.wrappers import AdversarialConfig, AdversarialMixture
+
+    env = AdversarialMixture(gym.make(bench.ENV_ID), AdversarialConfig(p_attack=p_attack), seed=0)
+    _, info = env.reset(seed=5)
+    assert info["attacked"] is bool(p_attack)
+    for _ in range(3):
+        *_, info = env.step(np.zeros(2, dtype=np.float32))
+        assert info["attacked"] is bool(p_attack)
+        assert (len(info["phantoms"]) > 0) is bool(p_attack)
