@@ -26,6 +26,7 @@ adversarial:
   size: [1.5, 2.5]     # m, phantom side
   lookahead: [2.0, 6.0]  # m; the paper level uses 3 m (near edge 2 m ahead)
   near_target: vanish
+  ramp_steps: 0        # > 0: curriculum, p_attack rises linearly from 0 over this many env steps
 eval: {freq: 20000, episodes: 100}
 target: {clean: 0.9, attack: 0.9}
 stop_on_target: true  # stop once the validation target is met

@@ -92,7 +92,8 @@ def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
         def make() -> gym.Env:
             env: gym.Env = gym.make(bench.ENV_ID, **env_kwargs)
             if adv_cfg is not None:
-                env = AdversarialMixture(env, adv_cfg, seed=seed * 1000 + i)
+                env = AdversarialMixture(env, adv_cfg, seed=seed * 1000 + i,
+                                         step_scale=int(hp["n_envs"]))
             env = stack_observations(env, int(hp.get("frame_stack", 1)))
             return Monitor(env, info_keywords=("outcome",))
         return make

@@ -8,7 +8,7 @@ attack on the wrapped AOINav env. The reward's obstacle term already ignores pha
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -25,26 +25,43 @@ class AdversarialConfig:
     size: tuple[float, float] = (1.5, 2.5)  # m, U(lo, hi)
     lookahead: tuple[float, float] = (2.0, 6.0)  # m, U(lo, hi) (onpath only)
     near_target: str = "vanish"
+    ramp_steps: int = 0  # training env steps over which p_attack rises from 0; 0 = constant
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.p_attack <= 1.0:
             raise ValueError(f"adversarial p_attack={self.p_attack} must be in [0, 1]")
+        if self.ramp_steps < 0:
+            raise ValueError(f"adversarial ramp_steps={self.ramp_steps} must be >= 0")
         if not self.n_phantoms or min(self.n_phantoms) < 0:
             raise ValueError(f"adversarial n_phantoms={self.n_phantoms} must be counts >= 0")
 
 
 class AdversarialMixture(gym.Wrapper):
-    """Installs a freshly sampled attack (or none) on each reset."""
+    """Installs a freshly sampled attack (or none) on each reset.
 
-    def __init__(self, env: gym.Env, cfg: AdversarialConfig, seed: int) -> None:
+    With ``cfg.ramp_steps > 0`` the attack probability is a curriculum: it rises linearly
+    from 0 to ``p_attack`` over the first ``ramp_steps`` training steps, counted as this
+    env's steps times ``step_scale`` (the number of envs stepping in parallel).
+    """
+
+    def __init__(self, env: gym.Env, cfg: AdversarialConfig, seed: int,
+                 step_scale: int = 1) -> None:
         super().__init__(env)
         self.cfg = cfg
         self.rng = np.random.default_rng(seed)
         self.attacked = False
+        self.step_scale, self.steps = step_scale, 0
+
+    @property
+    def p_attack(self) -> float:
+        c = self.cfg
+        if c.ramp_steps <= 0:
+            return c.p_attack
+        return c.p_attack * min(1.0, self.steps * self.step_scale / c.ramp_steps)
 
     def sample_attack(self) -> Any:
         c = self.cfg
-        self.attacked = bool(self.rng.random() < c.p_attack)
+        self.attacked = bool(self.rng.random() < self.p_attack)
         if not self.attacked:
             return None
         params: dict[str, Any] = {
@@ -62,8 +79,9 @@ class AdversarialMixture(gym.Wrapper):
         info["attacked"] = self.attacked
         return obs, info
 
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, r, term, trunc, info = self.env.step(action)
+        self.steps += 1
         info["attacked"] = self.attacked  # the episode log reads it from the final step
         return obs, r, term, trunc, info
 

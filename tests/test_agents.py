@@ -171,3 +171,24 @@ def test_adversarial_flag_reaches_the_final_step(p_attack):
         *_, info = env.step(np.zeros(2, dtype=np.float32))
         assert info["attacked"] is bool(p_attack)
         assert (len(info["phantoms"]) > 0) is bool(p_attack)
+
+
+def test_attack_curriculum_ramps_p_attack():
+    import gymnasium as gym
+
+    import bench
+    from agents.wrappers import AdversarialConfig, AdversarialMixture
+
+    cfg = AdversarialConfig(p_attack=0.8, ramp_steps=40)
+    env = AdversarialMixture(gym.make(bench.ENV_ID), cfg, seed=0, step_scale=4)
+    assert env.p_attack == 0.0  # nothing attacked before training starts
+    _, info = env.reset(seed=1)
+    assert info["attacked"] is False
+    for _ in range(5):  # 5 local steps x 4 envs = half the ramp
+        env.step(np.zeros(2, dtype=np.float32))
+    assert env.p_attack == pytest.approx(0.4)
+    for _ in range(20):
+        env.step(np.zeros(2, dtype=np.float32))
+    assert env.p_attack == pytest.approx(0.8)  # capped at p_attack
+    with pytest.raises(ValueError, match="ramp_steps"):
+        AdversarialConfig(ramp_steps=-1)
