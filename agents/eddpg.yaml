@@ -5,7 +5,7 @@ algo: eddpg
 total_timesteps: 1200000
 n_envs: 4
 learning_rate: 0.001
-learning_rate_final: null  # null: constant; a value: linear decay to it over total_timesteps
+learning_rate_final: 0.0001  # linear decay over total_timesteps (null: constant), as ddpg
 buffer_size: 200000
 learning_starts: 5000
 batch_size: 256
@@ -29,6 +29,6 @@ adversarial:
   ramp_steps: 0        # > 0: curriculum, p_attack rises linearly from 0 over this many env steps
 eval: {freq: 20000, episodes: 100}
 target: {clean: 0.9, attack: 0.9}
-stop_on_target: true  # stop once the validation target is met
+stop_on_target: false  # run the whole budget; the best validation checkpoint is kept
 tensorboard: false     # true: SB3 also writes TensorBoard logs (pip install tensorboard)
 env: {}
