@@ -15,12 +15,12 @@ train_freq: 1
 gradient_steps: 2
 net_arch: [64, 64]
 optimizer_kwargs: {fused: true}  # fused Adam: ~3x faster updates on small nets (bench perf --train)
-noise: {type: ou, sigma: 0.15, theta: 0.15, dt: 0.5}
+noise: {type: ou, sigma: 0.08, theta: 0.15, dt: 0.5}  # stationary std 0.15 = ddpg's Gaussian sigma
 frame_stack: 2         # RL vectors per state (1 = the paper's single frame); see FIDELITY
 per: true
 per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 1000000}
 adversarial:
-  p_attack: 0.5        # share of attacked training episodes
+  p_attack: 0.25       # share of attacked training episodes (see FIDELITY)
   kind: onpath
   n_phantoms: [1, 2]
   size: [1.5, 2.5]     # m, phantom side
