@@ -7,6 +7,7 @@ training seeds (paired: the same episode always meets the same actor).
 
 from __future__ import annotations
 
+import hashlib
 from collections import deque
 from functools import lru_cache
 from pathlib import Path
@@ -43,13 +44,18 @@ class _ActorController:
                 )
         else:
             folders = [root / f"seed{int(checkpoint_seed)}"]
-        self.obs_dim = obs_dim
+        self.obs_dim, self.folders = obs_dim, folders
         self.actors: list[LoadedActor] = [
             _load(str(f), (f / "actor.safetensors").stat().st_mtime_ns
                   if (f / "actor.safetensors").exists() else 0, self.agent, obs_dim)
             for f in folders]
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
+
+    def provenance(self) -> dict[str, str]:
+        """SHA-256 of each loaded actor file: a resumed run refuses changed weights."""
+        return {str(f): hashlib.sha256((f / "actor.safetensors").read_bytes()).hexdigest()
+                for f in self.folders}
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         if len(perception.vector) != self.obs_dim:

@@ -372,19 +372,39 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> dict[str
     return None
 
 
-def preflight(suite: Suite) -> None:
+def preflight(suite: Suite) -> dict[str, Any]:
     """Build each controller once in this process: bad specs, params or missing
-    checkpoints fail here with one clear error instead of as thousands of error rows."""
+    checkpoints fail here with one clear error instead of as thousands of error rows.
+
+    Returns what each controller reports of itself through an optional ``provenance()``
+    method (the RL controllers: a hash of their weights), keyed by controller name.
+    """
     from bench.controllers import make_controller
 
+    prov: dict[str, Any] = {}
     for c in suite.controllers:
         try:
-            make_controller(c.spec, **c.params)
+            ctrl = make_controller(c.spec, **c.params)
+            report = getattr(ctrl, "provenance", None)
+            if callable(report):
+                prov[c.name] = report()
         except BenchError as e:
             raise BenchError(f"controller {c.name!r}: {e}") from e
         except Exception as e:
             raise BenchError(f"controller {c.name!r} ({c.spec}) cannot be built: "
                              f"{type(e).__name__}: {e}") from e
+    return prov
+
+
+def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]) -> None:
+    """Resuming with retrained weights would mix two agents in one table: refuse."""
+    before = old.get("controller_provenance")
+    if before is None:
+        return
+    changed = sorted(k for k in set(before) | set(prov) if before.get(k) != prov.get(k))
+    if changed:
+        raise BenchError(f"{out} was run with other weights for {', '.join(changed)} (their "
+                         "checkpoints changed since): use --force to rerun it")
 
 
 def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: str = "local",
@@ -400,8 +420,10 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
     if workers < 1:
         raise BenchError(f"--workers must be >= 1, got {workers}")
     out = Path(out)
-    preflight(suite)
+    prov = preflight(suite)
     old = _prepare_out(out, suite, resume, force)
+    if old is not None:
+        _check_same_controllers(out, old, prov)
     with _lock(out):
         tasks = plan(suite)
         done = done_tasks(out, tasks) if old is not None or resume else set()
@@ -412,7 +434,7 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
                       "first": episode_seed(suite.seed, 0),
                       "last": episode_seed(suite.seed, suite.episodes - 1)},
             "tasks": len(tasks), "episodes": sum(len(t.episodes) for t in tasks),
-            **provenance(),
+            **provenance(), "controller_provenance": prov,
             "backend": backend, "workers": workers, "argv": argv if argv is not None else sys.argv,
             "start_time": (old or {}).get("start_time", _now()),
             "runs": [*(old or {}).get("runs", []),

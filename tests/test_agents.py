@@ -11,7 +11,7 @@ from safetensors.torch import load_file
 
 from agents.checkpoint import ACTOR_FILE, CARD_FILE, load_checkpoint
 from agents.controller import DDPGController, EDDPGController
-from agents.train import learning_rate, load_hparams, train
+from agents.train import learning_rate, load_hparams, make_noise, train
 from bench.errors import BenchError
 
 TINY = ["learning_starts=200", "eval.freq=400", "eval.episodes=2", "buffer_size=2000",
@@ -192,3 +192,12 @@ def test_attack_curriculum_ramps_p_attack():
     assert env.p_attack == pytest.approx(0.8)  # capped at p_attack
     with pytest.raises(ValueError, match="ramp_steps"):
         AdversarialConfig(ramp_steps=-1)
+
+
+def test_eddpg_ou_noise_has_the_gaussian_baselines_spread():
+    """FIDELITY: eddpg's OU sigma is set so its stationary std equals ddpg's sigma."""
+    ou = make_noise(load_hparams("eddpg")["noise"], n_envs=1, seed=0)
+    draws = np.array([ou() for _ in range(60_000)])[1_000:]
+    assert draws.std() == pytest.approx(load_hparams("ddpg")["noise"]["sigma"], rel=0.05)
+    lag1 = np.corrcoef(draws[:-1, 0], draws[1:, 0])[0, 1]
+    assert lag1 > 0.9  # and, unlike the Gaussian, correlated in time

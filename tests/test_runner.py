@@ -201,3 +201,35 @@ def test_output_folder_rules(tmp_path):
     r = bench("run", "--suite", str(suite), "--out", str(out), "--force", "--episodes", "2",
               "--no-progress", "--no-report")
     assert len(pd.read_csv(out / "episodes.csv")) == 2 * 2 * 3
+
+
+def test_resume_refuses_retrained_weights(tmp_path):
+    import shutil
+
+    from agents.checkpoint import shipped_dir
+
+    weights = tmp_path / "ddpg"
+    shutil.copytree(shipped_dir("ddpg"), weights)
+    suite = tmp_path / "rl.yaml"
+    suite.write_text(f"""\
+name: rl
+seed: 1
+episodes: 1
+env: {{n_obstacles: 5, start_target_min: 15.0, start_target_max: 20.0, max_steps: 60}}
+controllers:
+  - {{name: mine, spec: ddpg, params: {{checkpoint_dir: "{weights}"}}}}
+levels:
+  - {{label: clean, attack: none}}
+""")
+    out = tmp_path / "run"
+    bench("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-progress",
+          "--no-report")
+    prov = json.loads((out / "manifest.json").read_text())["controller_provenance"]
+    assert len(prov["mine"]) == len(list(weights.glob("seed*")))
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", "--no-progress")
+    assert "ran 0 in" in r.stdout  # same weights: nothing to redo
+    actor = "actor.safetensors"
+    shutil.copyfile(weights / "seed1" / actor, weights / "seed0" / actor)
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
+    assert r.returncode == 2 and "other weights for mine" in r.stderr
+    assert "Traceback" not in r.stderr
