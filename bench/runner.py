@@ -400,6 +400,9 @@ def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]
     """Resuming with retrained weights would mix two agents in one table: refuse."""
     before = old.get("controller_provenance")
     if before is None:
+        if prov:  # a run from before weights were hashed: cannot tell, so do not mix
+            raise BenchError(f"{out} does not record which weights {', '.join(sorted(prov))} "
+                             "used: use --force to rerun it")
         return
     changed = sorted(k for k in set(before) | set(prov) if before.get(k) != prov.get(k))
     if changed:

@@ -233,3 +233,8 @@ levels:
     r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
     assert r.returncode == 2 and "other weights for mine" in r.stderr
     assert "Traceback" not in r.stderr
+    man = json.loads((out / "manifest.json").read_text())
+    del man["controller_provenance"]  # as written before weights were hashed
+    (out / "manifest.json").write_text(json.dumps(man))
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
+    assert r.returncode == 2 and "does not record which weights mine used" in r.stderr
