@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.checkpoint import LoadedActor, load_checkpoint, shipped_dir
+from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
 from bench.errors import BenchError
 from bench.perception import Perception
 
@@ -35,7 +35,7 @@ class _ActorController:
         if checkpoint_seed == "all":
             folders = sorted((p for p in root.glob("seed*") if p.is_dir()),
                              key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
-            if not folders and (root / "actor.safetensors").exists():
+            if not folders and (root / ACTOR_FILE).exists():
                 folders = [root]
             if not folders:
                 raise BenchError(
@@ -46,15 +46,15 @@ class _ActorController:
             folders = [root / f"seed{int(checkpoint_seed)}"]
         self.obs_dim, self.folders = obs_dim, folders
         self.actors: list[LoadedActor] = [
-            _load(str(f), (f / "actor.safetensors").stat().st_mtime_ns
-                  if (f / "actor.safetensors").exists() else 0, self.agent, obs_dim)
+            _load(str(f), (f / ACTOR_FILE).stat().st_mtime_ns
+                  if (f / ACTOR_FILE).exists() else 0, self.agent, obs_dim)
             for f in folders]
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
 
     def provenance(self) -> dict[str, str]:
         """SHA-256 of each loaded actor file: a resumed run refuses changed weights."""
-        return {str(f): hashlib.sha256((f / "actor.safetensors").read_bytes()).hexdigest()
+        return {str(f): hashlib.sha256((f / ACTOR_FILE).read_bytes()).hexdigest()
                 for f in self.folders}
 
     def reset(self, perception: Perception, *, seed: int) -> None:

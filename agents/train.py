@@ -33,6 +33,7 @@ from stable_baselines3.common.noise import (
     OrnsteinUhlenbeckActionNoise,
     VectorizedActionNoise,
 )
+from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
@@ -103,16 +104,6 @@ def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
     return venv
 
 
-class LinearSchedule:
-    """SB3 schedule: ``start`` at the first step to ``end`` at the last, linearly."""
-
-    def __init__(self, start: float, end: float) -> None:
-        self.start, self.end = start, end
-
-    def __call__(self, progress_remaining: float) -> float:
-        return self.end + (self.start - self.end) * progress_remaining
-
-
 def learning_rate(hp: dict[str, Any]) -> Any:
     """A constant rate, or a linear decay to ``learning_rate_final`` when that is set."""
     lr, final = float(hp["learning_rate"]), hp.get("learning_rate_final")
@@ -120,7 +111,7 @@ def learning_rate(hp: dict[str, Any]) -> Any:
         return lr
     if not 0 < float(final) <= lr:
         raise BenchError(f"learning_rate_final={final} must be in (0, learning_rate={lr}]")
-    return LinearSchedule(lr, float(final))
+    return LinearSchedule(lr, float(final), end_fraction=1.0)  # SB3's: 1 -> 0 progress left
 
 
 def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
