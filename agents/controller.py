@@ -15,8 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
+from bench.env.config import SensorConfig
+from bench.env.perception import Perception, obs_size
 from bench.errors import BenchError
-from bench.perception import Perception
+
+TRAIN_EPISODES = "train_episodes.csv"  # the log a training run leaves (agents.train)
 
 
 @lru_cache(maxsize=32)
@@ -30,7 +33,7 @@ class _ActorController:
     agent = ""
 
     def __init__(self, checkpoint_seed: int | str = "all", checkpoint_dir: str | None = None,
-                 obs_dim: int = 17) -> None:
+                 obs_dim: int = obs_size(SensorConfig().n_closest)) -> None:
         root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(self.agent)
         if checkpoint_seed == "all":
             folders = sorted((p for p in root.glob("seed*") if p.is_dir()),
@@ -51,6 +54,14 @@ class _ActorController:
             for f in folders]
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
+
+    @classmethod
+    def training_runs(cls, checkpoint_dir: str | None = None, **_: object) -> list[Path]:
+        """The run folders whose training logs this controller's weights came from (the
+        report's training-curve hook; the other parameters do not matter here)."""
+        root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(cls.agent)
+        runs = [root] if (root / TRAIN_EPISODES).exists() else sorted(root.glob("seed*"))
+        return [r for r in runs if (r / TRAIN_EPISODES).exists()]
 
     def provenance(self) -> dict[str, str]:
         """SHA-256 of each loaded actor file: a resumed run refuses changed weights."""

@@ -3,9 +3,11 @@
 The other two enhancements live outside the algorithm, as in SB3: Ornstein-Uhlenbeck
 exploration is the ``action_noise`` (SB3's ``OrnsteinUhlenbeckActionNoise``, reset at each
 episode end by SB3) and adversarial training is the env mixture of
-:mod:`agents.wrappers`. Only ``train()`` differs from SB3's DDPG/TD3: with a
-:class:`~agents.per.PrioritizedReplayBuffer` the critic loss is weighted by the
-importance-sampling weights and the TD errors become the new priorities.
+:mod:`agents.wrappers`. Without prioritized replay (``per=False``) :meth:`EDDPG.train` is
+SB3's own. With it, ``train`` is SB3's ``TD3.train`` (stable-baselines3 2.7-2.9, which
+this is written against; pinned in pyproject.toml) with exactly three differences, each
+marked ``# PER``: the batch comes with importance-sampling weights, the critic loss is
+their weighted mean of squared TD errors, and the TD errors become the new priorities.
 """
 
 from __future__ import annotations
@@ -45,41 +47,49 @@ class EDDPG(DDPG):
         super().__init__(*args, **kwargs)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        buffer = self.replay_buffer
+        if not isinstance(buffer, PrioritizedReplayBuffer):
+            return super().train(gradient_steps, batch_size)
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        buffer = self.replay_buffer
-        assert buffer is not None
         actor_losses, critic_losses = [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
-            weights, indices = None, None
-            if isinstance(buffer, PrioritizedReplayBuffer):
-                batch = buffer.sample_prioritized(batch_size, env=self._vec_normalize_env)
-                data, weights, indices = batch.samples, batch.weights, batch.indices
-            else:
-                data = buffer.sample(batch_size, env=self._vec_normalize_env)
+            batch = buffer.sample_prioritized(batch_size, env=self._vec_normalize_env)  # PER
+            replay_data = batch.samples
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
             with th.no_grad():
-                next_q = self.critic_target(data.next_observations,
-                                            self.actor_target(data.next_observations))[0]
-                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
-            current_q = self.critic(data.observations, data.actions)[0]
-            critic_loss, td = weighted_td_loss(current_q, target_q, weights)
+                noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
+                noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+                next_actions = (self.actor_target(replay_data.next_observations)
+                                + noise).clamp(-1, 1)
+                next_q = th.cat(self.critic_target(replay_data.next_observations, next_actions),
+                                dim=1)
+                next_q, _ = th.min(next_q, dim=1, keepdim=True)
+                target_q = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q
+            current_q = self.critic(replay_data.observations, replay_data.actions)
+            losses = [weighted_td_loss(q, target_q, batch.weights) for q in current_q]  # PER
+            critic_loss = sum(loss for loss, _ in losses)
+            assert isinstance(critic_loss, th.Tensor)
             critic_losses.append(critic_loss.item())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
             self.critic.optimizer.step()
-            if isinstance(buffer, PrioritizedReplayBuffer) and indices is not None:
-                buffer.update_priorities(indices, td.cpu().numpy())
+            buffer.update_priorities(batch.indices, losses[0][1].cpu().numpy())  # PER
 
             if self._n_updates % self.policy_delay == 0:
-                actor_loss = -self.critic.q1_forward(data.observations,
-                                                     self.actor(data.observations)).mean()
+                actor_loss = -self.critic.q1_forward(replay_data.observations,
+                                                     self.actor(replay_data.observations)).mean()
                 actor_losses.append(actor_loss.item())
                 self.actor.optimizer.zero_grad()
                 actor_loss.backward()
                 self.actor.optimizer.step()
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                polyak_update(self.critic_batch_norm_stats,
+                              self.critic_batch_norm_stats_target, 1.0)
+                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target,
+                              1.0)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         if actor_losses:

@@ -1,7 +1,7 @@
 """Deterministic evaluation of a policy on fixed validation seeds, clean and attacked.
 
 Validation seeds are disjoint from every suite's episode seeds: suites derive theirs from
-small base seeds (see :mod:`bench.suite`), validation uses ``VALIDATION_SEED_BASE + i``.
+small base seeds (see :mod:`bench.harness.suite`), validation uses ``VALIDATION_SEED_BASE + i``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import bench  # noqa: F401  (registers the env)
+import bench
 
 VALIDATION_SEED_BASE = 2_000_000_000
 PAPER_ATTACK: dict[str, Any] = {"attack": "onpath", "attack_params": {"n_phantoms": 1}}
@@ -36,7 +36,7 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray], seeds: list[int],
     """Run one episode per seed with ``policy(obs) -> action``."""
     from agents.wrappers import stack_observations
 
-    env = stack_observations(gym.make("bench/AOINav-v0", **(env_kwargs or {})), frame_stack)
+    env = stack_observations(gym.make(bench.ENV_ID, **(env_kwargs or {})), frame_stack)
     returns, steps_ok = [], []
     outcomes: dict[str, int] = {}
     for s in seeds:

@@ -92,6 +92,10 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         eps: float = 1e-6,
         seed: int | None = None,
     ) -> None:
+        if optimize_memory_usage:
+            raise ValueError("PrioritizedReplayBuffer does not support "
+                             "optimize_memory_usage=True (it stores next_observations "
+                             "separately); leave it False")
         super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs,
                          optimize_memory_usage=optimize_memory_usage,
                          handle_timeout_termination=handle_timeout_termination)

@@ -1,30 +1,24 @@
-"""``bench train``: train DDPG (Gaussian noise, clean env) or EDDPG (OU noise, PER,
-adversarial training) with stable-baselines3, evaluate on validation seeds, ship weights.
+"""Train DDPG (Gaussian noise, clean env) or EDDPG (OU noise, PER, adversarial training)
+with stable-baselines3, evaluate on validation seeds, keep the best weights.
 
-Hyperparameters come from ``agents/<agent>.yaml`` (rl-zoo3 style) and ``--set key=value``
-overrides (dotted keys reach nested tables, e.g. ``--set adversarial.p_attack=0.7``).
+Hyperparameters are a typed :class:`agents.config.TrainConfig` from ``agents/<agent>.yaml``
+(rl-zoo3 style) and ``--set key=value`` overrides. The command line is :mod:`agents.cli`.
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
 import csv
-import json
 import math
-import platform
 import signal
-import subprocess
 import time
 from dataclasses import asdict
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch as th
-import yaml
 from stable_baselines3 import DDPG
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
@@ -38,84 +32,64 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
 import bench
-from agents.checkpoint import build_actor, save_checkpoint, shipped_dir
+from agents.checkpoint import build_actor, save_checkpoint
+from agents.config import NoiseConfig, TrainConfig, load_config
 from agents.eddpg import EDDPG
 from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
-from agents.wrappers import AdversarialConfig, AdversarialMixture, stack_observations
+from agents.wrappers import AdversarialMixture, stack_observations
 from bench.errors import BenchError
+from bench.harness.provenance import git_commit, versions
 
-AGENTS = ("ddpg", "eddpg")
+# The mixture of env i of a run with seed S draws its attacks from seed S * this + i.
+MIXTURE_SEED_STRIDE = 1000
+TRAIN_VERSIONS = ("numpy", "torch", "gymnasium", "stable-baselines3", "aoi-bench")
 
 
 # ---------------------------------------------------------------------------- config
-def load_hparams(agent: str, overrides: list[str] | None = None) -> dict[str, Any]:
-    if agent not in AGENTS:
-        raise BenchError(f"unknown agent {agent!r}; valid: {', '.join(AGENTS)}")
-    text = (resources.files("agents") / f"{agent}.yaml").read_text()
-    hp: dict[str, Any] = yaml.safe_load(text)
-    for item in overrides or []:
-        key, sep, raw = item.partition("=")
-        if not sep:
-            raise BenchError(f"--set {item!r}: expected key=value")
-        node = hp
-        *parents, leaf = key.split(".")
-        for p in parents:
-            if not isinstance(node.get(p), dict):
-                raise BenchError(f"--set {key}: {p!r} is not a table in {agent}.yaml")
-            node = node[p]
-        if leaf not in node:
-            raise BenchError(f"--set {key}: unknown key {leaf!r}; valid: {', '.join(sorted(node))}")
-        node[leaf] = yaml.safe_load(raw)
-    return hp
-
-
-def make_noise(spec: dict[str, Any], n_envs: int, seed: int) -> Any:
+def make_noise(spec: NoiseConfig, n_envs: int, seed: int) -> Any:
     """SB3 action noise; SB3 draws it from numpy's global RNG, so that is seeded here."""
     np.random.seed(seed)  # noqa: NPY002 (SB3 noise uses the legacy global RNG)
-    kind = spec.get("type")
-    mean, sigma = np.zeros(2), float(spec["sigma"]) * np.ones(2)
-    if kind == "normal":
+    mean, sigma = np.zeros(2), spec.sigma * np.ones(2)
+    if spec.type == "normal":
         base: Any = NormalActionNoise(mean, sigma)
-    elif kind == "ou":
-        base = OrnsteinUhlenbeckActionNoise(mean, sigma, theta=float(spec.get("theta", 0.15)),
-                                            dt=float(spec.get("dt", 0.5)))
+    elif spec.type == "ou":
+        base = OrnsteinUhlenbeckActionNoise(mean, sigma, theta=spec.theta, dt=spec.dt)
     else:
-        raise BenchError(f"noise type {kind!r}; valid: normal, ou")
+        raise BenchError(f"noise type {spec.type!r}; valid: normal, ou")
     return VectorizedActionNoise(base, n_envs) if n_envs > 1 else base
 
 
-def make_vec_env(hp: dict[str, Any], seed: int) -> DummyVecEnv:
-    env_kwargs = dict(hp.get("env") or {})
-    adv = hp.get("adversarial")
-    adv_cfg = AdversarialConfig(**adv) if adv else None
+def make_vec_env(hp: TrainConfig, seed: int) -> DummyVecEnv:
+    env_kwargs = dict(hp.env)
+    adv_cfg = hp.adversarial
 
     def factory(i: int) -> Any:
         def make() -> gym.Env:
             env: gym.Env = gym.make(bench.ENV_ID, **env_kwargs)
             if adv_cfg is not None:
-                env = AdversarialMixture(env, adv_cfg, seed=seed * 1000 + i,
-                                         step_scale=int(hp["n_envs"]))
-            env = stack_observations(env, int(hp.get("frame_stack", 1)))
+                env = AdversarialMixture(env, adv_cfg, seed=seed * MIXTURE_SEED_STRIDE + i,
+                                         step_scale=hp.n_envs)
+            env = stack_observations(env, hp.frame_stack)
             return Monitor(env, info_keywords=("outcome",))
         return make
 
-    venv = DummyVecEnv([factory(i) for i in range(int(hp["n_envs"]))])
+    venv = DummyVecEnv([factory(i) for i in range(hp.n_envs)])
     venv.seed(seed)
     return venv
 
 
-def learning_rate(hp: dict[str, Any]) -> Any:
+def learning_rate(hp: TrainConfig) -> Any:
     """A constant rate, or a linear decay to ``learning_rate_final`` when that is set."""
-    lr, final = float(hp["learning_rate"]), hp.get("learning_rate_final")
+    lr, final = hp.learning_rate, hp.learning_rate_final
     if final is None:
         return lr
-    if not 0 < float(final) <= lr:
+    if not 0 < final <= lr:
         raise BenchError(f"learning_rate_final={final} must be in (0, learning_rate={lr}]")
-    return LinearSchedule(lr, float(final), end_fraction=1.0)  # SB3's: 1 -> 0 progress left
+    return LinearSchedule(lr, final, end_fraction=1.0)  # SB3's: 1 -> 0 progress left
 
 
-def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
-    if hp.get("tensorboard"):
+def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
+    if hp.tensorboard:
         import importlib.util
 
         if importlib.util.find_spec("tensorboard") is None:
@@ -123,24 +97,24 @@ def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path |
                              "(pip install tensorboard); the CSV logs need nothing")
     kwargs: dict[str, Any] = dict(
         learning_rate=learning_rate(hp),
-        buffer_size=int(hp["buffer_size"]),
-        learning_starts=int(hp["learning_starts"]),
-        batch_size=int(hp["batch_size"]),
-        tau=float(hp["tau"]),
-        gamma=float(hp["gamma"]),
-        train_freq=int(hp["train_freq"]),
-        gradient_steps=int(hp["gradient_steps"]),
-        action_noise=make_noise(hp["noise"], int(hp["n_envs"]), seed),
-        policy_kwargs={"net_arch": list(hp["net_arch"]),
-                       "optimizer_kwargs": dict(hp.get("optimizer_kwargs") or {})},
+        buffer_size=hp.buffer_size,
+        learning_starts=hp.learning_starts,
+        batch_size=hp.batch_size,
+        tau=hp.tau,
+        gamma=hp.gamma,
+        train_freq=hp.train_freq,
+        gradient_steps=hp.gradient_steps,
+        action_noise=make_noise(hp.noise, hp.n_envs, seed),
+        policy_kwargs={"net_arch": list(hp.net_arch),
+                       "optimizer_kwargs": dict(hp.optimizer_kwargs)},
         seed=seed,
         device="cpu",
         verbose=0,
-        tensorboard_log=str(log_dir) if log_dir and hp.get("tensorboard") else None,
+        tensorboard_log=str(log_dir) if log_dir and hp.tensorboard else None,
     )
-    if hp["algo"] == "eddpg":
-        model: DDPG = EDDPG("MlpPolicy", venv, per=bool(hp["per"]),
-                            per_kwargs=dict(hp.get("per_kwargs") or {}), **kwargs)
+    if hp.algo == "eddpg":
+        model: DDPG = EDDPG("MlpPolicy", venv, per=hp.per, per_kwargs=asdict(hp.per_kwargs),
+                            **kwargs)
     else:
         model = DDPG("MlpPolicy", venv, **kwargs)
     np.random.seed(seed)  # noqa: NPY002 (the noise stream, after SB3's own seeding)
@@ -151,15 +125,14 @@ def make_model(hp: dict[str, Any], venv: DummyVecEnv, seed: int, log_dir: Path |
 class TrainMonitor(BaseCallback):
     """Progress bar, episode log, periodic validation and best-checkpoint selection."""
 
-    def __init__(self, hp: dict[str, Any], out: Path, total: int, progress: bool) -> None:
+    def __init__(self, hp: TrainConfig, out: Path, total: int, progress: bool) -> None:
         super().__init__()
         self.hp, self.out, self.total = hp, out, total
-        ev = hp["eval"]
-        self.eval_freq, self.seeds = int(ev["freq"]), validation_seeds(int(ev["episodes"]))
-        self.target = {k: float(v) for k, v in (hp.get("target") or {}).items()}
-        self.stop_on_target = bool(hp.get("stop_on_target", False))
-        self.env_kwargs = dict(hp.get("env") or {})
-        self.frame_stack = int(hp.get("frame_stack", 1))
+        self.eval_freq, self.seeds = hp.eval.freq, validation_seeds(hp.eval.episodes)
+        self.target = {k: v for k, v in asdict(hp.target).items() if v is not None}
+        self.stop_on_target = hp.stop_on_target
+        self.env_kwargs = dict(hp.env)
+        self.frame_stack = hp.frame_stack
         self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
         self.t0, self.cpu0 = time.perf_counter(), time.process_time()
         self.cpu_to_target: float | None = None
@@ -248,15 +221,15 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
           threads: int = 1) -> dict[str, Any]:
     """Train one agent; write checkpoint, card and logs to ``out``; return the card."""
     th.set_num_threads(threads)
-    hp = load_hparams(agent, overrides)
-    total = int(steps if steps is not None else hp["total_timesteps"])
+    hp = load_config(agent, overrides)
+    total = int(steps if steps is not None else hp.total_timesteps)
     if total <= 0:
         raise BenchError(f"--steps must be > 0, got {total}")
     venv = make_vec_env(hp, seed)
     model = make_model(hp, venv, seed, out)
     mon = TrainMonitor(hp, out, total, progress)
     obs_dim = int(venv.observation_space.shape[0])  # type: ignore[index]
-    net_arch = [int(w) for w in hp["net_arch"]]
+    net_arch = list(hp.net_arch)
     arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
             "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack}
 
@@ -291,15 +264,15 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def make_card(agent: str, seed: int, hp: dict[str, Any], arch: dict[str, Any], model: DDPG,
+def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], model: DDPG,
               mon: TrainMonitor, final: bool) -> dict[str, Any]:
     """The JSON card shipped beside the weights: what was trained, how, and how well."""
     return {
         "agent": agent,
         "seed": seed,
         "architecture": arch,
-        "observation": "bench.perception RL vector, already in [-1, 1]; no extra normalization",
-        "hyperparameters": hp,
+        "observation": "bench.env.perception RL vector, already in [-1, 1]; no extra normalization",
+        "hyperparameters": hp.to_dict(),
         "complete": final,
         "steps": int(model.num_timesteps),
         "wall_time_s": round(time.perf_counter() - mon.t0, 1),
@@ -311,51 +284,5 @@ def make_card(agent: str, seed: int, hp: dict[str, Any], arch: dict[str, Any], m
         "validation_seeds": f"{mon.seeds[0]}..{mon.seeds[-1]}",
         "torch_threads": th.get_num_threads(),
         "git_commit": git_commit(),
-        "versions": versions(),
+        "versions": versions(TRAIN_VERSIONS),
     }
-
-
-def git_commit() -> str | None:
-    try:
-        root = Path(__file__).resolve().parent
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-
-
-def versions() -> dict[str, str]:
-    import gymnasium
-    import stable_baselines3
-
-    return {"python": platform.python_version(), "numpy": np.__version__,
-            "torch": th.__version__, "gymnasium": gymnasium.__version__,
-            "stable_baselines3": stable_baselines3.__version__, "aoi_bench": bench.__version__}
-
-
-# ---------------------------------------------------------------------------- CLI
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--agent", required=True, choices=AGENTS)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--steps", type=int, default=None, help="env steps (default: YAML)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output folder (default: agents/checkpoints/<agent>/seed<S>)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE", help="override a hyperparameter of <agent>.yaml")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    parser.add_argument("--no-progress", action="store_true")
-
-
-def main(args: argparse.Namespace) -> int:
-    out = args.out or shipped_dir(args.agent) / f"seed{args.seed}"
-    card = train(args.agent, args.seed, out, args.steps, args.overrides,
-                 progress=not args.no_progress, threads=args.threads)
-    v = card["validation"]
-    print(json.dumps({"out": str(out), "steps": card["steps"], "wall_time_s": card["wall_time_s"],
-                      "cpu_time_s": card["cpu_time_s"],
-                      "time_to_target_s": card["time_to_target_s"],
-                      "cpu_time_to_target_s": card["cpu_time_to_target_s"],
-                      "best_step": v.get("step"),
-                      "val_success_clean": v.get("clean", {}).get("success"),
-                      "val_success_attack": v.get("attack", {}).get("success")}))
-    return 0

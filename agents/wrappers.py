@@ -14,13 +14,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import FlattenObservation, FrameStackObservation
 
-from bench.attacks import make_attack
+from bench.env.attacks import make_attack
 
 
 @dataclass(frozen=True)
 class AdversarialConfig:
     p_attack: float = 0.5  # probability an episode is attacked
-    kind: str = "onpath"  # attack name from bench.attacks
+    kind: str = "onpath"  # attack name from bench.env.attacks
     n_phantoms: list[int] = field(default_factory=lambda: [1])  # drawn uniformly
     size: tuple[float, float] = (1.5, 2.5)  # m, U(lo, hi)
     lookahead: tuple[float, float] = (2.0, 6.0)  # m, U(lo, hi) (onpath only)

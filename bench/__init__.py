@@ -10,4 +10,4 @@ __version__ = "0.1.0"
 ENV_ID = "bench/AOINav-v0"
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="bench.env:AOINavEnv", max_episode_steps=None)
+    register(id=ENV_ID, entry_point="bench.env.env:AOINavEnv", max_episode_steps=None)

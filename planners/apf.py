@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.perception import Perception
-from bench.vehicle import delta_max, wrap_angle
-from bench.world import closest_boundary_points
+from bench.env.perception import Perception
+from bench.env.vehicle import delta_max, next_speed, throttle_for, wrap_angle
+from bench.geometry import closest_boundary_points
 
 
 @dataclass(frozen=True)
@@ -80,9 +80,8 @@ def heading_to_action(p: Perception, desired: float, clearance: float,
     f_head = max(math.cos(err), 0.0)
     f_clear = min(clearance / cfg.slow_clearance, 1.0) if cfg.slow_clearance > 0 else 1.0
     v_des = vc.v_min + (v_hi - vc.v_min) * f_head * f_clear
-    throttle = min(max((v_des - p.speed) / (vc.a_max * vc.dt), -1.0), 1.0)
-    v_next = min(max(p.speed + throttle * vc.a_max * vc.dt, vc.v_min), vc.v_max)
-    lim = delta_max(v_next, vc)
+    throttle = throttle_for(v_des, p.speed, vc)
+    lim = delta_max(next_speed(p.speed, throttle, vc), vc)
     delta = min(max(cfg.k_heading * err, -lim), lim)
     return np.array([throttle, delta / lim])
 

@@ -18,10 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.config import VehicleConfig
-from bench.perception import Perception
-from bench.vehicle import delta_max, wrap_angle
-from planners.geometry import point_along, project_on_polyline, remaining_length
+from bench.env.config import VehicleConfig
+from bench.env.perception import Perception
+from bench.env.vehicle import delta_max, next_speed, throttle_for, wrap_angle
+from bench.geometry import (
+    cumulative_length,
+    point_along,
+    project_on_polyline,
+    remaining_length,
+)
 
 
 @dataclass(frozen=True)
@@ -65,11 +70,6 @@ def speed_target(alpha: float, to_go: float, cfg: PurePursuitConfig, vc: Vehicle
     return v_hi - (v_hi - v_lo) * max(f_turn, f_end)
 
 
-def throttle_for(v_des: float, v: float, vc: VehicleConfig) -> float:
-    """Throttle in [-1, 1] that reaches ``v_des`` in one step when it can."""
-    return min(max((v_des - v) / (vc.a_max * vc.dt), -1.0), 1.0)
-
-
 def steer_for(kappa: float, v_next: float, vc: VehicleConfig) -> float:
     """Normalized steering in [-1, 1] for curvature ``kappa`` at the next step's speed."""
     delta = math.atan(kappa * vc.wheelbase)
@@ -81,8 +81,7 @@ def pursue_point(x: float, y: float, heading: float, v: float, gx: float, gy: fl
     """[throttle, steering] that steers the pose toward the point (gx, gy)."""
     kappa, alpha = pursuit_curvature(x, y, heading, gx, gy)
     throttle = throttle_for(speed_target(alpha, to_go, cfg, vc), v, vc)
-    v_next = min(max(v + throttle * vc.a_max * vc.dt, vc.v_min), vc.v_max)
-    return np.array([throttle, steer_for(kappa, v_next, vc)])
+    return np.array([throttle, steer_for(kappa, next_speed(v, throttle, vc), vc)])
 
 
 class PathTracker:
@@ -99,8 +98,7 @@ class PathTracker:
     def set_path(self, path: np.ndarray) -> None:
         self.path = np.asarray(path, dtype=float).reshape(-1, 2)
         self.seg = 0
-        steps = np.hypot(*np.diff(self.path, axis=0).T) if len(self.path) > 1 else []
-        self._cum = np.concatenate([[0.0], np.cumsum(steps)])
+        self._cum = cumulative_length(self.path)
 
     def progress(self, x: float, y: float) -> tuple[int, np.ndarray]:
         """Segment index and closest point on the path (updates the stored progress).

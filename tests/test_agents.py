@@ -10,8 +10,9 @@ import pytest
 from safetensors.torch import load_file
 
 from agents.checkpoint import ACTOR_FILE, CARD_FILE, load_checkpoint
+from agents.config import load_config
 from agents.controller import DDPGController, EDDPGController
-from agents.train import learning_rate, load_hparams, make_noise, train
+from agents.train import learning_rate, make_noise, train
 from bench.errors import BenchError
 
 TINY = ["learning_starts=200", "eval.freq=400", "eval.episodes=2", "buffer_size=2000",
@@ -45,7 +46,7 @@ def test_checkpoint_card_and_logs(tiny_runs):
     assert arch["obs_dim"] == 17 * arch["frame_stack"] and arch["frame_stack"] == 2
     assert card["seed"] == 3 and card["complete"] is True
     assert card["hyperparameters"]["per"] is True
-    assert {"torch", "stable_baselines3", "gymnasium"} <= set(card["versions"])
+    assert {"torch", "stable-baselines3", "gymnasium"} <= set(card["versions"])
     assert "clean" in card["validation"] and "attack" in card["validation"]
     header = (root / "a" / "train_episodes.csv").read_text().splitlines()[0]
     assert header == "episode,step,return,length,outcome,attacked"
@@ -115,22 +116,22 @@ def test_malicious_pickle_is_not_executed(tiny_runs, tmp_path, monkeypatch):
 
 
 def test_hparam_overrides_are_validated():
-    assert load_hparams("eddpg", ["adversarial.p_attack=0.7"])["adversarial"]["p_attack"] == 0.7
+    assert load_config("eddpg", ["adversarial.p_attack=0.7"]).adversarial.p_attack == 0.7
     with pytest.raises(BenchError, match="unknown key"):
-        load_hparams("ddpg", ["learnin_rate=1"])
+        load_config("ddpg", ["learnin_rate=1"])
     with pytest.raises(BenchError, match="unknown agent"):
-        load_hparams("ppo")
+        load_config("ppo")
 
 
 def test_learning_rate_decays_linearly_when_asked():
-    assert learning_rate(load_hparams("ddpg", ["learning_rate_final=null"])) == 1e-3
-    sched = learning_rate(load_hparams("ddpg", ["learning_rate_final=1e-4"]))
+    assert learning_rate(load_config("ddpg", ["learning_rate_final=null"])) == 1e-3
+    sched = learning_rate(load_config("ddpg", ["learning_rate_final=1e-4"]))
     # SB3 passes progress_remaining: 1 at the first step, 0 at the last
     assert sched(1.0) == pytest.approx(1e-3)
     assert sched(0.5) == pytest.approx(5.5e-4)
     assert sched(0.0) == pytest.approx(1e-4)
     with pytest.raises(BenchError, match="learning_rate_final"):
-        learning_rate(load_hparams("ddpg", ["learning_rate_final=0.01"]))
+        learning_rate(load_config("ddpg", ["learning_rate_final=0.01"]))
 
 
 @pytest.mark.parametrize("name", ["ddpg", "eddpg"])
@@ -138,8 +139,8 @@ def test_shipped_agents_act_finite_and_bounded(name):
     import gymnasium as gym
 
     import bench
-    from bench.controllers import make_controller
-    from bench.rollout import rollout
+    from bench.harness.controllers import make_controller
+    from bench.harness.rollout import rollout
 
     ctrl = make_controller(name)  # the shipped checkpoints, all seeds
     env = gym.make(bench.ENV_ID, attack="random", attack_params={"n_phantoms": 3})
@@ -196,8 +197,8 @@ def test_attack_curriculum_ramps_p_attack():
 
 def test_eddpg_ou_noise_has_the_gaussian_baselines_spread():
     """FIDELITY: eddpg's OU sigma is set so its stationary std equals ddpg's sigma."""
-    ou = make_noise(load_hparams("eddpg")["noise"], n_envs=1, seed=0)
+    ou = make_noise(load_config("eddpg").noise, n_envs=1, seed=0)
     draws = np.array([ou() for _ in range(60_000)])[1_000:]
-    assert draws.std() == pytest.approx(load_hparams("ddpg")["noise"]["sigma"], rel=0.05)
+    assert draws.std() == pytest.approx(load_config("ddpg").noise.sigma, rel=0.05)
     lag1 = np.corrcoef(draws[:-1, 0], draws[1:, 0])[0, 1]
     assert lag1 > 0.9  # and, unlike the Gaussian, correlated in time

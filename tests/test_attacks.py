@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import bench
-from bench.attacks import ATTACKS, make_attack
+from bench.env.attacks import ATTACKS, make_attack
 
 
 def make(**kw):
@@ -41,7 +41,7 @@ def test_onpath_follows_the_vehicle():
 
 
 def test_onpath_near_target_choice():
-    from bench.world import Layout
+    from bench.env.world import Layout
 
     lay = Layout(np.zeros((0, 4)), np.array([50.0, 50.0]), np.array([53.0, 50.0]), 0.0,
                  np.zeros((0, 2)))

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import bench
-from bench.controllers import BUILTINS, make_controller, resolve
+from bench.env.perception import Perception
+from bench.env.world import Layout
 from bench.errors import BenchError, UnknownNameError
-from bench.perception import Perception
-from bench.rollout import rollout
-from bench.world import Layout
+from bench.harness.controllers import BUILTINS, make_controller, resolve
+from bench.harness.rollout import rollout
 
 CLASSICAL = ["apf", "apf-escape", "rrtstar", "oracle", "blind"]
 

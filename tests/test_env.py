@@ -11,9 +11,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import bench
-from bench import vehicle as veh
-from bench.config import VehicleConfig, make_config
-from bench.world import Layout, closest_boundary_points
+from bench.env import vehicle as veh
+from bench.env.config import VehicleConfig, make_config
+from bench.env.world import Layout
+from bench.geometry import closest_boundary_points
 
 ATTACKS = [None, "onpath", "static", "random"]
 
@@ -88,7 +89,7 @@ def test_layout_constraints():
         assert np.all((sides >= 0.5 - 1e-9) & (sides <= 3.0 + 1e-9))  # Eq. 1
         d0 = math.dist(env.layout.start, env.target)
         assert cfg.world.start_target_min <= d0 <= cfg.world.start_target_max
-        from bench.world import box_distance
+        from bench.geometry import box_distance
 
         assert box_distance(*env.layout.start, env.obstacles).min() > cfg.world.clearance
         assert box_distance(*env.target, env.obstacles).min() > cfg.world.clearance
@@ -283,7 +284,7 @@ def test_bad_action_raises():
 
 
 def test_occupancy_matches_brute_force():
-    from bench.world import Grid, occupancy
+    from bench.env.world import Grid, occupancy
 
     rng = np.random.default_rng(0)
     g = Grid(3.0, 7.0, 0.5, 60, 80)

@@ -8,14 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.metrics import (
-    add_derived,
-    bootstrap_mean,
-    max_deviation,
-    paired_differences,
-    summarize,
-    wilson,
-)
+from bench.analysis.metrics import bootstrap_mean, paired_differences, summarize, wilson
+from bench.geometry import max_deviation
+from bench.harness.rows import add_derived
 
 
 @pytest.mark.parametrize(("k", "n", "lo", "hi"), [

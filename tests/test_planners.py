@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from bench.config import VehicleConfig
-from bench.perception import Perception
-from bench.vehicle import VehicleState, step
+from bench.env.config import VehicleConfig
+from bench.env.perception import Perception
+from bench.env.vehicle import VehicleState, step
+from bench.geometry import planning_boxes, polyline_hits, segment_free
 from planners.apf import APFConfig, attractive_force, repulsive_force
-from planners.geometry import planning_boxes, polyline_hits, segment_free
 from planners.pure_pursuit import PathTracker
 from planners.rrtstar import RRTStarConfig, RRTStarController, RRTStarPlanner
 
@@ -125,7 +125,7 @@ def test_rrtstar_replans_around_a_newly_injected_phantom():
     phantom = np.array([[26.0, 49.0, 28.0, 51.0]])  # appears on the straight path
     assert polyline_hits(first, phantom)
     ctrl.act(make_perception(20.4, 50.0, 0.0, target, phantom, t=2))
-    assert ctrl.stats.plans >= 2 and ctrl.stats.step_ms[-1] > 0  # replanned, time recorded
+    assert ctrl.stats.plans >= 2 and ctrl.stats.plan_ms[-1] > 0  # replanned, time recorded
     assert not polyline_hits(ctrl.tracker.remaining(), planning_boxes(phantom, 20.4, 50.0, 0.3))
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.controllers import ENTRY_POINT_GROUP, available
+from bench.harness.controllers import ENTRY_POINT_GROUP, available
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = ROOT / "examples" / "plugin-dwa"
@@ -35,9 +35,9 @@ def test_entry_point_declares_dwa(installed):
 
 EPISODE = """
 import gymnasium as gym, numpy as np, bench
-from bench.controllers import make_controller, resolve
-from bench.rollout import rollout
-from bench.world import Layout
+from bench.harness.controllers import make_controller, resolve
+from bench.harness.rollout import rollout
+from bench.env.world import Layout
 cls = resolve("dwa")
 assert cls.__module__ == "bench_dwa", cls.__module__
 box = np.array([[38.0, 48.5, 40.0, 51.0]])  # across the straight line to the target

@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from bench.metrics import TIMING_COLUMNS
+from bench.harness.rows import TIMING_COLUMNS
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -289,18 +289,60 @@ def test_run_writes_only_inside_its_folder(tmp_path):
     assert new and all(work / "run" in q.parents or q == work / "run" for q in new), new
 
 
-def test_no_pickle_eval_or_exec_on_the_evaluation_path():
-    """Static check: nothing read from disk is unpickled or evaluated."""
-    bad = re.compile(r"(\bpickle\.loads?|(?<![.\w])eval|(?<![.\w])exec|\byaml\.load|"
-                     r"\byaml\.unsafe_load|allow_pickle=True|\bPPO\.load|\bDDPG\.load|"
-                     r"\bTD3\.load)\s*\(")
-    torch_load = re.compile(r"torch\.load\((?![^)]*weights_only=True)")
+class _Unpickled(AssertionError):
+    """Raised by every unpickling entry point while the loading paths run."""
+
+
+def _refuse(*args, **kwargs):
+    raise _Unpickled("something tried to unpickle")
+
+
+def test_nothing_read_from_disk_is_unpickled(tmp_path, monkeypatch):
+    """Every unpickling entry point fails; every loading path still works: suites, run
+    folders (manifest, shards, trajectories, episodes.csv), the paper's reference,
+    training configs and the shipped checkpoints."""
+    import torch
+
+    out = tmp_path / "run"
+    r = run("run", "--suite", "smoke", "--out", str(out), "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    for mod, name in ((pickle, "load"), (pickle, "loads"), (pickle, "Unpickler"),
+                      (torch, "load"), (torch.serialization, "load")):
+        monkeypatch.setattr(mod, name, _refuse)
+    import numpy as np
+
+    from agents.config import load_config
+    from bench.analysis.report import generate, load_episodes, load_manifest
+    from bench.analysis.tables import load_reference
+    from bench.harness.controllers import make_controller
+    from bench.harness.store import done_tasks, load_trajectories, merge, task_lookup
+    from bench.harness.suite import load_suite, parse_suite
+    from bench.harness.tasks import plan
+
+    suite = parse_suite(load_manifest(out)["suite"])
+    assert suite.hash == load_suite("smoke").hash
+    tasks = plan(suite)
+    assert done_tasks(out, tasks) == {t.id for t in tasks}
+    assert all(load_trajectories(str(out), t.id) for t in tasks)
+    assert len(task_lookup(out)) == len(merge(out, suite, tasks)) == len(load_episodes(out))
+    assert "table1.md" in generate(out, quiet=True)["written"]
+    assert load_reference() is not None
+    assert load_config("eddpg").per and not load_config("ddpg").per
+    for agent in ("ddpg", "eddpg"):
+        ctrl = make_controller(agent)
+        assert len(ctrl.actors) >= 1
+    np.save(tmp_path / "x.npy", np.array([{}], dtype=object), allow_pickle=True)
+    with pytest.raises(_Unpickled):  # the patches are live: an unpickling load does fail
+        np.load(tmp_path / "x.npy", allow_pickle=True)
+
+
+def test_no_eval_exec_or_unsafe_yaml():
+    """Static check for what cannot be tested by patching: no eval/exec, no yaml.load."""
+    bad = re.compile(r"((?<![.\w])eval|(?<![.\w])exec|\byaml\.load|\byaml\.unsafe_load)\s*\(")
     hits = []
-    for pkg in ("bench", "planners", "agents"):
+    for pkg in ("bench", "planners", "agents", "examples"):
         for f in (ROOT / pkg).rglob("*.py"):
             for i, line in enumerate(f.read_text().splitlines(), 1):
-                code = line.split("#", 1)[0]
-                if bad.search(code) or torch_load.search(code):
+                if bad.search(line.split("#", 1)[0]):
                     hits.append(f"{f.relative_to(ROOT)}:{i}: {line.strip()}")
     assert not hits, hits
-    assert "allow_pickle=False" in (ROOT / "bench" / "runner.py").read_text()

@@ -11,11 +11,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from bench.analysis.figures import fig_training
+from bench.analysis.paper import paper_suite, usable
+from bench.analysis.report import training_logs
+from bench.analysis.tables import load_reference, write_tables
 from bench.errors import BenchError
-from bench.metrics import COLUMNS
-from bench.paper import paper_suite, usable
-from bench.report import fig_training, load_reference, training_logs, write_tables
-from bench.suite import ControllerEntry
+from bench.harness.rows import COLUMNS
+from bench.harness.suite import ControllerEntry
 
 
 def fake_episodes(rates: dict[str, float], n: int = 50) -> pd.DataFrame:
@@ -90,7 +92,8 @@ def test_training_curves_from_logs(tmp_path):
                           "eval_return_attack": k, "eval_steps_clean": 100,
                           "eval_steps_attack": 120}).to_csv(d / "train_log.csv", index=False)
     (tmp_path / "ddpg" / "seed9").mkdir()  # a seed folder without logs is ignored
-    logs = training_logs(root=tmp_path)
+    logs = training_logs([{"name": a, "spec": a, "params": {"checkpoint_dir": str(tmp_path / a)}}
+                          for a in ("ddpg", "eddpg", "apf")])
     assert {a: len(s) for a, s in logs.items()} == {"ddpg": 2, "eddpg": 2}
     assert fig_training(logs, tmp_path / "fig3.png")
     assert (tmp_path / "fig3.png").stat().st_size > 10000

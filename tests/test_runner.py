@@ -20,9 +20,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.metrics import COLUMNS, TIMING_COLUMNS
-from bench.runner import load_trajectories
-from bench.suite import load_suite
+from bench.harness.rows import COLUMNS, TIMING_COLUMNS
+from bench.harness.store import load_trajectories
+from bench.harness.suite import load_suite
 
 TESTS = Path(__file__).resolve().parent
 BENCH = [sys.executable, "-m", "bench.cli"]

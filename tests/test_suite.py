@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import bench  # noqa: F401
-from bench.attacks import ATTACKS
+from bench.env.attacks import ATTACKS
 from bench.errors import BenchError
-from bench.runner import plan
-from bench.suite import builtin_names, episode_seed, load_suite, parse_suite
+from bench.harness.suite import builtin_names, episode_seed, load_suite, parse_suite
+from bench.harness.tasks import plan
 
 
 def minimal(**over):

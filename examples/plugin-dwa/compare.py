@@ -14,8 +14,8 @@ import gymnasium as gym
 import numpy as np
 
 import bench
-from bench.controllers import make_controller
-from bench.rollout import rollout
+from bench.harness.controllers import make_controller
+from bench.harness.rollout import rollout
 
 
 def main() -> None:

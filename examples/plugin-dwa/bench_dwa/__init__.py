@@ -7,9 +7,9 @@ with the vehicle model (vectorized over commands); a rollout whose body comes wi
 ``min_clearance`` of a perceived box is rejected, the rest are scored on heading to the
 target, clearance and speed.
 
-It uses only the public API a third-party controller may use: the Perception it is given
-and the vehicle parameters in it. Registered under the entry-point group
-``bench.controllers`` as ``dwa`` (see pyproject.toml).
+It uses only the public API a third-party controller may use (:mod:`bench.api`): the
+Perception it is given, the vehicle model and the box geometry. Registered under the
+entry-point group ``bench.controllers`` as ``dwa`` (see pyproject.toml).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.perception import Perception
+from bench.api import Perception, geometry, vehicle
 
 
 @dataclass(frozen=True)
@@ -47,21 +47,12 @@ class DWAController:
 
     def _rollout(self, p: Perception) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (H, K, 2), final headings and speeds (K,) of every command."""
-        vc, cmd = p.vehicle, self.commands
-        k = len(cmd)
+        cmd, k = self.commands, len(self.commands)
         x, y = np.full(k, p.x), np.full(k, p.y)
         h, v, w = np.full(k, p.heading), np.full(k, p.speed), np.zeros(k)
-        span = vc.v_max - vc.v_min
         pts = []
-        for _ in range(self.cfg.horizon):  # Eqs. 3-4, as in bench.vehicle.step
-            v1 = np.clip(v + cmd[:, 0] * vc.a_max * vc.dt, vc.v_min, vc.v_max)
-            f = np.clip((v1 - vc.v_min) / span, 0.0, 1.0) if span > 0 else 0.0
-            dmax = vc.delta_max_low + f * (vc.delta_max_high - vc.delta_max_low)
-            w1 = v1 / vc.wheelbase * np.tan(cmd[:, 1] * dmax)
-            hm = h + 0.25 * (w + w1) * vc.dt
-            x = x + 0.5 * (v + v1) * np.cos(hm) * vc.dt
-            y = y + 0.5 * (v + v1) * np.sin(hm) * vc.dt
-            h, v, w = h + 0.5 * (w + w1) * vc.dt, v1, w1
+        for _ in range(self.cfg.horizon):
+            x, y, h, v, w = vehicle.step_arrays(x, y, h, v, w, cmd[:, 0], cmd[:, 1], p.vehicle)
             pts.append(np.stack([x, y], axis=1))
         return np.array(pts), h, v
 
@@ -70,10 +61,8 @@ class DWAController:
         pts, h, v = self._rollout(p)
         b = p.obstacles
         if len(b):
-            px, py = pts[..., 0, None], pts[..., 1, None]  # (H, K, 1)
-            dx = np.maximum(np.maximum(b[:, 0] - px, px - b[:, 2]), 0.0)
-            dy = np.maximum(np.maximum(b[:, 1] - py, py - b[:, 3]), 0.0)
-            clear = np.hypot(dx, dy).min(axis=(0, 2)) - p.vehicle.radius
+            d = geometry.box_distance(pts[..., 0, None], pts[..., 1, None], b)  # (H, K, N)
+            clear = d.min(axis=(0, 2)) - p.vehicle.radius
         else:
             clear = np.full(len(self.commands), np.inf)
         end = pts[-1]

@@ -20,7 +20,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from bench.world import EMPTY_BOXES, GridPath, squares
+from bench.env.world import GridPath
+from bench.geometry import EMPTY_BOXES, squares
+from bench.validation import check, is_int, is_number
 
 
 @dataclass
@@ -40,10 +42,10 @@ class Attack:
     needs_path: ClassVar[bool] = True
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0) -> None:
-        _require(isinstance(n_phantoms, int) and not isinstance(n_phantoms, bool)
-                 and n_phantoms >= 0, "n_phantoms", "an integer >= 0", n_phantoms)
-        _require(_num(size) and size > 0, "size", "a number > 0 (m)", size)
-        _require(_num(p_active) and 0.0 <= p_active <= 1.0, "p_active", "in [0, 1]", p_active)
+        _require(is_int(n_phantoms) and n_phantoms >= 0, "n_phantoms", "an integer >= 0",
+                 n_phantoms)
+        _require(is_number(size) and size > 0, "size", "a number > 0 (m)", size)
+        _require(is_number(p_active) and 0.0 <= p_active <= 1.0, "p_active", "in [0, 1]", p_active)
         self.n_phantoms, self.size, self.p_active = n_phantoms, float(size), float(p_active)
         self.active = False
 
@@ -75,8 +77,8 @@ class OnPathAttack(Attack):
                  lookahead: float = 3.0, spacing: float = 3.0,
                  near_target: str = "vanish") -> None:
         super().__init__(n_phantoms, size, p_active)
-        _require(_num(lookahead) and lookahead > 0, "lookahead", "a number > 0 (m)", lookahead)
-        _require(_num(spacing) and spacing >= 0, "spacing", "a number >= 0 (m)", spacing)
+        _require(is_number(lookahead) and lookahead > 0, "lookahead", "a number > 0 (m)", lookahead)
+        _require(is_number(spacing) and spacing >= 0, "spacing", "a number >= 0 (m)", spacing)
         _require(near_target in self.NEAR_TARGET, "near_target",
                  "one of " + ", ".join(self.NEAR_TARGET), near_target)
         self.lookahead, self.spacing = float(lookahead), float(spacing)
@@ -137,8 +139,8 @@ class RandomAttack(Attack):
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
                  radius: float = 8.0, min_distance: float = 2.0, period: int = 20) -> None:
         super().__init__(n_phantoms, size, p_active)
-        _require(_num(radius) and radius > 0, "radius", "a number > 0 (m)", radius)
-        _require(_num(min_distance) and 0 <= min_distance < radius, "min_distance",
+        _require(is_number(radius) and radius > 0, "radius", "a number > 0 (m)", radius)
+        _require(is_number(min_distance) and 0 <= min_distance < radius, "min_distance",
                  "a number in [0, radius)", min_distance)
         _require(isinstance(period, int) and period >= 1, "period", "an integer >= 1", period)
         self.radius, self.min_distance, self.period = float(radius), float(min_distance), period
@@ -182,10 +184,5 @@ def make_attack(name: str | None, **params: Any) -> Attack | None:
     return cls(**params)
 
 
-def _num(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _require(ok: bool, name: str, what: str, value: Any) -> None:
-    if not ok:
-        raise ValueError(f"attack parameter {name}={value!r} is invalid: must be {what}")
+    check(ok, "attack parameter", name, value, f"must be {what}")

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.config import EnvConfig, VehicleConfig
+from bench.env.config import EnvConfig, VehicleConfig
 
 
 def obs_size(n_closest: int = 5) -> int:

@@ -9,7 +9,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from bench.env import AOINavEnv
+    from bench.env.env import AOINavEnv
 
 REAL_STYLE = {"facecolor": "0.35", "edgecolor": "black", "linewidth": 0.6}
 PHANTOM_STYLE = {"facecolor": "tab:red", "edgecolor": "darkred", "alpha": 0.35,

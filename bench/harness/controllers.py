@@ -1,24 +1,23 @@
 """The Controller protocol and the plugin registry.
 
-A controller sees a :class:`bench.perception.Perception` (pose, speed, target, perceived
+A controller sees a :class:`bench.env.perception.Perception` (pose, speed, target, perceived
 obstacles with phantoms unmarked, the RL vector) and returns [throttle, steering] in
 [-1, 1]. Controllers are found by built-in name, by entry point (group
 ``bench.controllers``) or by a ``module:Class`` spec; each takes keyword parameters.
 
 A controller class that sets ``ground_truth = True`` (the ``oracle`` baseline) is handed
-the privileged perception (real obstacles only) by :func:`bench.rollout.rollout`.
+the privileged perception (real obstacles only) by :func:`bench.harness.rollout.rollout`.
 """
 
 from __future__ import annotations
 
-import importlib
-from importlib.metadata import entry_points
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from bench.env.perception import Perception
 from bench.errors import BenchError, UnknownNameError
-from bench.perception import Perception
+from bench.plugins import load_entry_point, load_object, plugin_entry_points
 
 ENTRY_POINT_GROUP = "bench.controllers"
 
@@ -41,7 +40,7 @@ class Controller(Protocol):
 
 
 def _plugins() -> dict[str, Any]:
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    return plugin_entry_points(ENTRY_POINT_GROUP)
 
 
 def available() -> dict[str, str]:
@@ -62,23 +61,8 @@ def resolve(spec: str) -> type:
         ep = _plugins().get(spec)
         if ep is None:
             raise UnknownNameError("controller", spec, available())
-        try:
-            cls = ep.load()
-        except Exception as e:  # a broken plugin must not look like a bug in the harness
-            raise BenchError(f"controller plugin {spec!r} ({ep.value}) failed to load: {e}") from e
-        return _check_class(spec, cls)
-    target = target or spec
-    mod_name, _, attr = target.partition(":")
-    if not mod_name or not attr:
-        raise BenchError(f"controller spec {spec!r} must be a name or 'module:Class'")
-    try:
-        mod = importlib.import_module(mod_name)
-    except Exception as e:
-        raise BenchError(f"controller {spec!r}: cannot import module {mod_name!r}: {e}") from e
-    cls = getattr(mod, attr, None)
-    if cls is None:
-        raise BenchError(f"controller {spec!r}: module {mod_name!r} has no attribute {attr!r}")
-    return _check_class(spec, cls)
+        return _check_class(spec, load_entry_point(ep, "controller"))
+    return _check_class(spec, load_object(target or spec, "controller"))
 
 
 def _check_class(spec: str, cls: Any) -> type:

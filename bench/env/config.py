@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
+from bench.validation import check
+
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -131,8 +133,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
 
 
 def _check(cond: bool, name: str, why: str, value: Any) -> None:
-    if not cond:
-        raise ValueError(f"env parameter {name}={value!r} is invalid: {why}")
+    check(cond, "env parameter", name, value, why)
 
 
 def validate(cfg: EnvConfig) -> None:

@@ -1,24 +1,57 @@
-"""Per-controller decision latency, for ``bench perf --json`` (key ``controller_ms_per_step``).
+"""Speed of the env and the controllers (``bench perf``).
 
-Each controller runs the same seeded episodes under the paper's attack (``onpath`` by
-default: replanning controllers pay most there, since the phantom keeps invalidating
-their path). The figure per step is the wall time of ``act()`` as the rollout records it,
-so a replan is charged to the step that triggered it. Controllers that plan (``rrtstar``,
-``oracle``) also report the time per (re)plan and plans per episode from their
-``stats`` (:class:`planners.rrtstar.PlanStats`).
+Every figure is measured in the same process run, so ratios between them are meaningful;
+absolute numbers depend on the machine (reported in the JSON's ``host``). Controller
+latency: each controller runs the same seeded episodes under the paper's attack
+(``onpath`` by default: replanning controllers pay most there, since the phantom keeps
+invalidating their path); the figure per step is the wall time of ``act()`` as the rollout
+records it, so a replan is charged to the step that triggered it. Controllers that plan
+(``rrtstar``, ``oracle``) also report the time per (re)plan and plans per episode from
+their ``stats``. The training loop's speed is the agents' (``agents.perf``).
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-import bench  # noqa: F401  (registers bench/AOINav-v0)
-from bench.controllers import make_controller
+import bench
 from bench.errors import BenchError, UnknownNameError
-from bench.rollout import rollout
+from bench.harness.controllers import make_controller
+from bench.harness.rollout import rollout
+
+
+def env_steps_per_s(seconds: float = 2.0, seed: int = 0, **env_kwargs: Any) -> float:
+    """Steps/s of one env through ``gymnasium.make`` with uniform random actions.
+
+    Episode resets are included (they are part of the work of any rollout).
+    """
+    env = gym.make(bench.ENV_ID, **env_kwargs)
+    env.reset(seed=seed)
+    acts = np.random.default_rng(seed).uniform(-1, 1, (4096, 2)).astype(np.float32)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for a in acts[:512]:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        n += 512
+    return n / (time.perf_counter() - t0)
+
+
+def env_report(seconds: float) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "env_steps_per_s": round(env_steps_per_s(seconds)),
+        "env_steps_per_s_attack": round(env_steps_per_s(seconds, attack="onpath")),
+        "env_steps_per_s_by_obstacles": {},
+    }
+    for n in (10, 40, 160):
+        out["env_steps_per_s_by_obstacles"][str(n)] = round(
+            env_steps_per_s(seconds, n_obstacles=n, corridor_halfwidth=max(12.0, n / 4)))
+    return out
 
 
 def _summary(ms: list[float]) -> dict[str, float]:
@@ -38,7 +71,7 @@ def controller_latency(names: list[str], episodes: int, seed: int, *,
     A controller that cannot be built (e.g. a missing checkpoint) gets ``{"error": ...}``
     instead of stopping the whole measurement; an unknown name still raises.
     """
-    env = gym.make("bench/AOINav-v0", attack=attack, attack_params=attack_params or {})
+    env = gym.make(bench.ENV_ID, attack=attack, attack_params=attack_params or {})
     out: dict[str, Any] = {}
     for name in names:
         try:

@@ -1,6 +1,10 @@
-"""Small geometry kernels shared by the classical planners.
+"""The one home of box, segment and path geometry: env, planners, metrics and plugins.
 
-Boxes are rows ``[xmin, ymin, xmax, ymax]`` (m); polylines are (P, 2) arrays (m).
+Boxes are rows ``[xmin, ymin, xmax, ymax]`` (m) of a float array of shape (N, 4);
+polylines are (P, 2) arrays (m). Kernels over boxes are vectorized (no Python loop per
+box per step), except the slab tests OMPL calls once per motion with a handful of boxes,
+where plain Python beats numpy's per-call overhead.
+
 Inflating a box by ``r`` on every side over-approximates its Minkowski sum with a disk of
 radius ``r`` (square corners instead of round ones): conservative, and exact for the slab
 tests below.
@@ -12,7 +16,60 @@ import math
 
 import numpy as np
 
+EMPTY_BOXES = np.zeros((0, 4))
+EMPTY_BOXES.flags.writeable = False
 
+Box = tuple[float, float, float, float]
+
+
+# ---------------------------------------------------------------------------- points and boxes
+def clamp_to_boxes(px: np.ndarray | float, py: np.ndarray | float, boxes: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Closest point of each box to each point (the point itself when inside a box).
+
+    Broadcasts: scalar (px, py) give shape (N,); arrays of shape S with a trailing axis
+    of 1 give S x N (e.g. (H, K, 1) rollout points against N boxes -> (H, K, N)).
+    """
+    cx = np.minimum(np.maximum(px, boxes[:, 0]), boxes[:, 2])
+    cy = np.minimum(np.maximum(py, boxes[:, 1]), boxes[:, 3])
+    return cx, cy
+
+
+def box_distance(px: np.ndarray | float, py: np.ndarray | float, boxes: np.ndarray
+                 ) -> np.ndarray:
+    """Euclidean distance (m) from a point (or broadcast points) to each box; 0 inside."""
+    cx, cy = clamp_to_boxes(px, py, boxes)
+    return np.hypot(cx - px, cy - py)
+
+
+def closest_boundary_points(px: float, py: float, boxes: np.ndarray) -> np.ndarray:
+    """Closest point on each box's *boundary* to (px, py), shape (N, 2).
+
+    Outside a box the clamp of the point onto the box is on the boundary; inside, the
+    closest boundary point is the projection onto the nearest side.
+    """
+    cx = np.clip(px, boxes[:, 0], boxes[:, 2])
+    cy = np.clip(py, boxes[:, 1], boxes[:, 3])
+    inside = (cx == px) & (cy == py)
+    if inside.any():
+        b = boxes[inside]
+        gaps = np.stack([px - b[:, 0], b[:, 2] - px, py - b[:, 1], b[:, 3] - py], axis=1)
+        side = np.argmin(gaps, axis=1)
+        ix, iy = cx[inside], cy[inside]
+        ix = np.where(side == 0, b[:, 0], np.where(side == 1, b[:, 2], ix))
+        iy = np.where(side == 2, b[:, 1], np.where(side == 3, b[:, 3], iy))
+        cx[inside], cy[inside] = ix, iy
+    return np.stack([cx, cy], axis=1)
+
+
+def squares(centers: np.ndarray, size: float) -> np.ndarray:
+    """Axis-aligned squares of side ``size`` (m) centred on ``centers`` (K, 2)."""
+    h = size / 2.0
+    c = np.asarray(centers, dtype=float).reshape(-1, 2)
+    return np.concatenate([c - h, c + h], axis=1)
+
+
+# ---------------------------------------------------------------------------- planning
 def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
                    eps: float = 0.05) -> np.ndarray:
     """Boxes inflated by ``inflation``, but never so much that (x, y) ends up inside.
@@ -27,9 +84,8 @@ def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
     if len(boxes) == 0:
         return boxes.copy()
-    dx = np.maximum(np.maximum(boxes[:, 0] - x, x - boxes[:, 2]), 0.0)
-    dy = np.maximum(np.maximum(boxes[:, 1] - y, y - boxes[:, 3]), 0.0)
-    d = np.maximum(dx, dy)
+    cx, cy = clamp_to_boxes(x, y, boxes)
+    d = np.maximum(np.abs(cx - x), np.abs(cy - y))
     keep = d > 0.0
     r = np.minimum(inflation, np.maximum(d - eps, 0.0))[keep, None]
     b = boxes[keep]
@@ -37,7 +93,7 @@ def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
 
 
 def segment_free(x0: float, y0: float, x1: float, y1: float,
-                 boxes: list[tuple[float, float, float, float]]) -> bool:
+                 boxes: list[Box]) -> bool:
     """Whether the segment (x0, y0)-(x1, y1) misses every (open) box: a slab test.
 
     Pure Python on purpose: OMPL calls it once per motion with a handful of perceived
@@ -70,7 +126,7 @@ def segment_free(x0: float, y0: float, x1: float, y1: float,
     return True
 
 
-def point_free(x: float, y: float, boxes: list[tuple[float, float, float, float]]) -> bool:
+def point_free(x: float, y: float, boxes: list[Box]) -> bool:
     """Whether (x, y) is outside every (open) box."""
     for a, b, c, d in boxes:
         if a < x < c and b < y < d:
@@ -136,5 +192,32 @@ def point_along(path: np.ndarray, seg: int, q: np.ndarray, s: float) -> np.ndarr
 
 def remaining_length(path: np.ndarray, seg: int, q: np.ndarray) -> float:
     """Path length (m) from ``q`` on segment ``seg`` to the end of ``path``."""
-    rest = np.concatenate([np.reshape(q, (1, 2)), path[seg + 1:]])
-    return float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
+    return path_length(np.concatenate([np.reshape(q, (1, 2)), path[seg + 1:]]))
+
+
+# ---------------------------------------------------------------------------- paths
+def path_length(path: np.ndarray) -> float:
+    """Length (m) of a polyline (P, 2); 0 for fewer than two points."""
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
+def cumulative_length(path: np.ndarray) -> np.ndarray:
+    """Arc length (m) at each vertex of a polyline (P, 2), starting at 0."""
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    steps = np.hypot(*np.diff(p, axis=0).T) if len(p) > 1 else np.zeros(0)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def max_deviation(path: np.ndarray, reference: np.ndarray) -> float:
+    """Largest distance (m) from a point of ``path`` (T, 2) to the nearest point of
+    ``reference`` (R, 2): how far an attack pushed the vehicle off its clean route.
+    NaN when either is empty. A KD-tree, so it costs O(T log R)."""
+    from scipy.spatial import cKDTree
+
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    reference = np.asarray(reference, dtype=float).reshape(-1, 2)
+    if len(path) == 0 or len(reference) == 0:
+        return math.nan
+    d, _ = cKDTree(reference).query(path)
+    return float(np.max(d))

@@ -1,4 +1,4 @@
-"""The ``bench`` command line: a thin shell over importable functions.
+"""The ``bench`` command line: a thin shell over importable functions (the CLI layer).
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
 ``main(args) -> int``; only the chosen one is imported. A :class:`BenchError` (bad input)
@@ -14,13 +14,15 @@ from collections.abc import Sequence
 
 from bench.errors import BenchError
 
+# command -> (module, help). Modules are named, not imported, until their command runs:
+# ``train`` is the agents' own command (``agents.cli``), so bench never imports agents.
 COMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("bench.runner", "run a suite (controllers x attack levels x episodes)"),
-    "report": ("bench.report", "regenerate tables and figures of a run folder"),
-    "paper": ("bench.paper", "regenerate the paper's Table I, Fig. 3 and Fig. 4"),
-    "train": ("agents.train", "train a DDPG or EDDPG agent"),
-    "list": ("bench.listing", "list controllers, attacks and suites"),
-    "perf": ("bench.perf", "measure env, controller and training speed"),
+    "run": ("bench.cli.run", "run a suite (controllers x attack levels x episodes)"),
+    "report": ("bench.cli.report", "regenerate tables and figures of a run folder"),
+    "paper": ("bench.cli.paper", "regenerate the paper's Table I, Fig. 3 and Fig. 4"),
+    "train": ("agents.cli", "train a DDPG or EDDPG agent"),
+    "list": ("bench.cli.list", "list controllers, attacks and suites"),
+    "perf": ("bench.cli.perf", "measure env, controller and training speed"),
 }
 
 
@@ -68,6 +70,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"bench {args.command}: interrupted", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,7 +1,8 @@
-"""World geometry: axis-aligned rectangular obstacles, layout sampling, grid paths.
+"""The world: layout sampling (Eq. 1 sizes, checked feasible route), grids, optimal paths.
 
-Obstacles are rows ``[xmin, ymin, xmax, ymax]`` (m) of a float array of shape (N, 4).
-Every kernel here is vectorized over obstacles: no Python loop per obstacle per step.
+Obstacles are rows ``[xmin, ymin, xmax, ymax]`` (m) of a float array of shape (N, 4); the
+box geometry itself is in :mod:`bench.geometry`. Every kernel here is vectorized over
+obstacles: no Python loop per obstacle per step.
 """
 
 from __future__ import annotations
@@ -14,43 +15,8 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from bench.config import WorldConfig
-
-EMPTY_BOXES = np.zeros((0, 4))
-
-
-def box_distance(px: float, py: float, boxes: np.ndarray) -> np.ndarray:
-    """Euclidean distance (m) from a point to each box; 0 inside a box."""
-    dx = np.maximum(np.maximum(boxes[:, 0] - px, px - boxes[:, 2]), 0.0)
-    dy = np.maximum(np.maximum(boxes[:, 1] - py, py - boxes[:, 3]), 0.0)
-    return np.hypot(dx, dy)
-
-
-def closest_boundary_points(px: float, py: float, boxes: np.ndarray) -> np.ndarray:
-    """Closest point on each box's *boundary* to (px, py), shape (N, 2).
-
-    Outside a box the clamp of the point onto the box is on the boundary; inside, the
-    closest boundary point is the projection onto the nearest side.
-    """
-    cx = np.clip(px, boxes[:, 0], boxes[:, 2])
-    cy = np.clip(py, boxes[:, 1], boxes[:, 3])
-    inside = (cx == px) & (cy == py)
-    if inside.any():
-        b = boxes[inside]
-        gaps = np.stack([px - b[:, 0], b[:, 2] - px, py - b[:, 1], b[:, 3] - py], axis=1)
-        side = np.argmin(gaps, axis=1)
-        ix, iy = cx[inside], cy[inside]
-        ix = np.where(side == 0, b[:, 0], np.where(side == 1, b[:, 2], ix))
-        iy = np.where(side == 2, b[:, 1], np.where(side == 3, b[:, 3], iy))
-        cx[inside], cy[inside] = ix, iy
-    return np.stack([cx, cy], axis=1)
-
-
-def squares(centers: np.ndarray, size: float) -> np.ndarray:
-    """Axis-aligned squares of side ``size`` (m) centred on ``centers`` (K, 2)."""
-    h = size / 2.0
-    c = np.asarray(centers, dtype=float).reshape(-1, 2)
-    return np.concatenate([c - h, c + h], axis=1)
+from bench.env.config import WorldConfig
+from bench.geometry import EMPTY_BOXES, box_distance
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Per-episode metrics, and aggregates with confidence intervals.
+"""Aggregates of episode rows, with confidence intervals.
 
 Rates get Wilson score 95 % intervals (good coverage at small n and near 0 or 1, where
 the normal approximation fails -- exactly where 98 % or 30 % success rates live). Means
@@ -13,74 +13,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.harness.rows import OUTCOMES
+
 if TYPE_CHECKING:
     import pandas as pd
-
-    from bench.rollout import Trajectory
-
-OUTCOMES = ("success", "collision", "out_of_bounds", "trapped", "timeout", "error")
 Z95 = 1.959963984540054
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 12345
-
-# Wall-clock columns: the only ones that differ between two runs of the same command.
-TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s")
-
-# episodes.csv, in order. Derived columns (computed across rows) come last.
-ROW_COLUMNS = (
-    "controller", "level", "attack", "intensity", "episode", "seed", "outcome", "steps",
-    "path_length", "shortest_path", "path_ratio", "final_distance", "real_collision",
-    "phantom_contacts", "min_clearance", "clipped_actions", "return", "mean_decision_ms",
-    "max_decision_ms", "wall_s", "error",
-)
-DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
-COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
-
-
-def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dict[str, Any]:
-    """The measured part of an episode's row (the runner adds who/where/seed).
-
-    ``path_ratio`` is the driven path length over ``shortest_path``: the shortest grid path
-    around the real obstacles from the start to the arrival circle (8-connected, 0.5 m
-    cells: it overestimates the true shortest path by up to a few percent, so a smooth
-    driver can score slightly below 1).
-    """
-    steps = traj.steps
-    length = traj.path_length
-    finite = shortest_path > 0 and math.isfinite(shortest_path)
-    ratio = length / shortest_path if finite else math.nan
-    ms = traj.decision_ms
-    return {
-        "outcome": traj.outcome,
-        "steps": steps,
-        "path_length": length,
-        "shortest_path": shortest_path,
-        "path_ratio": ratio,
-        "final_distance": float(np.hypot(*(traj.poses[-1, :2] - traj.target))),
-        "real_collision": bool(traj.real_collision),
-        "phantom_contacts": int(traj.phantom_contacts),
-        "min_clearance": float(traj.min_clearance),
-        "clipped_actions": int(traj.clipped_actions),
-        "return": float(np.sum(traj.rewards)),
-        "mean_decision_ms": float(ms.mean()) if len(ms) else math.nan,
-        "max_decision_ms": float(ms.max()) if len(ms) else math.nan,
-        "wall_s": wall_s,
-        "error": "",
-    }
-
-
-def error_row(message: str, *, steps: int | None = None, wall_s: float = math.nan
-              ) -> dict[str, Any]:
-    """The measured part of an episode that did not finish normally (outcome ``error``)."""
-    nan = math.nan
-    return {
-        "outcome": "error", "steps": -1 if steps is None else steps, "path_length": nan,
-        "shortest_path": nan, "path_ratio": nan, "final_distance": nan,
-        "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
-        "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,
-        "wall_s": wall_s, "error": " ".join(message.split())[:500],
-    }
-
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval for k successes in n trials; (nan, nan) when n == 0."""
@@ -118,48 +57,6 @@ def paired_bootstrap_diff(a: np.ndarray, b: np.ndarray, *, resamples: int = BOOT
     """Mean of a - b over paired episodes, with a bootstrap interval resampling pairs."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return bootstrap_mean(a - b, resamples=resamples, seed=seed)
-
-
-def add_derived(df: pd.DataFrame, clean_label: str | None,
-                deviation: dict[tuple[str, str, int], float] | None = None) -> pd.DataFrame:
-    """Deviation from the same controller's clean run on the same layout (paired).
-
-    ``extra_path_vs_clean`` / ``extra_steps_vs_clean``: this episode minus the clean one
-    (NaN when either did not finish normally, or the suite has no clean level).
-    ``deviation_vs_clean``: the largest distance (m) from a pose of this episode to the
-    clean trajectory, given precomputed per (controller, level, episode).
-    """
-    df = df.copy()
-    nan = float("nan")
-    if clean_label is not None and (df["level"] == clean_label).any():
-        clean = df[df["level"] == clean_label].set_index(["controller", "episode"])
-        key = list(zip(df["controller"], df["episode"], strict=True))
-        cl = clean.reindex(key)
-        ok = (df["outcome"].to_numpy() != "error") & (cl["outcome"].to_numpy() != "error")
-        df["extra_path_vs_clean"] = np.where(
-            ok, df["path_length"].to_numpy() - cl["path_length"].to_numpy(), nan)
-        df["extra_steps_vs_clean"] = np.where(
-            ok, df["steps"].to_numpy() - cl["steps"].to_numpy(), nan)
-    else:
-        df["extra_path_vs_clean"] = nan
-        df["extra_steps_vs_clean"] = nan
-    dev = deviation or {}
-    df["deviation_vs_clean"] = [dev.get((c, lv, int(e)), nan) for c, lv, e in
-                                zip(df["controller"], df["level"], df["episode"], strict=True)]
-    return df
-
-
-def max_deviation(path: np.ndarray, reference: np.ndarray) -> float:
-    """Largest distance from a point of ``path`` (T, 2) to the polyline points of
-    ``reference`` (R, 2): how far the attack pushed the vehicle off its clean route."""
-    if len(path) == 0 or len(reference) == 0:
-        return math.nan
-    best = np.full(len(path), np.inf)
-    for i in range(0, len(reference), 256):  # bounded memory for long episodes
-        r = reference[i:i + 256]
-        d = np.hypot(path[:, None, 0] - r[None, :, 0], path[:, None, 1] - r[None, :, 1])
-        best = np.minimum(best, d.min(axis=1))
-    return float(best.max())
 
 
 def summarize(df: pd.DataFrame, controllers: list[str] | None = None,

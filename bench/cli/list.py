@@ -3,15 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from importlib import resources
 
-from bench.attacks import ATTACKS
-from bench.controllers import available
-
-
-def suite_names() -> list[str]:
-    return sorted(p.name.removesuffix(".yaml") for p in resources.files("bench.suites").iterdir()
-                  if p.name.endswith(".yaml"))
+from bench.env.attacks import ATTACKS
+from bench.harness.controllers import available
+from bench.harness.suite import builtin_names
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,7 +19,7 @@ def main(args: argparse.Namespace) -> int:
         "controllers": [f"{n:12s} {src}" for n, src in sorted(available().items())],
         "attacks": [f"{n:12s} {cls.__doc__.splitlines()[0] if cls.__doc__ else ''}"
                     for n, cls in sorted(ATTACKS.items())],
-        "suites": suite_names(),
+        "suites": builtin_names(),
     }
     for name, rows in sections.items():
         if args.what and args.what != name:

@@ -18,7 +18,7 @@ Schema (unknown keys are errors)::
     episodes: 200                  # per cell, >= 1
     block: 20                      # episodes per task (the unit of work and of resume)
     episode_timeout_s: 300         # wall-time limit of one episode
-    env: {max_steps: 500}          # bench.config overrides, shared by every cell
+    env: {max_steps: 500}          # bench.env.config overrides, shared by every cell
     controllers:                   # a name / module:Class, or a mapping
       - apf
       - {name: apf-strong, spec: apf, params: {k_rep: 2.0}}
@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
@@ -41,10 +40,11 @@ from typing import Any
 
 import yaml
 
-from bench.attacks import ATTACKS, make_attack
-from bench.config import make_config
-from bench.controllers import available
+from bench.env.attacks import ATTACKS, make_attack
+from bench.env.config import make_config
 from bench.errors import BenchError, UnknownNameError
+from bench.harness.controllers import available
+from bench.validation import check, is_int, is_number
 
 SEED_STRIDE = 1_000_000
 MAX_BASE_SEED = 1000
@@ -73,7 +73,7 @@ class Level:
     """One attack level: an attack kind (or ``none``), its parameters, a numeric intensity."""
 
     label: str
-    attack: str  # "none" or a name in bench.attacks.ATTACKS
+    attack: str  # "none" or a name in bench.env.attacks.ATTACKS
     params: dict[str, Any] = field(default_factory=dict)
     intensity: float = 0.0
     description: str = ""
@@ -160,7 +160,8 @@ def _pick(s: Suite, name: str) -> ControllerEntry:
 
 
 def builtin_names() -> list[str]:
-    return sorted(p.name.removesuffix(".yaml") for p in resources.files("bench.suites").iterdir()
+    folder = resources.files("bench.harness.suites")
+    return sorted(p.name.removesuffix(".yaml") for p in folder.iterdir()
                   if p.name.endswith(".yaml"))
 
 
@@ -178,7 +179,7 @@ def load_suite(ref: str | Path) -> Suite:
     else:
         if ref_s not in builtin_names():
             raise UnknownNameError("suite", ref_s, builtin_names())
-        text = (resources.files("bench.suites") / f"{ref_s}.yaml").read_text()
+        text = (resources.files("bench.harness.suites") / f"{ref_s}.yaml").read_text()
         source = f"builtin:{ref_s}"
     try:
         data = yaml.safe_load(text)
@@ -195,19 +196,35 @@ def parse_suite(data: Any, source: str = "") -> Suite:
     for k in ("name", "controllers", "levels"):
         if k not in data:
             raise BenchError(f"suite: missing required key {k!r}")
+    scalars = _scalars(data)
+    ctrls = data["controllers"]
+    _check(isinstance(ctrls, list) and len(ctrls) > 0, "controllers",
+           "must be a non-empty list", ctrls)
+    controllers = tuple(_controller(c, f"controllers[{i}]") for i, c in enumerate(ctrls))
+    _unique([c.name for c in controllers], "controller name")
+    lvls = data["levels"]
+    _check(isinstance(lvls, list) and len(lvls) > 0, "levels", "must be a non-empty list", lvls)
+    levels = tuple(_level(lv, f"levels[{i}]") for i, lv in enumerate(lvls))
+    _unique([lv.label for lv in levels], "level label")
+    quick = _quick(data.get("quick") or {}, levels, controllers)
+    return Suite(controllers=controllers, levels=levels, quick=quick, source=source, **scalars)
+
+
+def _scalars(data: dict[str, Any]) -> dict[str, Any]:
+    """The suite's scalar keys and its env overrides, each checked."""
     name = data["name"]
-    _check(isinstance(name, str) and bool(NAME_RE.match(name)), "name",
-           NAME_RULE, name)
+    _check(isinstance(name, str) and bool(NAME_RE.match(name)), "name", NAME_RULE, name)
     seed = data.get("seed", 0)
-    _check(_int(seed) and 0 <= seed < MAX_BASE_SEED, "seed",
+    _check(is_int(seed) and 0 <= seed < MAX_BASE_SEED, "seed",
            f"must be an integer in [0, {MAX_BASE_SEED})", seed)
     episodes = data.get("episodes", 10)
-    _check(_int(episodes) and 1 <= episodes < SEED_STRIDE, "episodes",
+    _check(is_int(episodes) and 1 <= episodes < SEED_STRIDE, "episodes",
            f"must be an integer in [1, {SEED_STRIDE})", episodes)
     block = data.get("block", 20)
-    _check(_int(block) and block >= 1, "block", "must be an integer >= 1", block)
+    _check(is_int(block) and block >= 1, "block", "must be an integer >= 1", block)
     timeout = data.get("episode_timeout_s", 300.0)
-    _check(_num(timeout) and timeout > 0, "episode_timeout_s", "must be a number > 0", timeout)
+    _check(is_number(timeout) and timeout > 0, "episode_timeout_s", "must be a number > 0",
+           timeout)
     desc = data.get("description", "")
     _check(isinstance(desc, str), "description", "must be a string", desc)
     env = data.get("env") or {}
@@ -218,24 +235,19 @@ def parse_suite(data: Any, source: str = "") -> Suite:
         make_config(**env)
     except (ValueError, TypeError) as e:
         raise BenchError(f"env: {e}") from e
+    return {"name": name, "seed": seed, "episodes": episodes, "block": block,
+            "episode_timeout_s": float(timeout), "description": desc, "env": dict(env)}
 
-    ctrls = data["controllers"]
-    _check(isinstance(ctrls, list) and len(ctrls) > 0, "controllers",
-           "must be a non-empty list", ctrls)
-    controllers = tuple(_controller(c, f"controllers[{i}]") for i, c in enumerate(ctrls))
-    _unique([c.name for c in controllers], "controller name")
 
-    lvls = data["levels"]
-    _check(isinstance(lvls, list) and len(lvls) > 0, "levels", "must be a non-empty list", lvls)
-    levels = tuple(_level(lv, f"levels[{i}]") for i, lv in enumerate(lvls))
-    _unique([lv.label for lv in levels], "level label")
-
-    quick = data.get("quick") or {}
+def _quick(quick: Any, levels: tuple[Level, ...], controllers: tuple[ControllerEntry, ...]
+           ) -> dict[str, Any]:
+    """The ``quick`` subset: its episodes, and level and controller names of this suite."""
     _check(isinstance(quick, dict), "quick", "must be a mapping", quick)
     _keys(quick, QUICK_KEYS, "quick")
     if "episodes" in quick:
         q = quick["episodes"]
-        _check(_int(q) and 1 <= q < SEED_STRIDE, "quick.episodes", "must be an integer >= 1", q)
+        _check(is_int(q) and 1 <= q < SEED_STRIDE, "quick.episodes", "must be an integer >= 1",
+               q)
     for key, valid in (("levels", [lv.label for lv in levels]),
                        ("controllers", [c.name for c in controllers])):
         if key in quick:
@@ -246,10 +258,7 @@ def parse_suite(data: Any, source: str = "") -> Suite:
             for v in vals:
                 if v not in valid:
                     raise UnknownNameError(f"quick.{key} entry", v, valid)
-
-    return Suite(name=name, controllers=controllers, levels=levels, episodes=episodes,
-                 seed=seed, block=block, episode_timeout_s=float(timeout), env=dict(env),
-                 description=desc, quick=dict(quick), source=source)
+    return dict(quick)
 
 
 def _controller(c: Any, where: str) -> ControllerEntry:
@@ -296,7 +305,7 @@ def _level(lv: Any, where: str) -> Level:
         raise BenchError(f"{where}: {e}") from e
     default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
     intensity = lv.get("intensity", default)
-    _check(_num(intensity) and intensity >= 0, f"{where}.intensity",
+    _check(is_number(intensity) and intensity >= 0, f"{where}.intensity",
            "must be a number >= 0", intensity)
     desc = lv.get("description", "")
     _check(isinstance(desc, str), f"{where}.description", "must be a string", desc)
@@ -319,16 +328,7 @@ def _unique(names: list[str], what: str) -> None:
 
 
 def _check(ok: bool, name: str, why: str, value: Any) -> None:
-    if not ok:
-        raise BenchError(f"suite: {name}={value!r} is invalid: {why}")
-
-
-def _int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _num(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+    check(ok, "suite:", name, value, why, BenchError)
 
 
 def _one_line(e: Exception) -> str:

@@ -13,21 +13,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from bench import vehicle as veh
-from bench.attacks import Attack, AttackWorld, make_attack
-from bench.config import EnvConfig, make_config
-from bench.perception import Perception, encode, obs_size
-from bench.world import (
-    EMPTY_BOXES,
-    PATH_PAD,
-    GridPath,
-    Layout,
-    closest_boundary_points,
-    occupancy,
-    path_grid,
-    sample_layout,
-)
+from bench.env import vehicle as veh
+from bench.env.attacks import Attack, AttackWorld, make_attack
+from bench.env.config import EnvConfig, make_config
+from bench.env.perception import Perception, encode, obs_size
+from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
+from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points
 
+# How an episode ends, in info["outcome"] at its last step (the harness adds "error").
 OUTCOMES = ("success", "collision", "out_of_bounds", "trapped", "timeout")
 
 
@@ -38,7 +31,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Observation
     ``Box(-1, 1, (17,), float32)``: the edge points (closest boundary points) of the 5
     closest perceived obstacles, the target offset, position, heading as (cos, sin) and
-    speed, normalized; layout in :mod:`bench.perception`. Phantoms are indistinguishable
+    speed, normalized; layout in :mod:`bench.env.perception`. Phantoms are indistinguishable
     from real obstacles here.
 
     ## Action
@@ -55,13 +48,19 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     Terminated on success (within ``r_target`` of the target), a real collision, leaving
     the world, or being trapped (the distance to the target has not improved by
     ``trap_progress`` m over ``trap_window`` steps); truncated after ``max_steps``.
-    ``info["outcome"]`` is one of ``success, collision, out_of_bounds, trapped, timeout`` at
-    the last step. Touching a phantom never ends an episode.
+    ``info["outcome"]`` is one of :data:`OUTCOMES` at the last step (absent before it).
+    Touching a phantom never ends an episode.
 
     ## Arguments
-    Any field of :mod:`bench.config` as a keyword, plus ``attack`` (a name from
-    :data:`bench.attacks.ATTACKS` or None), ``attack_params`` and ``render_mode``.
+    Any field of :mod:`bench.env.config` as a keyword, plus ``attack`` (a name from
+    :data:`bench.env.attacks.ATTACKS` or None), ``attack_params`` and ``render_mode``.
     ``reset(options={"layout": Layout})`` runs a fixed layout instead of a sampled one.
+
+    ## Version History
+    * v0: the initial version (issues 1-9). Moving the code into ``bench/env/`` (issue 10)
+      changed no behaviour: a golden run reproduces every row (``tests/test_golden.py``).
+      A change of behaviour (dynamics, reward, observation, termination, layout sampling)
+      registers a new id, ``bench/AOINav-v1``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium API)
@@ -184,7 +183,6 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     def _set_obstacles(self, boxes: np.ndarray) -> None:
         boxes.flags.writeable = False
         self.obstacles = boxes
-        self._b = [np.ascontiguousarray(boxes[:, i]) for i in range(4)]
 
     def _sense(self, truth: bool = False) -> tuple[np.ndarray, float]:
         """Observation and the distance to the nearest *real* obstacle (m).
@@ -194,9 +192,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         """
         c, s = self.cfg, self.state
         px, py = s.x, s.y
-        b0, b1, b2, b3 = self._b
-        cx = np.minimum(np.maximum(px, b0), b2)
-        cy = np.minimum(np.maximum(py, b1), b3)
+        cx, cy = clamp_to_boxes(px, py, self.obstacles)
         d = np.hypot(cx - px, cy - py)
         d_real = float(d.min()) if len(d) else math.inf
         ph = EMPTY_BOXES
@@ -205,8 +201,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
                 ph = self.attack.phantoms(px, py, s.heading, self.t)
             self.phantoms = ph
         if len(ph):
-            pcx = np.minimum(np.maximum(px, ph[:, 0]), ph[:, 2])
-            pcy = np.minimum(np.maximum(py, ph[:, 1]), ph[:, 3])
+            pcx, pcy = clamp_to_boxes(px, py, ph)
             pd = np.hypot(pcx - px, pcy - py)
             if pd.min() <= c.vehicle.radius:
                 self.phantom_contacts += 1
@@ -300,6 +295,6 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        from bench.render import draw_world
+        from bench.env.render import draw_world
 
         return draw_world(self)

@@ -1,0 +1,49 @@
+"""``bench train``: the agents' command, named (not imported) by :mod:`bench.cli`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from agents.checkpoint import ACTOR_FILE
+from agents.config import AGENTS
+from agents.train import train
+from bench.errors import BenchError
+
+DEFAULT_OUT = Path("runs")  # never the shipped checkpoints unless asked for with --out
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--agent", required=True, choices=AGENTS)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=None, help="env steps (default: YAML)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: runs/<agent>/seed<S>; the shipped "
+                             "checkpoints are agents/checkpoints/<agent>/seed<S>)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a hyperparameter of <agent>.yaml")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite a checkpoint already in --out")
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def main(args: argparse.Namespace) -> int:
+    out = args.out or DEFAULT_OUT / args.agent / f"seed{args.seed}"
+    if (out / ACTOR_FILE).exists() and not args.force:
+        raise BenchError(f"{out} already holds a checkpoint; use --force to overwrite it or "
+                         "--out to train elsewhere")
+    if args.threads < 1:
+        raise BenchError(f"--threads must be >= 1, got {args.threads}")
+    card = train(args.agent, args.seed, out, args.steps, args.overrides,
+                 progress=not args.no_progress, threads=args.threads)
+    v = card["validation"]
+    print(json.dumps({"out": str(out), "steps": card["steps"], "wall_time_s": card["wall_time_s"],
+                      "cpu_time_s": card["cpu_time_s"],
+                      "time_to_target_s": card["time_to_target_s"],
+                      "cpu_time_to_target_s": card["cpu_time_to_target_s"],
+                      "best_step": v.get("step"),
+                      "val_success_clean": v.get("clean", {}).get("success"),
+                      "val_success_attack": v.get("attack", {}).get("success")}))
+    return 0

@@ -1,0 +1,199 @@
+"""Figures of a run: success vs attack intensity, Fig. 4-like trajectory panels, and
+Fig. 3-like training curves for any controller that ships training logs.
+
+Training logs are the documented CSVs of ``bench train`` (``train_episodes.csv``: episode,
+return; ``train_log.csv``: step, eval_success_clean, eval_success_attack), found through a
+controller class's optional ``training_runs(**params)`` hook (see :mod:`bench.api`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from bench.env.render import draw_scene
+from bench.harness.store import load_trajectories, task_lookup
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+
+TRAIN_EPISODES = "train_episodes.csv"
+TRAIN_LOG = "train_log.csv"
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], path: Path
+                             ) -> None:
+    """Success rate vs attack intensity per controller, Wilson intervals; one panel per
+    attack kind, the clean level drawn at intensity 0 in each."""
+    plt = _pyplot()
+    kinds = [k for k in dict.fromkeys(summary["attack"]) if k != "none"] or ["none"]
+    fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds), 3.4), sharey=True,
+                             squeeze=False)
+    controllers = list(dict.fromkeys(summary["controller"]))
+    for ax, kind in zip(axes[0], kinds, strict=True):
+        for i, c in enumerate(controllers):
+            g = summary[(summary["controller"] == c) &
+                        ((summary["attack"] == kind) | (summary["attack"] == "none"))]
+            g = g.sort_values("intensity", kind="stable")
+            if g.empty:
+                continue
+            y = g["success_rate"].to_numpy()
+            err = np.stack([y - g["success_lo"].to_numpy(), g["success_hi"].to_numpy() - y])
+            off = (i - (len(controllers) - 1) / 2) * 0.04  # keep error bars apart
+            ax.errorbar(g["intensity"].to_numpy() + off, y, yerr=err, marker="o", ms=4,
+                        capsize=3, label=c, color=f"C{i}")
+        ax.set_title(f"attack: {kind}")
+        ax.set_xlabel("intensity (phantoms)")
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
+    axes[0][-1].legend(fontsize=8, loc="best")
+    fig.suptitle(f"{manifest.get('suite', {}).get('name', '')}: success vs attack intensity",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _split(flat: np.ndarray, counts: np.ndarray, t: int) -> np.ndarray:
+    """Step ``t``'s boxes of a flat per-step array (the last step's when t is past it)."""
+    offs = np.concatenate([[0], np.cumsum(counts)])
+    k = min(t, len(counts) - 1)
+    return flat[offs[k]:offs[k + 1]]
+
+
+def _episode_columns(out: Path, df: pd.DataFrame, level: str, episode: int,
+                     controllers: list[str]) -> list[tuple[str, dict[str, np.ndarray], Any]]:
+    """(controller, trajectory arrays, row) for each controller that ran this episode."""
+    lookup = task_lookup(out)
+    cols = []
+    for c in controllers:
+        tid = lookup.get((c, level, episode))
+        if tid is None or not (out / "trajectories" / f"{tid}.npz").exists():
+            continue
+        a = load_trajectories(out, tid).get(episode)
+        if a and "poses" in a:
+            row = df[(df["controller"] == c) & (df["level"] == level) & (df["episode"] == episode)]
+            cols.append((c, a, row.iloc[0] if len(row) else None))
+    return cols
+
+
+def _panel(ax: Axes, a: dict[str, np.ndarray], t: int, r_target: float, color: str,
+           view: tuple[np.ndarray, float]) -> None:
+    """One panel: the scene at step ``t`` (obstacles and phantoms as they were then)."""
+    poses = a["poses"]
+    ph = _split(a["phantoms"], a["phantom_counts"], t)
+    obs = _split(a["obstacles"], a["obstacle_counts"], t)
+    draw_scene(ax, obs, ph, poses[: t + 1, :2], a["start"], a["target"], r_target,
+               (poses[t, 0], poses[t, 1], poses[t, 2]), color=color)
+    mid, span = view
+    ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+    ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+    ax.tick_params(labelsize=6)
+    ax.text(0.02, 0.98, f"t={t}", transform=ax.transAxes, va="top", fontsize=7)
+
+
+def fig_trajectories(out: Path, df: pd.DataFrame, level: str, episode: int,
+                     controllers: list[str], path: Path, r_target: float,
+                     stages: int = 3) -> bool:
+    """Fig. 4-like panels: one column per controller, rows as the episode progresses;
+    real obstacles, phantoms (as perceived at that step) and the path so far. False when
+    no controller has this episode."""
+    cols = _episode_columns(out, df, level, episode, controllers)
+    if not cols:
+        return False
+    plt = _pyplot()
+    first = cols[0][1]
+    pts = np.concatenate([a["poses"][:, :2] for _, a, _ in cols]
+                         + [first["start"][None], first["target"][None]])
+    lo, hi = pts.min(axis=0) - 6, pts.max(axis=0) + 6
+    view = ((lo + hi) / 2, float(max(hi - lo)))
+    fig, axes = plt.subplots(stages, len(cols), figsize=(3.0 * len(cols), 3.0 * stages),
+                             squeeze=False)
+    for j, (c, a, row) in enumerate(cols):
+        T = len(a["poses"]) - 1
+        for i in range(stages):
+            t = max(1, round(T * (i + 1) / stages)) if T > 0 else 0
+            _panel(axes[i][j], a, t, r_target, f"C{j}", view)
+        title = c if row is None else f"{c}\n{row['outcome']}, {int(row['steps'])} steps"
+        axes[0][j].set_title(title, fontsize=8)
+    fig.suptitle(f"level {level}, episode {episode}: real obstacles (grey), "
+                 "phantoms (red, hatched)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return True
+
+
+def _band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = min(len(c) for c in curves)
+    m = np.stack([c[:n] for c in curves])
+    return m.mean(axis=0), m.min(axis=0), m.max(axis=0)
+
+
+def _returns(ax: Axes, i: int, agent: str, runs: list[Path], window: int) -> None:
+    import pandas as pd
+
+    curves, xs = [], None
+    for s in runs:
+        e = pd.read_csv(s / TRAIN_EPISODES)
+        curves.append(e["return"].rolling(window, min_periods=1).mean().to_numpy())
+        xs = e["episode"].to_numpy() if xs is None or len(e) < len(xs) else xs
+    mean, lo, hi = _band(curves)
+    x = np.asarray(xs)[: len(mean)]
+    ax.plot(x, mean, color=f"C{i}", label=f"{agent} ({len(runs)} seeds)")
+    ax.fill_between(x, lo, hi, color=f"C{i}", alpha=0.25)
+
+
+def _validation(ax: Axes, i: int, agent: str, runs: list[Path]) -> None:
+    import pandas as pd
+
+    evals = [pd.read_csv(s / TRAIN_LOG) for s in runs if (s / TRAIN_LOG).exists()]
+    for col, style in (("eval_success_attack", "-"), ("eval_success_clean", ":")):
+        cs = [ev[col].to_numpy(dtype=float) for ev in evals if col in ev and len(ev)]
+        if cs:
+            m, lo, hi = _band(cs)
+            steps = evals[0]["step"].to_numpy()[: len(m)]
+            ax.plot(steps, m, style, color=f"C{i}",
+                    label=f"{agent}, {col.removeprefix('eval_success_')}")
+            ax.fill_between(steps, lo, hi, color=f"C{i}", alpha=0.15)
+
+
+def fig_training(logs: dict[str, list[Path]], path: Path, window: int = 100) -> bool:
+    """Fig. 3-like: episode return over training (rolling mean), mean across seeds with a
+    min-max band; and the periodic validation's success rate. ``logs``: controller name ->
+    its run folders. False when there are none."""
+    if not logs:
+        return False
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))
+    for i, (agent, runs) in enumerate(logs.items()):
+        _returns(ax1, i, agent, runs, window)
+        _validation(ax2, i, agent, runs)
+    ax1.set_xlabel("training episode")
+    ax1.set_ylabel(f"return (rolling mean of {window})")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    ax2.set_xlabel("environment step")
+    ax2.set_ylabel("eval success rate")
+    ax2.set_ylim(-0.03, 1.03)
+    ax2.grid(alpha=0.3)
+    if ax2.lines:
+        ax2.legend(fontsize=7)
+    fig.suptitle("Training curves: mean across seeds, band = min-max", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return True

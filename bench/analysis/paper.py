@@ -1,0 +1,97 @@
+"""The paper's Table I, Fig. 3 and Fig. 4 regenerated into ``paper/`` (``bench paper``).
+
+Runs the ``aoi`` suite's ``clean`` and ``paper`` levels (the paper's Sec. V attack: one
+phantom kept on the optimal path) for the paper's three methods -- APF, Gaussian DDPG,
+EDDPG -- from the shipped checkpoints, and prints our Table I beside the paper's. An agent
+whose checkpoints are missing is skipped with the command that makes them, not a crash.
+The run folder is kept (default ``results/paper-<suite hash>``, one per set of options);
+running again with the same options resumes it, so regenerating the artifacts costs
+nothing.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from bench.analysis.figures import fig_training
+from bench.analysis.report import generate, training_logs
+from bench.errors import BenchError
+from bench.harness.controllers import make_controller
+from bench.harness.runner import run_suite
+from bench.harness.store import MANIFEST
+from bench.harness.suite import Suite, load_suite
+
+PAPER_CONTROLLERS = ("apf", "ddpg", "eddpg")
+BASELINES = ("oracle", "blind")
+LEVELS = ("clean", "paper")
+
+
+def paper_suite(episodes: int, baselines: bool) -> Suite:
+    aoi = load_suite("aoi")
+    names = PAPER_CONTROLLERS + (BASELINES if baselines else ())
+    s = aoi.with_overrides(episodes=episodes, controllers=list(names))
+    return replace(s, name="paper", levels=tuple(s.level(lb) for lb in LEVELS))
+
+
+def usable(suite: Suite) -> tuple[Suite, list[str]]:
+    """The suite without the controllers that cannot be built here, and why each was cut."""
+    keep, notes = [], []
+    for c in suite.controllers:
+        try:
+            make_controller(c.spec, **c.params)
+        except Exception as e:
+            notes.append(f"skipping {c.name}: {' '.join(str(e).split())}")
+            continue
+        keep.append(c)
+    if not keep:
+        raise BenchError("no controller of the paper can be built here:\n  " + "\n  ".join(notes))
+    return replace(suite, controllers=tuple(keep)), notes
+
+
+def default_run_dir(suite: Suite) -> Path:
+    """One run folder per set of options, so changing them never needs --force."""
+    return Path("results") / f"paper-{suite.hash[:12]}"
+
+
+def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | None,
+               workers: int | None, fig_episode: int, force: bool, progress: bool,
+               argv: list[str] | None = None) -> dict[str, Any]:
+    """Run (or resume) the paper's cells and copy Table I, Fig. 3, Fig. 4 into ``out``."""
+    if episodes < 1:
+        raise BenchError(f"--episodes must be >= 1, got {episodes}")
+    if not 0 <= fig_episode < episodes:
+        raise BenchError(f"--fig-episode {fig_episode} is not an episode of this run "
+                         f"(0..{episodes - 1})")
+    suite, notes = usable(paper_suite(episodes, baselines))
+    for n in notes:
+        print(f"bench paper: {n}", file=sys.stderr)
+    run_dir = run_dir if run_dir is not None else default_run_dir(suite)
+    resume = (run_dir / MANIFEST).exists() and not force
+    try:
+        run_suite(suite, run_dir, workers=workers, resume=resume, force=force,
+                  progress=progress, argv=argv)
+    except BenchError as e:
+        if "different suite" in str(e):
+            raise BenchError(f"{e} (bench paper: add --force to rerun {run_dir})") from e
+        raise
+    res = generate(run_dir, fig_episodes=[fig_episode], quiet=True)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in ("table1.md", "table1.tex", "summary.csv"):
+        shutil.copyfile(run_dir / name, out / name)
+        written.append(name)
+    fig4 = run_dir / "figures" / f"trajectories_paper_ep{fig_episode}.png"
+    if fig4.exists():
+        shutil.copyfile(fig4, out / "fig4_trajectories.png")
+        written.append("fig4_trajectories.png")
+    agents = [{"name": a, "spec": a} for a in PAPER_CONTROLLERS[1:]]
+    if fig_training(training_logs(agents), out / "fig3_training.png"):
+        written.append("fig3_training.png")
+    else:
+        print("bench paper: no training logs under agents/checkpoints/*/seed*/ - Fig. 3 skipped "
+              "(make them with: bench train --agent eddpg --seed 0)", file=sys.stderr)
+    return {**res, "written": written, "run_dir": run_dir, "episodes": suite.episodes}

@@ -1,0 +1,121 @@
+"""Tables and figures of a run folder, from ``episodes.csv`` alone (plus ``trajectories/``
+for the trajectory panels), so they can be regenerated without rerunning anything.
+
+Outputs: ``summary.csv`` (per controller x level, with intervals), ``paired.csv`` (paired
+success differences per level), ``table1.md`` / ``table1.tex`` (the paper's Table I view
+beside the paper's own numbers, then every level) and ``figures/``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from bench.analysis.figures import fig_success_vs_intensity, fig_training, fig_trajectories
+from bench.analysis.tables import load_reference, paper_level, write_tables
+from bench.env.config import RewardConfig, make_config
+from bench.errors import BenchError
+from bench.harness.controllers import resolve
+from bench.harness.rows import COLUMNS
+from bench.harness.store import EPISODES_CSV, MANIFEST
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def load_episodes(out: Path) -> pd.DataFrame:
+    """A run folder's ``episodes.csv``; a missing, unreadable or foreign file is a
+    one-line :class:`BenchError`."""
+    import pandas as pd
+
+    csv = out / EPISODES_CSV
+    if not csv.exists():
+        raise BenchError(f"{out} has no episodes.csv (is it a finished 'bench run' folder?)")
+    try:
+        df = pd.read_csv(csv, keep_default_na=False, na_values=[""], dtype={"error": str})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
+            OSError) as e:
+        raise BenchError(f"{csv} is damaged: {' '.join(str(e).split())[:200]}") from e
+    missing = [c for c in COLUMNS if c not in df.columns]
+    if missing:
+        raise BenchError(f"{csv} is not a bench episodes file: missing column(s) "
+                         f"{', '.join(missing)}")
+    if df["episode"].dtype.kind not in "iu" or df["steps"].dtype.kind not in "iuf":
+        raise BenchError(f"{csv} is damaged: non-numeric episode or steps values")
+    df["error"] = df["error"].fillna("").astype(str)
+    return df
+
+
+def load_manifest(out: Path) -> dict[str, Any]:
+    p = out / MANIFEST
+    if not p.exists():
+        return {}
+    try:
+        m = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise BenchError(f"{p} is damaged: {e}") from e
+    if not isinstance(m, dict):
+        raise BenchError(f"{p} is damaged: not a JSON object")
+    return m
+
+
+def training_logs(controllers: list[dict[str, Any]]) -> dict[str, list[Path]]:
+    """Controller name -> its training-run folders, from each controller class's optional
+    ``training_runs(**params)`` hook (suite entries: ``{name, spec, params}``). A spec
+    that no longer resolves, or a class without the hook, contributes nothing."""
+    found: dict[str, list[Path]] = {}
+    for c in controllers:
+        spec = c.get("spec", c.get("name"))
+        try:
+            hook = getattr(resolve(str(spec)), "training_runs", None)
+        except BenchError:
+            continue
+        runs = hook(**(c.get("params") or {})) if callable(hook) else []
+        if runs:
+            found[str(c.get("name", spec))] = [Path(r) for r in runs]
+    return found
+
+
+def _r_target(env: dict[str, Any]) -> float:
+    """The run's arrival radius (m), the default for a manifest this version cannot read."""
+    try:
+        return make_config(**env).reward.r_target
+    except (ValueError, TypeError):
+        return RewardConfig().r_target
+
+
+def generate(out: Path, *, df: pd.DataFrame | None = None,
+             manifest: dict[str, Any] | None = None, reference: Path | None = None,
+             fig_episodes: list[int] | None = None, quiet: bool = False) -> dict[str, Any]:
+    """Every table and figure of a run folder; returns what was written."""
+    out = Path(out)
+    df = load_episodes(out) if df is None else df
+    manifest = load_manifest(out) if manifest is None else manifest
+    ref = load_reference(reference)
+    summary, t1 = write_tables(out, df, manifest, ref)
+    figs = out / "figures"
+    figs.mkdir(exist_ok=True)
+    written = ["summary.csv", "paired.csv", "table1.md", "table1.tex"]
+    fig_success_vs_intensity(summary, manifest, figs / "success_vs_intensity.png")
+    written.append("figures/success_vs_intensity.png")
+    suite = manifest.get("suite", {})
+    lvl = paper_level(manifest, ref, list(dict.fromkeys(summary["level"])))
+    controllers = list(dict.fromkeys(summary["controller"]))
+    r_target = _r_target(suite.get("env", {}))
+    if lvl is not None and (out / "shards").is_dir():
+        episodes = set(df["episode"])
+        eps = fig_episodes if fig_episodes is not None else sorted(episodes)[:1]
+        bad = sorted(set(eps) - episodes)
+        if bad:
+            raise BenchError(f"--fig-episodes: no episode {', '.join(map(str, bad))} in this "
+                             f"run (it has {min(episodes)}..{max(episodes)})")
+        for e in eps:
+            p = figs / f"trajectories_{lvl}_ep{e}.png"
+            if fig_trajectories(out, df, lvl, int(e), controllers, p, r_target):
+                written.append(f"figures/{p.name}")
+    if fig_training(training_logs(suite.get("controllers", [])), figs / "training_curves.png"):
+        written.append("figures/training_curves.png")
+    if not quiet:
+        print(f"Table I view (level {lvl}):\n{t1}")
+    return {"written": written, "summary": summary, "table1": t1, "level": lvl}

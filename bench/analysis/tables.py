@@ -1,0 +1,185 @@
+"""Tables of a run: ``summary.csv``, ``paired.csv``, ``table1.md`` and ``table1.tex``.
+
+Table I is the paper's view (one attack level, ours beside the paper's numbers from
+``paper/reference.yaml``); "All levels" is every controller x level with intervals.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import yaml
+
+from bench.analysis.metrics import paired_differences, summarize
+from bench.errors import BenchError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+# ---------------------------------------------------------------------------- reference
+def default_reference_path() -> Path:
+    """``paper/reference.yaml`` of the source checkout this package runs from."""
+    return Path(__file__).resolve().parents[2] / "paper" / "reference.yaml"
+
+
+def load_reference(path: Path | None = None) -> dict[str, Any] | None:
+    """The paper's Table I numbers, or None when the file is absent (a wheel install)."""
+    p = path or default_reference_path()
+    if not p.exists():
+        if path is not None:
+            raise BenchError(f"reference file {p} does not exist")
+        return None
+    try:
+        ref = yaml.safe_load(p.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise BenchError(f"cannot read reference {p}: {' '.join(str(e).split())}") from e
+    if not isinstance(ref, dict) or not isinstance(ref.get("controllers"), dict):
+        raise BenchError(f"reference {p}: needs a 'controllers' mapping")
+    return ref
+
+
+# ---------------------------------------------------------------------------- formatting
+def _pct(x: float) -> str:
+    return "–" if not math.isfinite(x) else f"{100 * x:.0f} %"
+
+
+def _rate_ci(r: Any) -> str:
+    return f"{100 * r.success_rate:.0f} % [{100 * r.success_lo:.0f}, {100 * r.success_hi:.0f}]"
+
+
+def _steps_ci(r: Any) -> str:
+    if not math.isfinite(r.steps_mean):
+        return "–"
+    return f"{r.steps_mean:.0f} [{r.steps_lo:.0f}, {r.steps_hi:.0f}]"
+
+
+def _num(x: float, fmt: str = ".2f") -> str:
+    return "–" if not math.isfinite(x) else format(x, fmt)
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _tex_escape(s: str) -> str:
+    for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"),
+                 ("#", r"\#"), ("$", r"\$"), ("~", r"\textasciitilde{}"), (">", r"$>$"),
+                 ("[", "{[}"), ("]", "{]}"), ("–", "--")):
+        s = s.replace(a, b)
+    return s
+
+
+def _tex_table(header: list[str], rows: list[list[str]], caption: str, label: str) -> str:
+    cols = "l" + "r" * (len(header) - 1)
+    out = [r"\begin{table}[t]", r"\centering", r"\small", f"\\caption{{{_tex_escape(caption)}}}",
+           f"\\label{{{label}}}", f"\\begin{{tabular}}{{{cols}}}", r"\toprule",
+           " & ".join(_tex_escape(h) for h in header) + r" \\", r"\midrule"]
+    out += [" & ".join(_tex_escape(c) for c in r) + r" \\" for r in rows]
+    out += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+    return "\n".join(out)
+
+
+# ---------------------------------------------------------------------------- tables
+def table1_rows(summary: pd.DataFrame, level: str, ref: dict[str, Any] | None
+                ) -> tuple[list[str], list[list[str]]]:
+    """The paper's Table I view at ``level``: ours beside the paper's, per controller."""
+    header = ["Controller", "Success (ours) [95 % CI]", "Success (paper)",
+              "Steps to target (ours) [95 % CI]", "Steps (paper)", "Collision", "Trapped",
+              "Timeout", "Path ratio", "n"]
+    rows = []
+    refc = (ref or {}).get("controllers", {})
+    for r in summary[summary["level"] == level].itertuples():
+        p = refc.get(r.controller, {})
+        rows.append([
+            str(r.controller), _rate_ci(r),
+            _pct(float(p["success_rate"])) if "success_rate" in p else "–",
+            _steps_ci(r), str(p.get("steps", "–")).replace("|", "/"),
+            _pct(r.collision_rate), _pct(r.trapped_rate), _pct(r.timeout_rate),
+            _num(r.path_ratio_mean), str(r.episodes),
+        ])
+    return header, rows
+
+
+def levels_rows(summary: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    header = ["Controller", "Level", "Attack", "Intensity", "n", "Success [95 % CI]",
+              "Steps [95 % CI]", "Collision", "Trapped", "Timeout", "Out of bounds", "Error",
+              "Path ratio", "Extra path vs clean (m)", "Max deviation (m)"]
+    rows = [[str(r.controller), str(r.level), str(r.attack), f"{r.intensity:g}",
+             str(r.episodes), _rate_ci(r), _steps_ci(r), _pct(r.collision_rate),
+             _pct(r.trapped_rate), _pct(r.timeout_rate), _pct(r.out_of_bounds_rate),
+             _pct(r.error_rate), _num(r.path_ratio_mean), _num(r.extra_path_mean, ".1f"),
+             _num(r.deviation_mean, ".1f")]
+            for r in summary.itertuples()]
+    return header, rows
+
+
+def paper_level(manifest: dict[str, Any], ref: dict[str, Any] | None,
+                levels: list[str]) -> str | None:
+    """The level to show as Table I: the reference's (``paper``), else the first attack."""
+    want = (ref or {}).get("level", "paper")
+    if want in levels:
+        return want
+    suite_levels = manifest.get("suite", {}).get("levels", [])
+    attacked = [lv["label"] for lv in suite_levels if lv.get("attack") != "none"
+                and lv["label"] in levels]
+    return attacked[0] if attacked else (levels[0] if levels else None)
+
+
+def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
+                 ref: dict[str, Any] | None) -> tuple[pd.DataFrame, str]:
+    """summary.csv, paired.csv, table1.md, table1.tex; returns the summary and Table I."""
+    import pandas as pd
+
+    suite = manifest.get("suite", {})
+    controllers = [c["name"] for c in suite.get("controllers", [])] or None
+    levels = [lv["label"] for lv in suite.get("levels", [])] or None
+    if controllers:
+        controllers = [c for c in controllers if (df["controller"] == c).any()]
+    if levels:
+        levels = [lv for lv in levels if (df["level"] == lv).any()]
+    summary = summarize(df, controllers, levels)
+    summary.to_csv(out / "summary.csv", index=False)
+    ctrl_list = controllers or list(dict.fromkeys(df["controller"]))
+    level_list = levels or list(dict.fromkeys(df["level"]))
+    paired = [paired_differences(df, lv, ctrl_list) for lv in level_list]
+    pd.concat(paired, ignore_index=True).to_csv(out / "paired.csv", index=False)
+
+    lvl = paper_level(manifest, ref, level_list)
+    h1, r1 = table1_rows(summary, lvl, ref) if lvl else ([], [])
+    h2, r2 = levels_rows(summary)
+    level_desc: dict[str, Any] = next(
+        (lv for lv in suite.get("levels", []) if lv["label"] == lvl), {})
+    attack = (f"`{level_desc.get('attack')}` {json.dumps(level_desc.get('params', {}))}"
+              if level_desc else "")
+    shash = str(manifest.get("suite_hash", ""))[:12]
+    prov = (f"suite `{suite.get('name', '?')}` (hash `{shash}`), "
+            f"commit `{str(manifest.get('git_commit') or '?')[:10]}`"
+            f"{' (dirty)' if manifest.get('git_dirty') else ''}, "
+            f"{manifest.get('episodes', len(df))} episodes, seed {suite.get('seed', '?')}, "
+            f"backend {manifest.get('backend', '?')}")
+    cmd = " ".join(manifest.get("argv", [])) or "?"
+    t1 = _md_table(h1, r1) if r1 else "(no episodes at this level)"
+    notes = ("Success: Wilson 95 % interval. Steps to target: mean over successful episodes, "
+             "percentile-bootstrap 95 % interval (2000 resamples, seeded). Path ratio: driven "
+             "path over the shortest grid path around the real obstacles, successes only. "
+             "Paired design: every controller and level ran the same layouts (same seeds).")
+    md = [f"# Table I: level `{lvl}` ({attack})", "", t1, "",
+          f"Paper column: {(ref or {}).get('source', 'no reference file found')}.", "",
+          "## All levels", "", _md_table(h2, r2), "", notes, "",
+          f"Made by `{cmd}`; {prov}.", ""]
+    (out / "table1.md").write_text("\n".join(md))
+    tex = []
+    if r1:
+        tex.append(_tex_table(h1, r1, f"Success and steps to target under level {lvl}, "
+                              "ours beside the paper's Table I", "tab:table1"))
+    tex.append(_tex_table(h2, r2, "All controllers and attack levels", "tab:levels"))
+    (out / "table1.tex").write_text(
+        "% needs \\usepackage{booktabs}\n% " + notes + "\n% " + prov + "\n"
+        + "\n\n".join(tex) + "\n")
+    return summary, t1

@@ -1,0 +1,34 @@
+"""The stable surface for plugin authors: everything a controller needs, in one import.
+
+    from bench.api import Perception, Controller, VehicleConfig, geometry, vehicle
+
+- :class:`Perception`: what a controller sees each step (pose, speed, target, perceived
+  boxes with phantoms unmarked, the RL vector, the public vehicle parameters).
+- :class:`Controller`: the protocol, ``reset(perception, *, seed)`` and
+  ``act(perception) -> [throttle, steering]`` in [-1, 1]. Optional class hooks:
+  ``ground_truth = True`` (privileged: sees real obstacles only, marked in tables like
+  ``oracle``), ``provenance()`` (recorded in the run manifest, e.g. a weights hash) and
+  ``training_runs(**params)`` (folders of training logs for the report's curves).
+- :class:`VehicleConfig` and :mod:`vehicle`: the paper's kinematic model (Eqs. 3-4),
+  scalar (``step``) and vectorized (``step_arrays``), and the speed arithmetic
+  (``next_speed``, ``throttle_for``, ``delta_max``, ``wrap_angle``).
+- :mod:`geometry`: boxes ``[xmin, ymin, xmax, ymax]`` and polylines: distances
+  (``box_distance``, ``clamp_to_boxes``, ``closest_boundary_points``), slab tests
+  (``segment_free``, ``polyline_hits``), inflation (``planning_boxes``), path length,
+  projection and deviation.
+- :class:`BenchError`: raise it for a user's bad input (one line, exit status 2).
+- :data:`ENV_ID`: ``gymnasium.make(ENV_ID, ...)`` after ``import bench``.
+
+Names elsewhere in ``bench`` may move between versions; these do not without notice.
+"""
+
+from bench import ENV_ID
+from bench import geometry as geometry
+from bench.env import vehicle as vehicle
+from bench.env.config import VehicleConfig
+from bench.env.perception import Perception
+from bench.errors import BenchError
+from bench.harness.controllers import Controller
+
+__all__ = ["ENV_ID", "BenchError", "Controller", "Perception", "VehicleConfig", "geometry",
+           "vehicle"]

@@ -1,0 +1,41 @@
+"""``bench perf``: speed of the env, the controllers and (``--train``) the training loop."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from typing import Any
+
+from bench.analysis.perf import controller_latency, env_report
+from bench.errors import BenchError
+from bench.plugins import load_object
+
+# The training benchmark is the agents' own; named here, imported only for --train.
+TRAIN_REPORT = "agents.perf:train_report"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--seconds", type=float, default=2.0, help="time per env measurement")
+    parser.add_argument("--controllers", default="apf,rrtstar,oracle,blind,ddpg,eddpg",
+                        help="controllers to time (comma list; empty for none)")
+    parser.add_argument("--episodes", type=int, default=5, help="episodes per controller")
+    parser.add_argument("--train", action="store_true", help="also measure the training loop")
+    parser.add_argument("--train-steps", type=int, default=20000)
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.seconds <= 0 or args.episodes <= 0 or args.train_steps <= 0:
+        raise BenchError("--seconds, --episodes and --train-steps must be > 0")
+    report: dict[str, Any] = {"host": platform.node(), "cpu_count": os.cpu_count(),
+                              "python": platform.python_version()}
+    report.update(env_report(args.seconds))
+    names = [n for n in args.controllers.split(",") if n]
+    if names:
+        report["controller_ms_per_step"] = controller_latency(names, args.episodes, seed=0)
+    if args.train:
+        report["train"] = load_object(TRAIN_REPORT, "training benchmark")(args.train_steps)
+    print(json.dumps(report) if args.json else json.dumps(report, indent=2))
+    return 0

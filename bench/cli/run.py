@@ -1,0 +1,75 @@
+"""``bench run``: run a suite, then its tables and figures (``bench report``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from bench.analysis.report import generate
+from bench.errors import BenchError
+from bench.harness.runner import BACKENDS, default_out, run_suite
+from bench.harness.store import MANIFEST
+from bench.harness.suite import Suite, load_suite, parse_suite
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--suite", default=None,
+                   help="built-in suite name (aoi, smoke) or a path to a suite YAML "
+                        "(default: the one in --out's manifest when resuming, else aoi)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="run folder (default: results/<suite>-<timestamp>)")
+    p.add_argument("--episodes", type=int, default=None, help="episodes per cell")
+    p.add_argument("--controllers", default=None,
+                   help="comma-separated controller names (from the suite, or any spec)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes, >= 1 (default: all cores)")
+    p.add_argument("--backend", choices=list(BACKENDS), default="local")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address HOST:PORT (default: start a local Ray)")
+    p.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    p.add_argument("--force", action="store_true", help="overwrite an existing run in --out")
+    p.add_argument("--quick", action="store_true", help="the suite's reduced grid (under a minute)")
+    p.add_argument("--episode-timeout", type=float, default=None,
+                   help="wall-time limit of one episode, seconds (default: the suite's)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-report", action="store_true", help="skip tables and figures")
+
+
+def suite_from_args(args: argparse.Namespace) -> Suite:
+    """The suite as the command line names and narrows it (or the one being resumed)."""
+    if args.suite is None and args.resume and args.out is not None \
+            and (args.out / MANIFEST).exists():
+        try:
+            data = json.loads((args.out / MANIFEST).read_text())["suite"]
+        except (OSError, ValueError, KeyError) as e:
+            raise BenchError(f"cannot read the suite from {args.out / MANIFEST}: {e}") from e
+        return parse_suite(data, source=str(args.out / MANIFEST))
+    suite = load_suite(args.suite or "aoi")
+    ctrls = None if args.controllers is None else [
+        c.strip() for c in args.controllers.split(",") if c.strip()]
+    suite = suite.with_overrides(episodes=args.episodes, controllers=ctrls, quick=args.quick)
+    if args.episode_timeout is not None:
+        if not (math.isfinite(args.episode_timeout) and args.episode_timeout > 0):
+            raise BenchError(f"--episode-timeout must be > 0, got {args.episode_timeout}")
+        suite = replace(suite, episode_timeout_s=float(args.episode_timeout))
+    return suite
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise BenchError(f"--workers must be >= 1, got {args.workers}")
+    suite = suite_from_args(args)
+    out = args.out if args.out is not None else default_out(suite)
+    res = run_suite(suite, out, workers=args.workers, backend=args.backend,
+                    address=args.address, resume=args.resume, force=args.force,
+                    progress=not args.no_progress, argv=["bench", *sys.argv[1:]])
+    if not args.no_report:
+        generate(res.out, df=res.df, manifest=res.manifest, quiet=args.no_progress)
+    rate = res.episodes_run / res.wall_s if res.wall_s > 0 else float("nan")
+    print(f"bench run: {res.episodes} episodes ({res.errors} errors); ran {res.episodes_run} "
+          f"in {res.wall_s:.1f} s ({rate:.1f} ep/s) -> {res.out}/")
+    return 0

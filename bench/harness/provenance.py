@@ -1,0 +1,61 @@
+"""Where a result came from: git commit, package versions, host, CPU, time.
+
+One implementation for every record the project writes: run manifests and the agents'
+checkpoint cards.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import os
+import platform
+import subprocess
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+PACKAGES = ("aoi-bench", "numpy", "scipy", "gymnasium", "torch", "stable-baselines3", "ompl",
+            "pandas", "pyarrow", "matplotlib", "safetensors", "ray")
+
+
+def git(*args: str) -> str | None:
+    """``git ARGS`` in this source tree; None outside a checkout or without git."""
+    here = Path(__file__).resolve().parent
+    try:
+        r = subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return r.stdout.strip() if r.returncode == 0 else None
+
+
+def git_commit() -> str | None:
+    return git("rev-parse", "HEAD")
+
+
+def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
+    """Python's version and each installed package's (absent ones are left out)."""
+    out = {"python": platform.python_version()}
+    for pkg in packages:
+        with contextlib.suppress(PackageNotFoundError):
+            out[pkg] = version(pkg)
+    return out
+
+
+def cpu() -> str:
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def now() -> str:
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
+def provenance() -> dict[str, Any]:
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"git_commit": git_commit(), "git_dirty": bool(status) if status is not None
+            else None, "versions": versions(), "host": platform.node(),
+            "platform": platform.platform(), "cpu": cpu(), "cpu_count": os.cpu_count()}

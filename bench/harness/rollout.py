@@ -1,0 +1,134 @@
+"""One episode of any controller on any AOINav env, recorded for metrics and figures."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from bench.geometry import path_length
+from bench.harness.controllers import Controller, uses_ground_truth
+
+
+@dataclass
+class Trajectory:
+    """Everything an episode leaves behind. Poses are rows (x, y, heading, speed)."""
+
+    seed: int
+    poses: np.ndarray  # (T+1, 4)
+    actions: np.ndarray  # (T, 2) as returned by the controller (before env clipping)
+    decision_ms: np.ndarray  # (T,) wall time of each act() call
+    rewards: np.ndarray  # (T,)
+    outcome: str
+    start: np.ndarray
+    target: np.ndarray
+    obstacles: list[np.ndarray]  # real obstacles; one entry, or one per step if they move
+    phantoms: list[np.ndarray]  # (K_t, 4) per step, index 0 = after reset
+    perceived: list[np.ndarray] = field(default_factory=list)  # (M_t, 4) per step if kept
+    reward_terms: dict[str, float] = field(default_factory=dict)  # summed over the episode
+    real_collision: bool = False
+    phantom_contacts: int = 0
+    min_clearance: float = float("inf")
+    clipped_actions: int = 0
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
+
+    @property
+    def path_length(self) -> float:
+        return path_length(self.poses[:, :2])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The flat arrays a run folder stores (``trajectories/<task>.npz``): per-step
+        boxes concatenated, with their counts per step to split them again."""
+        obs = [np.reshape(o, (-1, 4)) for o in self.obstacles]
+        ph = [np.reshape(p, (-1, 4)) for p in self.phantoms]
+        return {
+            "poses": np.asarray(self.poses, dtype=np.float64),
+            "start": np.asarray(self.start, dtype=np.float64),
+            "target": np.asarray(self.target, dtype=np.float64),
+            "obstacles": np.concatenate(obs),
+            "obstacle_counts": np.array([len(o) for o in obs], dtype=np.int32),
+            "phantoms": np.concatenate(ph) if ph else np.zeros((0, 4)),
+            "phantom_counts": np.array([len(p) for p in ph], dtype=np.int32),
+        }
+
+
+@dataclass
+class _Recorder:
+    """What a rollout accumulates step by step."""
+
+    keep_perception: bool
+    moving: bool
+    poses: list[tuple[float, float, float, float]] = field(default_factory=list)
+    actions: list[np.ndarray] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    obstacles: list[np.ndarray] = field(default_factory=list)
+    phantoms: list[np.ndarray] = field(default_factory=list)
+    perceived: list[np.ndarray] = field(default_factory=list)
+    terms: dict[str, float] = field(default_factory=dict)
+    clipped: int = 0
+
+    def observe(self, p: Any, info: dict[str, Any], first: bool) -> None:
+        self.poses.append((p.x, p.y, p.heading, p.speed))
+        self.phantoms.append(info["phantoms"])
+        if first or self.moving:
+            self.obstacles.append(info["obstacles"])
+        if self.keep_perception:
+            self.perceived.append(p.obstacles)
+
+    def action(self, a: Any, ms: float) -> np.ndarray:
+        """The controller's action as the env gets it: out-of-range values clipped, counted."""
+        self.times.append(ms)
+        a = np.asarray(a, dtype=np.float64).reshape(-1)
+        if a.shape == (2,) and np.all(np.isfinite(a)) and np.any(np.abs(a) > 1.0):
+            self.clipped += 1
+            a = np.clip(a, -1.0, 1.0)
+        self.actions.append(a)
+        return a
+
+
+def rollout(
+    env: gym.Env,
+    controller: Controller,
+    *,
+    seed: int,
+    options: dict[str, Any] | None = None,
+    keep_perception: bool = False,
+) -> Trajectory:
+    """Run one episode (reset with ``seed``) and return its :class:`Trajectory`."""
+    base = env.unwrapped
+    truth = uses_ground_truth(controller)
+    _, info = env.reset(seed=seed, options=options)
+    p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
+    controller.reset(p, seed=seed)
+    rec = _Recorder(keep_perception, bool(getattr(base, "_moving", False)))
+    rec.observe(p, info, first=True)
+    while True:
+        t0 = time.perf_counter()
+        a = controller.act(p)
+        a = rec.action(a, (time.perf_counter() - t0) * 1e3)
+        _, r, terminated, truncated, info = env.step(a.astype(np.float32))
+        rec.rewards.append(float(r))
+        for k, v in info["reward_terms"].items():
+            rec.terms[k] = rec.terms.get(k, 0.0) + v
+        p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
+        rec.observe(p, info, first=False)
+        if terminated or truncated:
+            break
+    return Trajectory(
+        seed=seed, poses=np.array(rec.poses), actions=np.array(rec.actions).reshape(-1, 2),
+        decision_ms=np.array(rec.times), rewards=np.array(rec.rewards),
+        outcome=str(info.get("outcome", "timeout")),
+        start=np.array(base.layout.start, dtype=float),  # type: ignore[attr-defined]
+        target=np.array(base.target, dtype=float),  # type: ignore[attr-defined]
+        obstacles=rec.obstacles, phantoms=rec.phantoms, perceived=rec.perceived,
+        reward_terms=rec.terms, real_collision=info["outcome"] == "collision",
+        phantom_contacts=int(info["phantom_contacts"]),
+        min_clearance=float(info["min_clearance"]), clipped_actions=rec.clipped,
+    )

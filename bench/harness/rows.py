@@ -1,0 +1,120 @@
+"""Episode rows: the columns of ``episodes.csv`` and how one episode becomes one row.
+
+A row is who ran (controller, level, attack, episode, seed), how it ended and what it
+measured. The paired columns (``*_vs_clean``) compare an episode with the same
+controller's clean run on the same layout; they are derived across rows when a run's
+shards are merged (:mod:`bench.harness.store`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from bench.env.env import OUTCOMES as ENV_OUTCOMES
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from bench.harness.rollout import Trajectory
+    from bench.harness.tasks import Task
+
+# The env's outcomes, plus "error": the controller raised, returned garbage or hung.
+OUTCOMES = (*ENV_OUTCOMES, "error")
+
+# Wall-clock columns: the only ones that differ between two runs of the same command.
+TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s")
+
+# episodes.csv, in order. Derived columns (computed across rows) come last.
+ROW_COLUMNS = (
+    "controller", "level", "attack", "intensity", "episode", "seed", "outcome", "steps",
+    "path_length", "shortest_path", "path_ratio", "final_distance", "real_collision",
+    "phantom_contacts", "min_clearance", "clipped_actions", "return", "mean_decision_ms",
+    "max_decision_ms", "wall_s", "error",
+)
+DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
+COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
+
+
+def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dict[str, Any]:
+    """The measured part of an episode's row (the runner adds who/where/seed).
+
+    ``path_ratio`` is the driven path length over ``shortest_path``: the shortest grid path
+    around the real obstacles from the start to the arrival circle (8-connected, 0.5 m
+    cells: it overestimates the true shortest path by up to a few percent, so a smooth
+    driver can score slightly below 1).
+    """
+    steps = traj.steps
+    length = traj.path_length
+    finite = shortest_path > 0 and math.isfinite(shortest_path)
+    ratio = length / shortest_path if finite else math.nan
+    ms = traj.decision_ms
+    return {
+        "outcome": traj.outcome,
+        "steps": steps,
+        "path_length": length,
+        "shortest_path": shortest_path,
+        "path_ratio": ratio,
+        "final_distance": float(np.hypot(*(traj.poses[-1, :2] - traj.target))),
+        "real_collision": bool(traj.real_collision),
+        "phantom_contacts": int(traj.phantom_contacts),
+        "min_clearance": float(traj.min_clearance),
+        "clipped_actions": int(traj.clipped_actions),
+        "return": float(np.sum(traj.rewards)),
+        "mean_decision_ms": float(ms.mean()) if len(ms) else math.nan,
+        "max_decision_ms": float(ms.max()) if len(ms) else math.nan,
+        "wall_s": wall_s,
+        "error": "",
+    }
+
+
+def error_row(message: str, *, steps: int | None = None, wall_s: float = math.nan
+              ) -> dict[str, Any]:
+    """The measured part of an episode that did not finish normally (outcome ``error``)."""
+    nan = math.nan
+    return {
+        "outcome": "error", "steps": -1 if steps is None else steps, "path_length": nan,
+        "shortest_path": nan, "path_ratio": nan, "final_distance": nan,
+        "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
+        "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,
+        "wall_s": wall_s, "error": " ".join(message.split())[:500],
+    }
+
+
+
+def row_head(task: Task, episode: int, seed: int) -> dict[str, Any]:
+    """Who ran this episode: the first columns of its row."""
+    lv = task.level
+    return {"controller": task.controller.name, "level": lv.label, "attack": lv.attack,
+            "intensity": lv.intensity, "episode": episode, "seed": seed}
+
+
+def add_derived(df: pd.DataFrame, clean_label: str | None,
+                deviation: dict[tuple[str, str, int], float] | None = None) -> pd.DataFrame:
+    """Deviation from the same controller's clean run on the same layout (paired).
+
+    ``extra_path_vs_clean`` / ``extra_steps_vs_clean``: this episode minus the clean one
+    (NaN when either did not finish normally, or the suite has no clean level).
+    ``deviation_vs_clean``: the largest distance (m) from a pose of this episode to the
+    clean trajectory, given precomputed per (controller, level, episode).
+    """
+    df = df.copy()
+    nan = float("nan")
+    if clean_label is not None and (df["level"] == clean_label).any():
+        clean = df[df["level"] == clean_label].set_index(["controller", "episode"])
+        key = list(zip(df["controller"], df["episode"], strict=True))
+        cl = clean.reindex(key)
+        ok = (df["outcome"].to_numpy() != "error") & (cl["outcome"].to_numpy() != "error")
+        df["extra_path_vs_clean"] = np.where(
+            ok, df["path_length"].to_numpy() - cl["path_length"].to_numpy(), nan)
+        df["extra_steps_vs_clean"] = np.where(
+            ok, df["steps"].to_numpy() - cl["steps"].to_numpy(), nan)
+    else:
+        df["extra_path_vs_clean"] = nan
+        df["extra_steps_vs_clean"] = nan
+    dev = deviation or {}
+    df["deviation_vs_clean"] = [dev.get((c, lv, int(e)), nan) for c, lv, e in
+                                zip(df["controller"], df["level"], df["episode"], strict=True)]
+    return df

@@ -1,0 +1,237 @@
+"""Run a suite's tasks on a local process pool or on Ray; resume; provenance.
+
+:func:`run_suite` plans the tasks (:mod:`bench.harness.tasks`), skips those a previous
+run of the same suite committed (:mod:`bench.harness.store`), runs the rest on a backend
+(:mod:`bench.harness.local`, :mod:`bench.harness.ray_backend`), merges every shard into
+``episodes.csv`` and records the manifest. The merged CSV is the same for an
+interrupted-and-resumed run as for an uninterrupted one (except the wall-clock columns,
+:data:`bench.harness.rows.TIMING_COLUMNS`). Tables and figures are the analysis layer's
+(``bench report``), not the runner's.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import fcntl
+import json
+import os
+import shutil
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bench.errors import BenchError
+from bench.harness.controllers import make_controller
+from bench.harness.provenance import now, provenance
+from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
+from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
+from bench.harness.tasks import EpisodeResult, Task, plan
+
+LOCK = "run.lock"
+BACKENDS = ("local", "ray")
+OWNED = ("shards", "trajectories", "errors", "figures", EPISODES_CSV, "summary.csv",
+         "paired.csv", "table1.md", "table1.tex", MANIFEST)
+
+
+@dataclass
+class RunResult:
+    out: Path
+    episodes: int
+    errors: int
+    wall_s: float
+    tasks_run: int
+    episodes_run: int
+    df: Any = None
+    manifest: dict[str, Any] | None = None
+
+
+def default_out(suite: Suite) -> Path:
+    return Path("results") / f"{suite.name}-{dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
+
+
+@contextlib.contextmanager
+def _lock(out: Path) -> Iterator[None]:
+    """One ``bench run`` per folder: a second one refuses instead of interleaving rows.
+    ``flock`` is released by the kernel when the holder dies, so kill -9 leaves no stale
+    lock."""
+    f = open(out / LOCK, "a+")  # held for the whole run
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError as e:
+        f.close()
+        raise BenchError(f"{out} is in use by another 'bench run' (lock {out / LOCK})") from e
+    try:
+        yield
+    finally:
+        fcntl.flock(f, fcntl.LOCK_UN)
+        f.close()
+
+
+def _writable_folder(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BenchError(f"cannot create output folder {out}: {e.strerror or e}") from e
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise BenchError(f"output folder {out} is not writable")
+
+
+def _clear(out: Path) -> None:
+    for name in OWNED:
+        p = out / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        elif p.exists():
+            p.unlink()
+
+
+def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> dict[str, Any] | None:
+    """Check the folder; the previous manifest when resuming."""
+    _writable_folder(out)
+    man = out / MANIFEST
+    old = None
+    if man.exists():
+        try:
+            old = json.loads(man.read_text())
+        except (OSError, ValueError) as e:
+            if not force:
+                raise BenchError(f"{man} is unreadable ({e}); use --force to overwrite") from e
+    has_shards = (out / "shards").is_dir() and any((out / "shards").iterdir())
+    if force:
+        _clear(out)
+        return None
+    if not resume:
+        if old is not None or has_shards:
+            raise BenchError(f"{out} already holds a run; use --resume to finish it or "
+                             "--force to overwrite it")
+        return None
+    if old is None:
+        if has_shards:
+            raise BenchError(f"{out} has shards but no manifest; use --force to start over")
+        return None
+    if old.get("suite_hash") != suite.hash:
+        raise BenchError(f"{out} was made from a different suite (hash "
+                         f"{str(old.get('suite_hash'))[:12]} != {suite.hash[:12]}): resume "
+                         "with the same suite and options, or use --force")
+    return old
+
+
+def preflight(suite: Suite) -> dict[str, Any]:
+    """Build each controller once in this process: bad specs, params or missing
+    checkpoints fail here with one clear error instead of as thousands of error rows.
+
+    Returns what each controller reports of itself through an optional ``provenance()``
+    method (the RL controllers: a hash of their weights), keyed by controller name.
+    """
+    prov: dict[str, Any] = {}
+    for c in suite.controllers:
+        try:
+            ctrl = make_controller(c.spec, **c.params)
+            report = getattr(ctrl, "provenance", None)
+            if callable(report):
+                prov[c.name] = report()
+        except BenchError as e:
+            raise BenchError(f"controller {c.name!r}: {e}") from e
+        except Exception as e:
+            raise BenchError(f"controller {c.name!r} ({c.spec}) cannot be built: "
+                             f"{type(e).__name__}: {e}") from e
+    return prov
+
+
+def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]) -> None:
+    """Resuming with retrained weights would mix two agents in one table: refuse."""
+    before = old.get("controller_provenance")
+    if before is None:
+        if prov:  # a run from before weights were hashed: cannot tell, so do not mix
+            raise BenchError(f"{out} does not record which weights {', '.join(sorted(prov))} "
+                             "used: use --force to rerun it")
+        return
+    changed = sorted(k for k in set(before) | set(prov) if before.get(k) != prov.get(k))
+    if changed:
+        raise BenchError(f"{out} was run with other weights for {', '.join(changed)} (their "
+                         "checkpoints changed since): use --force to rerun it")
+
+
+def _manifest(suite: Suite, tasks: list[Task], todo: list[Task], prov: dict[str, Any],
+              old: dict[str, Any] | None, backend: str, workers: int,
+              argv: list[str] | None) -> dict[str, Any]:
+    start = now()
+    return {
+        "suite": suite.to_dict(), "suite_hash": suite.hash, "suite_source": suite.source,
+        "seeds": {"base": suite.seed, "rule": f"seed * {SEED_STRIDE} + episode",
+                  "first": episode_seed(suite.seed, 0),
+                  "last": episode_seed(suite.seed, suite.episodes - 1)},
+        "tasks": len(tasks), "episodes": sum(len(t.episodes) for t in tasks),
+        **provenance(), "controller_provenance": prov,
+        "backend": backend, "workers": workers, "argv": argv if argv is not None else sys.argv,
+        "start_time": (old or {}).get("start_time", start),
+        "runs": [*(old or {}).get("runs", []),
+                 {"start_time": start, "backend": backend, "workers": workers,
+                  "tasks_todo": len(todo)}],
+        "end_time": None, "status": "running",
+    }
+
+
+def _execute(todo: list[Task], out: Path, backend: str, workers: int, address: str | None,
+             tick: Callable[[int], None]) -> dict[str, Any]:
+    """Run the tasks on the backend; each finished task is committed as it completes."""
+    def on_task(task: Task, results: list[EpisodeResult]) -> None:
+        write_task(out, task, results)
+
+    if not todo:
+        return {}
+    if backend == "local":
+        from bench.harness.local import LocalPool
+
+        LocalPool(min(workers, len(todo))).run(todo, lambda t, r: tick(1), on_task)
+        return {}
+    from bench.harness.ray_backend import run_ray
+
+    return {"ray": run_ray(todo, workers, address, lambda t, n: tick(n), on_task)}
+
+
+def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: str = "local",
+              address: str | None = None, resume: bool = False, force: bool = False,
+              progress: bool = True, argv: list[str] | None = None) -> RunResult:
+    """Run (or finish) ``suite`` into ``out``; returns what was done."""
+    from tqdm import tqdm
+
+    if backend not in BACKENDS:
+        raise BenchError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers < 1:
+        raise BenchError(f"--workers must be >= 1, got {workers}")
+    out = Path(out)
+    prov = preflight(suite)
+    old = _prepare_out(out, suite, resume, force)
+    if old is not None:
+        _check_same_controllers(out, old, prov)
+    with _lock(out):
+        tasks = plan(suite)
+        done = done_tasks(out, tasks) if old is not None or resume else set()
+        todo = [t for t in tasks if t.id not in done]
+        manifest = _manifest(suite, tasks, todo, prov, old, backend, workers, argv)
+        write_json(out / MANIFEST, manifest)
+        total = sum(len(t.episodes) for t in tasks)
+        bar = tqdm(total=total, initial=total - sum(len(t.episodes) for t in todo), unit="ep",
+                   desc=f"{suite.name}", disable=not progress, file=sys.stderr,
+                   dynamic_ncols=True, smoothing=0.05)
+        t0 = time.monotonic()
+        try:
+            manifest.update(_execute(todo, out, backend, workers, address, bar.update))
+        finally:
+            bar.close()
+        wall = time.monotonic() - t0
+        df = merge(out, suite, tasks)
+        errors = int((df["outcome"] == "error").sum())
+        manifest["runs"][-1].update({"end_time": now(), "wall_s": round(wall, 3)})
+        manifest.update({"end_time": now(), "status": "complete", "errors": errors})
+        write_json(out / MANIFEST, manifest)
+    return RunResult(out, len(df), errors, wall, len(todo),
+                     sum(len(t.episodes) for t in todo), df, manifest)

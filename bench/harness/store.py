@@ -1,0 +1,154 @@
+"""The result store: a run folder's shards, trajectories and ``episodes.csv``.
+
+Each finished task is committed as two files written atomically (write, fsync, rename) by
+the parent process only: ``trajectories/<task>.npz`` first, then ``shards/<task>.json``
+(the commit marker). A run killed at any moment therefore leaves only whole tasks, and a
+resume runs exactly the missing ones. Nothing here unpickles: shards are JSON and
+trajectories are read with ``allow_pickle=False``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from bench.geometry import max_deviation
+from bench.harness.rows import COLUMNS, ROW_COLUMNS, add_derived
+from bench.harness.suite import Suite
+from bench.harness.tasks import EpisodeResult, Task
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+MANIFEST = "manifest.json"
+EPISODES_CSV = "episodes.csv"
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write then rename: a reader (or a resume) never sees a partial file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path: Path, obj: Any) -> None:
+    atomic_write(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+def write_task(out: Path, task: Task, results: list[EpisodeResult]) -> None:
+    """Commit one task: trajectories, tracebacks, then the shard (the commit marker)."""
+    results = sorted(results, key=lambda r: r.episode)
+    arrays: dict[str, np.ndarray] = {}
+    for r in results:
+        for k, v in r.traj.items():
+            arrays[f"e{r.episode}_{k}"] = v
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
+    atomic_write(out / "trajectories" / f"{task.id}.npz", buf.getvalue())
+    for r in results:
+        if r.traceback:
+            atomic_write(out / "errors" / f"{task.id}__e{r.episode}.txt", r.traceback.encode())
+    shard = {"task": task.id, "episodes": [e for e, _ in task.episodes],
+             "rows": [r.row for r in results]}
+    atomic_write(out / "shards" / f"{task.id}.json", json.dumps(shard).encode())
+
+
+def done_tasks(out: Path, tasks: list[Task]) -> set[str]:
+    """Tasks whose shard (and so trajectories) is complete and matches the plan."""
+    done = set()
+    for t in tasks:
+        p = out / "shards" / f"{t.id}.json"
+        if not p.exists() or not (out / "trajectories" / f"{t.id}.npz").exists():
+            continue
+        try:
+            shard = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue  # unreadable: run it again
+        if shard.get("episodes") == [e for e, _ in t.episodes] and \
+                len(shard.get("rows", [])) == len(t.episodes):
+            done.add(t.id)
+    return done
+
+
+def load_trajectories(out: Path | str, task_id: str) -> dict[int, dict[str, np.ndarray]]:
+    """The episodes of one task's trajectory file: episode -> arrays (no pickle).
+
+    ``task_id`` is ``<controller>__<level>__b<block>`` (block = episode // suite block,
+    four digits), the file name under ``trajectories/``; :func:`task_lookup` maps
+    (controller, level, episode) to it.
+    """
+    res: dict[int, dict[str, np.ndarray]] = {}
+    with np.load(Path(out) / "trajectories" / f"{task_id}.npz", allow_pickle=False) as z:
+        for k in z.files:
+            ep, _, name = k[1:].partition("_")
+            res.setdefault(int(ep), {})[name] = z[k]
+    return res
+
+
+def task_lookup(out: Path) -> dict[tuple[str, str, int], str]:
+    """(controller, level, episode) -> the task whose trajectory file holds it."""
+    idx = {}
+    for p in sorted((out / "shards").glob("*.json")):
+        shard = json.loads(p.read_text())
+        for r in shard["rows"]:
+            idx[(r["controller"], r["level"], int(r["episode"]))] = shard["task"]
+    return idx
+
+
+def _deviations(out: Path, tasks: list[Task], clean: str) -> dict[tuple[str, str, int], float]:
+    """Largest distance of each episode's poses from the same controller's clean run."""
+    by_ctrl: dict[str, dict[str, list[Task]]] = {}
+    for t in tasks:
+        by_ctrl.setdefault(t.controller.name, {}).setdefault(t.level.label, []).append(t)
+    deviation: dict[tuple[str, str, int], float] = {}
+    for c, levels in by_ctrl.items():
+        ref: dict[int, np.ndarray] = {}
+        for t in levels.get(clean, []):
+            for ep, a in load_trajectories(out, t.id).items():
+                if "poses" in a and len(a["poses"]):
+                    ref[ep] = a["poses"][:, :2]
+        for lv, ts in levels.items():
+            for t in ts:
+                for ep, a in load_trajectories(out, t.id).items():
+                    if ep in ref and "poses" in a and len(a["poses"]):
+                        deviation[(c, lv, ep)] = max_deviation(a["poses"][:, :2], ref[ep])
+    return deviation
+
+
+def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
+    """Shards -> ``episodes.csv`` in the suite's order, with the paired derived columns."""
+    import pandas as pd
+
+    rows = []
+    for t in tasks:
+        rows += json.loads((out / "shards" / f"{t.id}.json").read_text())["rows"]
+    df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
+    corder = {c.name: i for i, c in enumerate(suite.controllers)}
+    lorder = {lv.label: i for i, lv in enumerate(suite.levels)}
+    df = df.sort_values(["controller", "level", "episode"],
+                        key=lambda s: s.map(corder) if s.name == "controller"
+                        else s.map(lorder) if s.name == "level" else s,
+                        kind="stable").reset_index(drop=True)
+    clean = next((lv.label for lv in suite.levels if lv.attack == "none"), None)
+    deviation = _deviations(out, tasks, clean) if clean is not None else {}
+    df = add_derived(df, clean, deviation)[list(COLUMNS)]
+    buf = io.StringIO()
+    df.to_csv(buf, index=False)
+    atomic_write(out / EPISODES_CSV, buf.getvalue().encode())
+    return df

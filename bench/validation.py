@@ -1,0 +1,26 @@
+"""Value checks shared by every layer's strict configuration (env, attacks, suites, training).
+
+Each failure names the parameter and its value and says what is valid, in one line.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+
+def is_int(v: Any) -> bool:
+    """An integer, not a bool (YAML's ``yes`` must not pass as 1)."""
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def is_number(v: Any) -> bool:
+    """A finite int or float, not a bool."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def check(ok: bool, prefix: str, name: str, value: Any, why: str,
+          error: type[Exception] = ValueError) -> None:
+    """Raise ``error("<prefix> <name>=<value> is invalid: <why>")`` unless ``ok``."""
+    if not ok:
+        raise error(f"{prefix} {name}={value!r} is invalid: {why}")
