@@ -111,3 +111,8 @@ def test_eddpg_train_uses_weights_and_updates_priorities():
     assert len(np.unique(np.round(leaves, 8))) > 10  # priorities now follow the TD errors
     no_per = EDDPG("MlpPolicy", gym.make(bench.ENV_ID), per=False, seed=0, device="cpu")
     assert not isinstance(no_per.replay_buffer, PrioritizedReplayBuffer)
+
+
+def test_memory_optimized_storage_is_refused_clearly():
+    with pytest.raises(ValueError, match="optimize_memory_usage"):
+        PrioritizedReplayBuffer(64, OBS, ACT, device="cpu", optimize_memory_usage=True)

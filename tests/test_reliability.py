@@ -90,6 +90,48 @@ def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
     assert not (tmp_path / "PWNED").exists()
 
 
+@pytest.mark.parametrize(("args", "pattern"), [
+    (["train", "--agent", "ddpg", "--set", "learning_rate=banana"],
+     r"training config learning_rate='banana' is invalid: must be a number"),
+    (["train", "--agent", "eddpg", "--set", "per=maybe"],
+     r"training config per='maybe' is invalid: must be true or false"),
+    (["train", "--agent", "eddpg", "--set", "noise.sgma=0.1"],
+     r"training config noise: unknown key 'sgma'; valid: type, sigma, theta, dt"),
+    (["train", "--agent", "eddpg", "--set", "adversarial.size=[2.5]"],
+     r"adversarial.size=\[2.5\] is invalid: must be a list of 2 values"),
+    (["train", "--agent", "ddpg", "--set", "net_arch=[64, wide]"],
+     r"net_arch\[1\]='wide' is invalid: must be an integer"),
+    (["train", "--agent", "ddpg", "--set", "gamma=1.5"], r"gamma=1.5 is invalid"),
+    (["run", "--suite", "smoke", "--workers", "0"], r"--workers must be >= 1, got 0"),
+    (["perf", "--train-steps", "0"], r"must be > 0"),
+])
+def test_bad_command_line_is_one_line_exit_2(tmp_path, args, pattern):
+    r = run(*args, "--out", str(tmp_path / "out"), cwd=tmp_path) if args[0] != "perf" \
+        else run(*args, cwd=tmp_path)
+    one_line_error(r, pattern)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("content", "pattern"), [
+    (b"controller,level\napf,clean,1,2,3\n", r"episodes.csv is not a bench episodes file"),
+    (b"a,b\n1,2\n", r"is not a bench episodes file: missing column\(s\) controller"),
+    (b"\x00\xff\xfe garbage", r"episodes.csv is damaged"),
+    (b"", r"episodes.csv is damaged"),
+])
+def test_report_on_a_damaged_csv_is_one_line_exit_2(tmp_path, content, pattern):
+    (tmp_path / "episodes.csv").write_bytes(content)
+    one_line_error(run("report", str(tmp_path)), pattern)
+
+
+def test_training_never_overwrites_a_checkpoint_without_force(tmp_path):
+    out = tmp_path / "ckpt"
+    out.mkdir()
+    (out / "actor.safetensors").write_bytes(b"shipped")
+    one_line_error(run("train", "--agent", "ddpg", "--out", str(out)),
+                   r"already holds a checkpoint; use --force")
+    assert (out / "actor.safetensors").read_bytes() == b"shipped"
+
+
 def test_unknown_suite_name_and_debug_traceback(tmp_path):
     one_line_error(run("run", "--suite", "nosuch"), r"unknown suite 'nosuch'; valid: aoi, smoke")
     r = run("--debug", "run", "--suite", "nosuch")

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import bench  # noqa: F401
+import bench
 from bench.env.attacks import ATTACKS
 from bench.errors import BenchError
 from bench.harness.suite import builtin_names, episode_seed, load_suite, parse_suite
@@ -118,7 +118,7 @@ def test_paired_design_seeds_and_layouts():
     # The same seed gives the same layout, start and target whatever the attack.
     layouts = []
     for lv in s.levels:
-        env = gym.make("bench/AOINav-v0", **lv.env_kwargs())
+        env = gym.make(bench.ENV_ID, **lv.env_kwargs())
         _, info = env.reset(seed=episode_seed(3, 4))
         u = env.unwrapped
         layouts.append((info["obstacles"], u.layout.start, u.target))

@@ -39,8 +39,9 @@ def load_episodes(out: Path) -> pd.DataFrame:
         raise BenchError(f"{csv} is damaged: {' '.join(str(e).split())[:200]}") from e
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
+        more = f" and {len(missing) - 4} more" if len(missing) > 4 else ""
         raise BenchError(f"{csv} is not a bench episodes file: missing column(s) "
-                         f"{', '.join(missing)}")
+                         f"{', '.join(missing[:4])}{more}")
     if df["episode"].dtype.kind not in "iu" or df["steps"].dtype.kind not in "iuf":
         raise BenchError(f"{csv} is damaged: non-numeric episode or steps values")
     df["error"] = df["error"].fillna("").astype(str)

@@ -297,4 +297,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         from bench.env.render import draw_world
 
-        return draw_world(self)
+        s = self.state
+        return draw_world(self.cfg.world.world_size, self.obstacles, self.phantoms,
+                          np.array(self.trajectory), self.layout.start, self.target,
+                          self.cfg.reward.r_target, (s.x, s.y, s.heading),
+                          f"t={self.t}  phantoms={len(self.phantoms)}")

@@ -9,7 +9,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from bench.env.env import AOINavEnv
+ARROW_LENGTH = 1.5  # m, the heading arrow drawn at the vehicle
 
 REAL_STYLE = {"facecolor": "0.35", "edgecolor": "black", "linewidth": 0.6}
 PHANTOM_STYLE = {"facecolor": "tab:red", "edgecolor": "darkred", "alpha": 0.35,
@@ -39,24 +39,24 @@ def draw_scene(ax: Axes, obstacles: np.ndarray, phantoms: np.ndarray, path: np.n
     ax.plot(*target, "*", color="tab:green", markersize=9)
     if pose is not None:
         x, y, h = pose
-        ax.arrow(x, y, 1.5 * np.cos(h), 1.5 * np.sin(h), width=0.25, color=color)
+        ax.arrow(x, y, ARROW_LENGTH * np.cos(h), ARROW_LENGTH * np.sin(h), width=0.25,
+                 color=color)
     ax.set_aspect("equal")
 
 
-def draw_world(env: AOINavEnv) -> np.ndarray:
-    """RGB image (H, W, 3) of the whole world with the episode so far."""
+def draw_world(world_size: float, obstacles: np.ndarray, phantoms: np.ndarray,
+               path: np.ndarray, start: np.ndarray, target: np.ndarray, r_target: float,
+               pose: tuple[float, float, float], title: str = "") -> np.ndarray:
+    """RGB image (H, W, 3) of the whole world with the path so far."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5, 5), dpi=100)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_subplot(111)
-    W = env.cfg.world.world_size
-    ax.set_xlim(0, W)
-    ax.set_ylim(0, W)
-    s = env.state
-    draw_scene(ax, env.obstacles, env.phantoms, np.array(env.trajectory), env.layout.start,
-               env.target, env.cfg.reward.r_target, (s.x, s.y, s.heading))
-    ax.set_title(f"t={env.t}  phantoms={len(env.phantoms)}")
+    ax.set_xlim(0, world_size)
+    ax.set_ylim(0, world_size)
+    draw_scene(ax, obstacles, phantoms, path, start, target, r_target, pose)
+    ax.set_title(title)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()

@@ -19,7 +19,6 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from bench.harness.rollout import Trajectory
-    from bench.harness.tasks import Task
 
 # The env's outcomes, plus "error": the controller raised, returned garbage or hung.
 OUTCOMES = (*ENV_OUTCOMES, "error")
@@ -82,13 +81,6 @@ def error_row(message: str, *, steps: int | None = None, wall_s: float = math.na
         "wall_s": wall_s, "error": " ".join(message.split())[:500],
     }
 
-
-
-def row_head(task: Task, episode: int, seed: int) -> dict[str, Any]:
-    """Who ran this episode: the first columns of its row."""
-    lv = task.level
-    return {"controller": task.controller.name, "level": lv.label, "attack": lv.attack,
-            "intensity": lv.intensity, "episode": episode, "seed": seed}
 
 
 def add_derived(df: pd.DataFrame, clean_label: str | None,

@@ -22,7 +22,7 @@ import numpy as np
 import bench
 from bench.harness.controllers import make_controller
 from bench.harness.rollout import rollout
-from bench.harness.rows import episode_row, error_row, row_head
+from bench.harness.rows import episode_row, error_row
 from bench.harness.suite import ControllerEntry, Level, Suite, episode_seed
 
 
@@ -61,6 +61,13 @@ class EpisodeResult:
     row: dict[str, Any]
     traj: dict[str, np.ndarray] = field(default_factory=dict)
     traceback: str = ""
+
+
+def row_head(task: Task, episode: int, seed: int) -> dict[str, Any]:
+    """Who ran this episode: the first columns of its row."""
+    lv = task.level
+    return {"controller": task.controller.name, "level": lv.label, "attack": lv.attack,
+            "intensity": lv.intensity, "episode": episode, "seed": seed}
 
 
 def failed_episode(task: Task, episode: int, seed: int, message: str,
