@@ -78,3 +78,22 @@ class Segfaults(_Base):
 
 class NotAController:
     """No reset/act: rejected before the run starts."""
+
+
+class DiesOnce(_Base):
+    """Kills its worker the first time it reaches ``at_step`` on a bad seed, then behaves:
+    the retry on a fresh worker must give the row of an undisturbed run. ``marker`` is a
+    folder where it remembers (across processes) which seeds already died."""
+
+    def __init__(self, marker: str = "", **kw) -> None:
+        super().__init__(**kw)
+        self.marker = marker
+
+    def reset(self, perception, *, seed: int) -> None:
+        super().reset(perception, seed=seed)
+        self.flag = os.path.join(self.marker, f"died-{seed}")
+        self.bad = self.bad and not os.path.exists(self.flag)
+
+    def fault(self, p):
+        open(self.flag, "w").close()
+        os._exit(5)

@@ -45,3 +45,18 @@ class Dodger(Homing):
                 a[1] = -np.sign(math.sin(side)) or 1.0
         a[1] = np.clip(a[1] + self.rng.normal(0, 0.05), -1, 1)
         return a
+
+
+class GlobalNoise(Homing):
+    """Homing plus noise drawn from the *global* generators (random, numpy, torch), as a
+    careless plugin would: rows stay reproducible only because the runner seeds them."""
+
+    def act(self, p) -> np.ndarray:
+        import random
+
+        import torch
+
+        a = super().act(p)
+        noise = random.gauss(0, 0.1) + np.random.normal(0, 0.1) + float(torch.randn(1)) * 0.1  # noqa: NPY002
+        a[1] = np.clip(a[1] + noise, -1, 1)
+        return a

@@ -221,6 +221,8 @@ controllers:
   - {{name: nan, spec: 'faulty_controllers:NaNAction', params: {{bad_seeds: [0]}}}}
   - {{name: hangs, spec: 'faulty_controllers:Hangs', params: {{bad_seeds: [1]}}}}
   - {{name: exits, spec: 'faulty_controllers:Exits', params: {{bad_seeds: [0]}}}}
+  - {{name: dies-once, spec: 'faulty_controllers:DiesOnce',
+     params: {{bad_seeds: [1], marker: '{marker}'}}}}
 {more}levels: [{{label: clean}}]
 """
 MORE = """\
@@ -251,12 +253,20 @@ def _check_faults(out: Path, backend_names: set[str]) -> pd.DataFrame:
     assert (good.groupby("episode")["steps"].nunique() == 1).all()
     summary = pd.read_csv(out / "summary.csv").set_index("controller")
     assert summary.loc["raises", "errors"] == 1 and summary.loc["exits", "errors"] == 1
-    assert set(df.controller) == backend_names
+    assert set(df.controller) == backend_names | {"dies-once"}
+    # Killed on its first attempt only: the retry on a fresh worker gives the row of an
+    # undisturbed run (the same homing policy as "nan" on a seed where nan is fine).
+    keep = [c for c in df.columns if c not in (*TIMING_COLUMNS, "controller", "episode")]
+    once = df[df.controller == "dies-once"].set_index("episode")[keep]
+    assert (once["outcome"] != "error").all()
+    same = df[df.controller == "nan"].set_index("episode")[keep]
+    pd.testing.assert_series_equal(once.loc[1], same.loc[1], check_names=False)
+    assert (out.parent / "died-1").exists()  # it did die once
     return df
 
 
 def test_faulty_controllers_local(tmp_path):
-    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more=MORE, n=3))
+    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more=MORE, n=3, marker=tmp_path))
     out = tmp_path / "out"
     r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
     assert r.returncode == 0, r.stderr
@@ -273,7 +283,7 @@ def test_faulty_controllers_local(tmp_path):
 
 def test_faulty_controllers_ray(tmp_path):
     pytest.importorskip("ray")
-    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more="", n=2))
+    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more="", n=2, marker=tmp_path))
     out = tmp_path / "out"
     r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend", "ray",
             "--no-progress")

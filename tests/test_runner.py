@@ -8,6 +8,7 @@ user's module.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -139,6 +140,21 @@ def test_report_regenerates_from_csv(smoke_run, tmp_path):
     assert (out / "figures" / "success_vs_intensity.png").exists()
 
 
+SEEDED_SUITE = """\
+name: seeded
+seed: 2
+episodes: 4
+block: {block}
+env: {{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_steps: 150}}
+controllers:
+  - {{name: noisy, spec: "plugins:GlobalNoise"}}
+  - rrtstar
+levels:
+  - {{label: clean, attack: none}}
+  - {{label: paper, attack: onpath, params: {{n_phantoms: 1}}}}
+"""
+
+
 def test_same_command_same_csv_and_ray_agrees(tmp_path):
     suite = user_suite(tmp_path)
     a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "ray"
@@ -148,8 +164,18 @@ def test_same_command_same_csv_and_ray_agrees(tmp_path):
     pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
                                   csv_without_timing(b / "episodes.csv"))
     pytest.importorskip("ray")
-    bench("run", "--suite", str(suite), "--out", str(c), "--workers", "2", "--backend", "ray",
-          "--no-progress", "--no-report")
+    ray_file = Path("/tmp/ray/ray_current_cluster")  # a stale cluster an earlier 'ray start'
+    saved = ray_file.read_text() if ray_file.exists() else None  # left: must be ignored
+    ray_file.parent.mkdir(parents=True, exist_ok=True)
+    ray_file.write_text("127.0.0.1:1\n")
+    try:
+        bench("run", "--suite", str(suite), "--out", str(c), "--workers", "2", "--backend",
+              "ray", "--no-progress", "--no-report")
+    finally:
+        if saved is None:
+            ray_file.unlink(missing_ok=True)
+        else:
+            ray_file.write_text(saved)
     pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
                                   csv_without_timing(c / "episodes.csv"))
     assert json.loads((c / "manifest.json").read_text())["ray"]["nodes"] >= 1
@@ -238,3 +264,35 @@ levels:
     (out / "manifest.json").write_text(json.dumps(man))
     r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
     assert r.returncode == 2 and "does not record which weights mine used" in r.stderr
+
+
+def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
+    """A plugin drawing from the global random/numpy/torch generators, and a built-in,
+    give the same rows for blocks of 1, 2 and 4 episodes, locally and on Ray."""
+    runs = []
+    for block, backend in ((4, "local"), (1, "local"), (2, "ray")):
+        if backend == "ray" and importlib.util.find_spec("ray") is None:
+            continue
+        p = tmp_path / f"seeded{block}.yaml"
+        p.write_text(SEEDED_SUITE.format(block=block))
+        out = tmp_path / f"b{block}"
+        bench("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend",
+              backend, "--no-progress", "--no-report")
+        runs.append(csv_without_timing(out / "episodes.csv"))
+    for other in runs[1:]:
+        pd.testing.assert_frame_equal(runs[0], other)
+    assert len(runs) >= 2 and len(runs[0]) == 16
+
+
+def test_ray_address_with_nothing_listening_fails_fast_and_leaves_no_manifest(tmp_path):
+    pytest.importorskip("ray")
+    suite = user_suite(tmp_path)
+    out = tmp_path / "r"
+    t0 = time.monotonic()
+    r = bench("run", "--suite", str(suite), "--out", str(out), "--backend", "ray",
+              "--address", "127.0.0.1:9", "--no-progress", check=False)
+    assert r.returncode == 2 and time.monotonic() - t0 < 30, r.stderr
+    assert "127.0.0.1:9" in r.stderr.strip().splitlines()[-1]
+    assert not (out / "manifest.json").exists()
+    bench("run", "--suite", str(suite), "--out", str(out), "--workers", "2", "--no-progress",
+          "--no-report")  # the rerun starts without --force

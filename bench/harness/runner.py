@@ -225,6 +225,10 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
         t0 = time.monotonic()
         try:
             manifest.update(_execute(todo, out, backend, workers, address, bar.update))
+        except BenchError:
+            if old is None and not any((out / "shards").glob("*.json")):
+                (out / MANIFEST).unlink(missing_ok=True)  # nothing ran: let a rerun start
+            raise
         finally:
             bar.close()
         wall = time.monotonic() - t0

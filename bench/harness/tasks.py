@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import random
-import sys
 import time
 import traceback
 from collections.abc import Iterator
@@ -78,12 +77,18 @@ def failed_episode(task: Task, episode: int, seed: int, message: str,
 
 
 def seed_globals(seed: int) -> None:
-    """Seed the global RNGs a careless plugin might use, so its rows are reproducible."""
+    """Seed the global RNGs a careless plugin might use, so its rows are reproducible.
+
+    torch is imported here (once per worker) even if nothing has imported it yet: a
+    plugin that imports it lazily, inside ``act``, would otherwise draw from an unseeded
+    generator in the first episode a fresh worker runs, and its rows would depend on
+    how episodes were spread over workers.
+    """
+    import torch
+
     random.seed(seed)
     np.random.seed(seed % 2**32)  # noqa: NPY002 (the legacy global state, on purpose)
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.manual_seed(seed)
+    torch.manual_seed(seed)
 
 
 def _env_for(task: Task, cache: dict[Any, Any]) -> Any:
