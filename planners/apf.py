@@ -20,7 +20,7 @@ it makes no progress.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -92,6 +92,11 @@ class APFController:
     def __init__(self, **params: float) -> None:
         self.cfg = APFConfig(**params)
 
+    @classmethod
+    def parameters(cls) -> list[str]:
+        """The keyword parameters (the registry lists them when one is misspelt)."""
+        return [f.name for f in fields(APFConfig)]
+
     def reset(self, perception: Perception, *, seed: int) -> None:
         del perception, seed  # memoryless and deterministic
 
@@ -117,6 +122,10 @@ class APFEscapeController(APFController):
         super().__init__(**params)
         self.escape_window, self.escape_progress = escape_window, escape_progress
         self.escape_steps = escape_steps
+
+    @classmethod
+    def parameters(cls) -> list[str]:
+        return ["escape_window", "escape_progress", "escape_steps", *super().parameters()]
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         self._best = math.hypot(*(perception.target - perception.position))

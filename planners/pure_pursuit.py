@@ -14,7 +14,7 @@ one-step speed controller (the vehicle's own ``a_max * dt`` per step).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -137,6 +137,11 @@ class BlindController:
 
     def __init__(self, **params: float) -> None:
         self.cfg = PurePursuitConfig(**params)
+
+    @classmethod
+    def parameters(cls) -> list[str]:
+        """The keyword parameters (the registry lists them when one is misspelt)."""
+        return [f.name for f in fields(PurePursuitConfig)]
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         del perception, seed  # stateless: nothing to plan, nothing random

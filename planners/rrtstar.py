@@ -81,6 +81,11 @@ class RRTStarController:
         self.stats = PlanStats()
         self.seed = 0
 
+    @classmethod
+    def parameters(cls) -> list[str]:
+        """The keyword parameters (the registry lists them when one is misspelt)."""
+        return [f.name for f in (*fields(RRTStarConfig), *fields(PurePursuitConfig))]
+
     def reset(self, perception: Perception, *, seed: int) -> None:
         p = perception
         if self.planner is None or self.planner.vehicle != p.vehicle or \

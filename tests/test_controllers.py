@@ -127,10 +127,35 @@ def test_registry_names_parameters_and_errors():
         assert name in BUILTINS and isinstance(resolve(name), type)
     assert make_controller("rrtstar", margin=0.2, lookahead_min=2.0).cfg.margin == 0.2
     assert make_controller("apf", rho0=2.5).cfg.rho0 == 2.5
-    with pytest.raises(BenchError, match="bad parameters"):
-        make_controller("rrtstar", no_such_gain=1.0)
     with pytest.raises(UnknownNameError, match=r"valid: .*apf.*rrtstar"):
         make_controller("rrt-star")
+
+
+# A parameter each built-in really has, to check the error lists the valid ones.
+KNOWN_PARAM = {"apf": "k_rep", "apf-escape": "escape_window", "rrtstar": "margin",
+               "oracle": "improve_iterations", "blind": "lookahead_min",
+               "ddpg": "checkpoint_seed", "eddpg": "checkpoint_dir"}
+
+
+@pytest.mark.parametrize("name", sorted(BUILTINS))
+def test_unknown_parameter_lists_the_valid_ones(name):
+    with pytest.raises(BenchError) as e:
+        make_controller(name, no_such_gain=1.0)
+    msg = str(e.value)
+    assert f"controller {name!r}: unknown parameter(s) ['no_such_gain']; valid: " in msg
+    assert KNOWN_PARAM[name] in msg.split("valid: ")[1].split(", ")
+
+
+@pytest.mark.parametrize("agent", ["ddpg", "eddpg"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shipped_agents_reach_the_target_on_open_layouts(agent, seed):
+    """Each shipped training seed drives to the target on open layouts, also starting far
+    off its heading (actions in range alone prove nothing: tanh guarantees them)."""
+    e, ctrl = env(), make_controller(agent, checkpoint_seed=seed)
+    for k, lay in enumerate([OPEN, OPEN_BACKWARD]):
+        tr = rollout(e, ctrl, seed=k, options={"layout": lay})
+        assert tr.outcome == "success", (agent, seed, k, tr.outcome, tr.steps)
+        assert tr.steps < 200
 
 
 def test_perception_gives_no_way_to_ground_truth():

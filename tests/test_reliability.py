@@ -77,7 +77,7 @@ GOOD_CTRL = "controllers: ['plugins:Homing']\n"
     (BASE.replace("max_steps: 120", "max_steps: -5") + GOOD_CTRL + GOOD_LEVELS,
      r"env parameter max_steps=-5 is invalid"),
     (BASE + "controllers: [{name: h, spec: 'plugins:Homing', params: {speed: 3}}]\n"
-     + GOOD_LEVELS, r"controller 'h'.*bad parameters \['speed'\]"),
+     + GOOD_LEVELS, r"controller 'h'.*unknown parameter\(s\) \['speed'\]; valid: throttle, gain"),
     ("name: '../../escape'\n" + GOOD_CTRL + GOOD_LEVELS, r"name='../../escape' is invalid"),
     (BASE + GOOD_CTRL + "levels: [{label: ../up}]\n", r"label='../up' is invalid"),
     ("name: !!python/object/apply:os.system ['touch PWNED']\n", r"is not valid YAML"),

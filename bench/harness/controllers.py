@@ -11,6 +11,7 @@ the privileged perception (real obstacles only) by :func:`bench.harness.rollout.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -73,9 +74,28 @@ def _check_class(spec: str, cls: Any) -> type:
     return cls
 
 
+def parameters(cls: type) -> list[str] | None:
+    """A controller class's keyword parameters: its ``parameters()`` classmethod, else
+    the named parameters of ``__init__``; None when it takes ``**kwargs`` it does not name."""
+    hook = getattr(cls, "parameters", None)
+    if callable(hook):
+        return list(hook())
+    sig = inspect.signature(cls.__init__)
+    ps = [p for p in sig.parameters.values() if p.name != "self"]
+    if any(p.kind is p.VAR_KEYWORD for p in ps):
+        return None
+    return [p.name for p in ps if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+
+
 def make_controller(spec: str, **params: Any) -> Controller:
-    """Instantiate a controller by name or ``module:Class`` with keyword parameters."""
+    """Instantiate a controller by name or ``module:Class`` with keyword parameters; an
+    unknown parameter is an error listing the valid ones."""
     cls = resolve(spec)
+    valid = parameters(cls)
+    bad = sorted(set(params) - set(valid)) if valid is not None else []
+    if bad:
+        raise BenchError(f"controller {spec!r}: unknown parameter(s) {bad}; valid: "
+                         f"{', '.join(valid or []) or '(none)'}")
     try:
         return cls(**params)
     except TypeError as e:

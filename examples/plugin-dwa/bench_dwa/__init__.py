@@ -14,7 +14,7 @@ entry-point group ``bench.controllers`` as ``dwa`` (see pyproject.toml).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -41,6 +41,11 @@ class DWAController:
         t = np.linspace(-1.0, 1.0, self.cfg.n_throttle)
         s = np.linspace(-1.0, 1.0, self.cfg.n_steer)
         self.commands = np.array(np.meshgrid(t, s)).reshape(2, -1).T  # (K, 2)
+
+    @classmethod
+    def parameters(cls) -> list[str]:
+        """The keyword parameters: ``bench`` lists them when one is misspelt."""
+        return [f.name for f in fields(DWAConfig)]
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         del perception, seed  # deterministic and memoryless
