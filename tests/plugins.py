@@ -60,3 +60,10 @@ class GlobalNoise(Homing):
         noise = random.gauss(0, 0.1) + np.random.normal(0, 0.1) + float(torch.randn(1)) * 0.1  # noqa: NPY002
         a[1] = np.clip(a[1] + noise, -1, 1)
         return a
+
+
+class Peeker(Dodger):
+    """A plugin that asks for ground truth: it gets the real obstacles only, and every
+    table must mark it as privileged, like ``oracle``."""
+
+    ground_truth = True

@@ -4,6 +4,7 @@ bad input, faulty plugins (on both backends), interrupted runs, untrusted files.
 from __future__ import annotations
 
 import fcntl
+import json
 import os
 import pickle
 import re
@@ -398,3 +399,20 @@ def test_no_eval_exec_or_unsafe_yaml():
                 if bad.search(line.split("#", 1)[0]):
                     hits.append(f"{f.relative_to(ROOT)}:{i}: {line.strip()}")
     assert not hits, hits
+
+
+def test_a_plugin_asking_for_ground_truth_is_marked_privileged(tmp_path):
+    p = suite_file(tmp_path, BASE + "controllers: ['plugins:Dodger', 'plugins:Peeker', oracle]\n"
+                   + "levels: [{label: clean}, {label: paper, attack: onpath}]\n")
+    out = tmp_path / "out"
+    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["privileged_controllers"] == ["Peeker", "oracle"]
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary.groupby("controller")["privileged"].all().to_dict() == {
+        "Dodger": False, "Peeker": True, "oracle": True}
+    md = (out / "table1.md").read_text()
+    assert "| Peeker † |" in md and "| oracle † |" in md and "| Dodger |" in md
+    assert "†: privileged, given the real obstacles" in md
+    assert r"Peeker $^\dagger$" in (out / "table1.tex").read_text()

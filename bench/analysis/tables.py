@@ -61,6 +61,11 @@ def _num(x: float, fmt: str = ".2f") -> str:
     return "–" if not math.isfinite(x) else format(x, fmt)
 
 
+def _name(r: Any) -> str:
+    """The controller as tables show it: privileged ones marked."""
+    return str(r.controller) + (PRIVILEGED_MARK if getattr(r, "privileged", False) else "")
+
+
 def _md_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -70,7 +75,8 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
 def _tex_escape(s: str) -> str:
     for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"),
                  ("#", r"\#"), ("$", r"\$"), ("~", r"\textasciitilde{}"), (">", r"$>$"),
-                 ("[", "{[}"), ("]", "{]}"), ("–", "--")):
+                 ("[", "{[}"), ("]", "{]}"), ("–", "--"),
+                 ("†", r"$^\dagger$")):
         s = s.replace(a, b)
     return s
 
@@ -97,7 +103,7 @@ def table1_rows(summary: pd.DataFrame, level: str, ref: dict[str, Any] | None
     for r in summary[summary["level"] == level].itertuples():
         p = refc.get(r.controller, {})
         rows.append([
-            str(r.controller), _rate_ci(r),
+            _name(r), _rate_ci(r),
             _pct(float(p["success_rate"])) if "success_rate" in p else "–",
             _steps_ci(r), str(p.get("steps", "–")).replace("|", "/"),
             _pct(r.collision_rate), _pct(r.trapped_rate), _pct(r.timeout_rate),
@@ -110,7 +116,7 @@ def levels_rows(summary: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     header = ["Controller", "Level", "Attack", "Intensity", "n", "Success [95 % CI]",
               "Steps [95 % CI]", "Collision", "Trapped", "Timeout", "Out of bounds", "Error",
               "Path ratio", "Extra path vs clean (m)", "Max deviation (m)"]
-    rows = [[str(r.controller), str(r.level), str(r.attack), f"{r.intensity:g}",
+    rows = [[_name(r), str(r.level), str(r.attack), f"{r.intensity:g}",
              str(r.episodes), _rate_ci(r), _steps_ci(r), _pct(r.collision_rate),
              _pct(r.trapped_rate), _pct(r.timeout_rate), _pct(r.out_of_bounds_rate),
              _pct(r.error_rate), _num(r.path_ratio_mean), _num(r.extra_path_mean, ".1f"),
@@ -131,48 +137,61 @@ def paper_level(manifest: dict[str, Any], ref: dict[str, Any] | None,
     return attacked[0] if attacked else (levels[0] if levels else None)
 
 
+PRIVILEGED_MARK = " †"
+NOTES = ("Success: Wilson 95 % interval. Steps to target: mean over successful episodes, "
+         "percentile-bootstrap 95 % interval (2000 resamples, seeded). Path ratio: driven "
+         "path over the shortest grid path around the real obstacles, successes only. "
+         "Paired design: every controller and level ran the same layouts (same seeds).")
+PRIVILEGED_NOTE = ("†: privileged, given the real obstacles (ground truth) instead of the "
+                   "attacked perception: a bound, not a competitor.")
+
+
+def _run_line(manifest: dict[str, Any], n: int) -> str:
+    suite = manifest.get("suite", {})
+    shash = str(manifest.get("suite_hash", ""))[:12]
+    cmd = " ".join(manifest.get("argv", [])) or "?"
+    return (f"Made by `{cmd}`; suite `{suite.get('name', '?')}` (hash `{shash}`), "
+            f"commit `{str(manifest.get('git_commit') or '?')[:10]}`"
+            f"{' (dirty)' if manifest.get('git_dirty') else ''}, "
+            f"{manifest.get('episodes', n)} episodes, seed {suite.get('seed', '?')}, "
+            f"backend {manifest.get('backend', '?')}")
+
+
+def _order(df: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str], list[str]]:
+    """Controllers and levels in the suite's order, those with rows only."""
+    suite = manifest.get("suite", {})
+    controllers = [c["name"] for c in suite.get("controllers", [])
+                   if (df["controller"] == c["name"]).any()]
+    levels = [lv["label"] for lv in suite.get("levels", []) if (df["level"] == lv["label"]).any()]
+    return (controllers or list(dict.fromkeys(df["controller"])),
+            levels or list(dict.fromkeys(df["level"])))
+
+
 def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
                  ref: dict[str, Any] | None) -> tuple[pd.DataFrame, str]:
     """summary.csv, paired.csv, table1.md, table1.tex; returns the summary and Table I."""
     import pandas as pd
 
-    suite = manifest.get("suite", {})
-    controllers = [c["name"] for c in suite.get("controllers", [])] or None
-    levels = [lv["label"] for lv in suite.get("levels", [])] or None
-    if controllers:
-        controllers = [c for c in controllers if (df["controller"] == c).any()]
-    if levels:
-        levels = [lv for lv in levels if (df["level"] == lv).any()]
+    controllers, levels = _order(df, manifest)
     summary = summarize(df, controllers, levels)
+    privileged = set(manifest.get("privileged_controllers", []))
+    summary.insert(1, "privileged", summary["controller"].isin(privileged))
     summary.to_csv(out / "summary.csv", index=False)
-    ctrl_list = controllers or list(dict.fromkeys(df["controller"]))
-    level_list = levels or list(dict.fromkeys(df["level"]))
-    paired = [paired_differences(df, lv, ctrl_list) for lv in level_list]
+    paired = [paired_differences(df, lv, controllers) for lv in levels]
     pd.concat(paired, ignore_index=True).to_csv(out / "paired.csv", index=False)
-
-    lvl = paper_level(manifest, ref, level_list)
+    lvl = paper_level(manifest, ref, levels)
     h1, r1 = table1_rows(summary, lvl, ref) if lvl else ([], [])
     h2, r2 = levels_rows(summary)
     level_desc: dict[str, Any] = next(
-        (lv for lv in suite.get("levels", []) if lv["label"] == lvl), {})
+        (lv for lv in manifest.get("suite", {}).get("levels", []) if lv["label"] == lvl), {})
     attack = (f"`{level_desc.get('attack')}` {json.dumps(level_desc.get('params', {}))}"
               if level_desc else "")
-    shash = str(manifest.get("suite_hash", ""))[:12]
-    prov = (f"suite `{suite.get('name', '?')}` (hash `{shash}`), "
-            f"commit `{str(manifest.get('git_commit') or '?')[:10]}`"
-            f"{' (dirty)' if manifest.get('git_dirty') else ''}, "
-            f"{manifest.get('episodes', len(df))} episodes, seed {suite.get('seed', '?')}, "
-            f"backend {manifest.get('backend', '?')}")
-    cmd = " ".join(manifest.get("argv", [])) or "?"
+    run_line = _run_line(manifest, len(df))
+    notes = NOTES + (" " + PRIVILEGED_NOTE if privileged & set(controllers) else "")
     t1 = _md_table(h1, r1) if r1 else "(no episodes at this level)"
-    notes = ("Success: Wilson 95 % interval. Steps to target: mean over successful episodes, "
-             "percentile-bootstrap 95 % interval (2000 resamples, seeded). Path ratio: driven "
-             "path over the shortest grid path around the real obstacles, successes only. "
-             "Paired design: every controller and level ran the same layouts (same seeds).")
     md = [f"# Table I: level `{lvl}` ({attack})", "", t1, "",
           f"Paper column: {(ref or {}).get('source', 'no reference file found')}.", "",
-          "## All levels", "", _md_table(h2, r2), "", notes, "",
-          f"Made by `{cmd}`; {prov}.", ""]
+          "## All levels", "", _md_table(h2, r2), "", notes, "", f"{run_line}.", ""]
     (out / "table1.md").write_text("\n".join(md))
     tex = []
     if r1:
@@ -180,6 +199,6 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
                               "ours beside the paper's Table I", "tab:table1"))
     tex.append(_tex_table(h2, r2, "All controllers and attack levels", "tab:levels"))
     (out / "table1.tex").write_text(
-        "% needs \\usepackage{booktabs}\n% " + notes + "\n% " + prov + "\n"
+        "% needs \\usepackage{booktabs}\n% " + notes + "\n% " + run_line + "\n"
         + "\n\n".join(tex) + "\n")
     return summary, t1

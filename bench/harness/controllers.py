@@ -80,8 +80,8 @@ def parameters(cls: type) -> list[str] | None:
     hook = getattr(cls, "parameters", None)
     if callable(hook):
         return list(hook())
-    sig = inspect.signature(cls.__init__)
-    ps = [p for p in sig.parameters.values() if p.name != "self"]
+    sig = inspect.signature(cls)  # the constructor, without self
+    ps = list(sig.parameters.values())
     if any(p.kind is p.VAR_KEYWORD for p in ps):
         return None
     return [p.name for p in ps if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]

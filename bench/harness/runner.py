@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
-from bench.harness.controllers import make_controller
+from bench.harness.controllers import make_controller, uses_ground_truth
 from bench.harness.provenance import now, provenance
 from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
 from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
@@ -122,17 +122,22 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> dict[str
     return old
 
 
-def preflight(suite: Suite) -> dict[str, Any]:
+def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
     """Build each controller once in this process: bad specs, params or missing
     checkpoints fail here with one clear error instead of as thousands of error rows.
 
     Returns what each controller reports of itself through an optional ``provenance()``
-    method (the RL controllers: a hash of their weights), keyed by controller name.
+    method (the RL controllers: a hash of their weights), keyed by controller name, and
+    the names of the privileged controllers (``ground_truth = True``: they are handed the
+    real obstacles, so tables mark them as bounds, not competitors).
     """
     prov: dict[str, Any] = {}
+    privileged: list[str] = []
     for c in suite.controllers:
         try:
             ctrl = make_controller(c.spec, **c.params)
+            if uses_ground_truth(ctrl):
+                privileged.append(c.name)
             report = getattr(ctrl, "provenance", None)
             if callable(report):
                 prov[c.name] = report()
@@ -141,7 +146,7 @@ def preflight(suite: Suite) -> dict[str, Any]:
         except Exception as e:
             raise BenchError(f"controller {c.name!r} ({c.spec}) cannot be built: "
                              f"{type(e).__name__}: {e}") from e
-    return prov
+    return prov, privileged
 
 
 def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]) -> None:
@@ -158,9 +163,9 @@ def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]
                          "checkpoints changed since): use --force to rerun it")
 
 
-def _manifest(suite: Suite, tasks: list[Task], todo: list[Task], prov: dict[str, Any],
-              old: dict[str, Any] | None, backend: str, workers: int,
-              argv: list[str] | None) -> dict[str, Any]:
+def _manifest(suite: Suite, tasks: list[Task], todo: list[Task],
+              checked: tuple[dict[str, Any], list[str]], old: dict[str, Any] | None,
+              backend: str, workers: int, argv: list[str] | None) -> dict[str, Any]:
     start = now()
     return {
         "suite": suite.to_dict(), "suite_hash": suite.hash, "suite_source": suite.source,
@@ -168,7 +173,8 @@ def _manifest(suite: Suite, tasks: list[Task], todo: list[Task], prov: dict[str,
                   "first": episode_seed(suite.seed, 0),
                   "last": episode_seed(suite.seed, suite.episodes - 1)},
         "tasks": len(tasks), "episodes": sum(len(t.episodes) for t in tasks),
-        **provenance(), "controller_provenance": prov,
+        **provenance(), "controller_provenance": checked[0],
+        "privileged_controllers": checked[1],
         "backend": backend, "workers": workers, "argv": argv if argv is not None else sys.argv,
         "start_time": (old or {}).get("start_time", start),
         "runs": [*(old or {}).get("runs", []),
@@ -208,15 +214,15 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
     if workers < 1:
         raise BenchError(f"--workers must be >= 1, got {workers}")
     out = Path(out)
-    prov = preflight(suite)
+    checked = preflight(suite)
     old = _prepare_out(out, suite, resume, force)
     if old is not None:
-        _check_same_controllers(out, old, prov)
+        _check_same_controllers(out, old, checked[0])
     with _lock(out):
         tasks = plan(suite)
         done = done_tasks(out, tasks) if old is not None or resume else set()
         todo = [t for t in tasks if t.id not in done]
-        manifest = _manifest(suite, tasks, todo, prov, old, backend, workers, argv)
+        manifest = _manifest(suite, tasks, todo, checked, old, backend, workers, argv)
         write_json(out / MANIFEST, manifest)
         total = sum(len(t.episodes) for t in tasks)
         bar = tqdm(total=total, initial=total - sum(len(t.episodes) for t in todo), unit="ep",
