@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import bench
 from bench.env import vehicle as veh
+from bench.env.attacks import Attack
 from bench.env.config import VehicleConfig, make_config
 from bench.env.world import Layout
 from bench.geometry import closest_boundary_points
@@ -297,3 +298,39 @@ def test_occupancy_matches_brute_force():
     for b in boxes:
         ref |= (gx >= b[0] - 0.3) & (gx <= b[2] + 0.3) & (gy >= b[1] - 0.3) & (gy <= b[3] + 0.3)
     np.testing.assert_array_equal(occupancy(boxes, 0.3, g), ref)
+
+
+class _FixedPhantom(Attack):
+    """One phantom box at a fixed place, for pinning the observation by hand."""
+
+    def __init__(self, box: list[float]) -> None:
+        super().__init__()
+        self.box = np.array([box], dtype=float)
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        return self.box
+
+
+def test_rl_observation_layout_is_pinned_with_a_phantom_in_view():
+    """The 17 values the shipped agents were trained on, computed by hand: reordering or
+    rescaling encode() must fail here. Vehicle at (20, 50) facing +y (ego frame: x ahead,
+    y left), target (60, 50); a real box 2 m to its right, a phantom 3 m ahead, a real
+    box out of range."""
+    env = gym.make(bench.ENV_ID)
+    env.unwrapped.attack = _FixedPhantom([19.0, 53.0, 21.0, 55.0])
+    boxes = np.array([[22.0, 49.0, 23.0, 51.0], [40.0, 40.0, 41.0, 41.0]])
+    lay = Layout(boxes, np.array([20.0, 50.0]), np.array([60.0, 50.0]), math.pi / 2,
+                 np.zeros((2, 2)))
+    obs, info = env.reset(seed=0, options={"layout": lay})
+    want = [0.0, -0.2,    # nearest: the real box, (2, 0) m world -> 2 m to the right
+            0.3, 0.0,     # next: the phantom, (0, 3) m world -> 3 m ahead
+            -1.0, 0.0, -1.0, 0.0, -1.0, 0.0,  # padding: sensor range straight behind
+            0.0, -0.8,    # target (40, 0) m / 50 m, in the ego frame
+            -0.6, 0.0,    # position 2 (x, y) / 100 - 1
+            0.0, 1.0,     # heading (cos, sin) of 90 degrees
+            -1.0]         # speed v_init = v_min -> -1
+    np.testing.assert_allclose(obs, want, atol=1e-6)
+    p = env.unwrapped.perceive()
+    np.testing.assert_array_equal(p.obstacles, [[22.0, 49.0, 23.0, 51.0], [19.0, 53.0, 21.0, 55.0]])
+    np.testing.assert_array_equal(p.vector, obs)
+    assert len(info["phantoms"]) == 1

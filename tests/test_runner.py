@@ -296,3 +296,22 @@ def test_ray_address_with_nothing_listening_fails_fast_and_leaves_no_manifest(tm
     assert not (out / "manifest.json").exists()
     bench("run", "--suite", str(suite), "--out", str(out), "--workers", "2", "--no-progress",
           "--no-report")  # the rerun starts without --force
+
+
+def test_aoi_quick_end_to_end_properties(tmp_path):
+    """The README's quick run, as a user types it: no error rows, the bounds bracket the
+    table (oracle at least rrtstar under every attack; blind collides most)."""
+    out = tmp_path / "quick"
+    bench("run", "--suite", "aoi", "--quick", "--out", str(out), "--workers", "2",
+          "--no-progress")
+    s = pd.read_csv(out / "summary.csv").set_index(["level", "controller"])
+    assert set(s.index.get_level_values("controller")) == {
+        "apf", "rrtstar", "ddpg", "eddpg", "oracle", "blind"}
+    assert (s["errors"] == 0).all()
+    for level in ("paper", "static-1"):
+        assert s.loc[(level, "oracle"), "success_rate"] >= s.loc[(level, "rrtstar"),
+                                                                 "success_rate"]
+    for level in ("clean", "paper", "static-1"):
+        col = s.loc[level, "collision_rate"]
+        assert col["blind"] == col.max() and col["blind"] > 0
+    assert (out / "figures" / "training_curves.png").exists()  # the agents' hook
