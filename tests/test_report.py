@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from bench.analysis.figures import fig_training
-from bench.analysis.paper import paper_suite, usable
+from bench.analysis.paper import default_run_dir, paper_suite, usable
 from bench.analysis.report import training_logs
 from bench.analysis.tables import load_reference, write_tables
 from bench.errors import BenchError
@@ -121,3 +121,10 @@ def test_report_cli_errors(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip() == f"bench report: error: {tmp_path} has no episodes.csv " \
                                "(is it a finished 'bench run' folder?)"
+
+
+def test_paper_keeps_one_run_folder_per_set_of_options():
+    """`bench paper --baselines` after a plain `bench paper` needs no --force."""
+    plain, more = paper_suite(100, False), paper_suite(100, True)
+    assert default_run_dir(plain) != default_run_dir(more)
+    assert default_run_dir(plain) == default_run_dir(paper_suite(100, False))

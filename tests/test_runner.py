@@ -138,6 +138,10 @@ def test_report_regenerates_from_csv(smoke_run, tmp_path):
     assert "table1.md" in r.stdout
     assert (out / "summary.csv").read_text() == before
     assert (out / "figures" / "success_vs_intensity.png").exists()
+    r = bench("report", str(out), "--fig-episodes", "1,3")
+    assert (out / "figures" / "trajectories_paper_ep3.png").exists()
+    r = bench("report", str(out), "--fig-episodes", "9", check=False)
+    assert r.returncode == 2 and "no episode 9 in this run (it has 0..3)" in r.stderr
 
 
 SEEDED_SUITE = """\

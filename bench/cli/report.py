@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from bench.analysis.compare import merge_runs
 from bench.analysis.report import generate
 from bench.errors import BenchError
+from bench.harness.store import EPISODES_CSV, MANIFEST, write_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -15,6 +17,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the paper's numbers (default: paper/reference.yaml of this checkout)")
     p.add_argument("--fig-episodes", default=None,
                    help="comma-separated episode indices for trajectory panels (default: 0)")
+    p.add_argument("--with", dest="refs", type=Path, action="append", default=[],
+                   metavar="REF", help="a reference run of the same cells (e.g. "
+                   "results/reference/aoi) whose other controllers join the tables; repeatable")
+    p.add_argument("--out", type=Path, default=None,
+                   help="where the merged report goes with --with (default: DIR/compare)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -26,6 +33,22 @@ def main(args: argparse.Namespace) -> int:
             eps = [int(x) for x in args.fig_episodes.split(",") if x.strip()]
         except ValueError as e:
             raise BenchError(f"--fig-episodes: expected integers, got {args.fig_episodes!r}") from e
-    res = generate(args.dir, reference=args.reference, fig_episodes=eps)
-    print(f"bench report: wrote {', '.join(res['written'])} in {args.dir}/")
+    if not args.refs:
+        res = generate(args.dir, reference=args.reference, fig_episodes=eps)
+        print(f"bench report: wrote {', '.join(res['written'])} in {args.dir}/")
+        return 0
+    for ref in args.refs:
+        if not ref.is_dir():
+            raise BenchError(f"--with {ref}: not a folder")
+    df, manifest = merge_runs(args.dir, args.refs)
+    out = args.out or args.dir / "compare"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BenchError(f"cannot create {out}: {e.strerror or e}") from e
+    df.to_csv(out / EPISODES_CSV, index=False)
+    write_json(out / MANIFEST, manifest)
+    res = generate(out, df=df, manifest=manifest, reference=args.reference)
+    print(f"bench report: {args.dir} with {', '.join(map(str, args.refs))}: wrote "
+          f"{', '.join([EPISODES_CSV, MANIFEST, *res['written']])} in {out}/")
     return 0

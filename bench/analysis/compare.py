@@ -1,0 +1,112 @@
+"""A run beside a reference run of the same cells: ``bench report RUN --with REF``.
+
+Comparing a new controller should not cost a rerun of every baseline. A reference run
+(``results/reference/aoi`` ships with the repository) is merged with the user's run when
+it covers the same cells: the same base seed and env, every level of the run (same
+attack and parameters) and at least as many episodes. Episode ``i`` then has the same
+seed in both, so paired differences stay paired. A reference whose RL controllers were
+run with other weights than the ones installed now (retrained since) is refused: one
+table never mixes two agents.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from bench.analysis.report import load_episodes, load_manifest
+from bench.errors import BenchError
+from bench.harness.controllers import make_controller
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def _cells(suite: dict[str, Any]) -> tuple[Any, Any, Any, dict[str, Any]]:
+    levels = {lv["label"]: (lv.get("attack", "none"), lv.get("params") or {})
+              for lv in suite.get("levels", [])}
+    return suite.get("seed"), suite.get("episodes"), suite.get("env") or {}, levels
+
+
+def current_weights(manifest: dict[str, Any]) -> dict[str, Any]:
+    """What the run's RL controllers would report of their weights now (``provenance``)."""
+    recorded = manifest.get("controller_provenance") or {}
+    now: dict[str, Any] = {}
+    for c in manifest.get("suite", {}).get("controllers", []):
+        if c["name"] not in recorded:
+            continue
+        try:
+            ctrl = make_controller(c["spec"], **(c.get("params") or {}))
+        except BenchError as e:
+            raise BenchError(f"cannot check the weights {c['name']!r} was run with: {e}") from e
+        report = getattr(ctrl, "provenance", None)
+        now[c["name"]] = report() if callable(report) else None
+    return now
+
+
+def check_covers(run: dict[str, Any], ref: dict[str, Any], ref_dir: Path) -> None:
+    """Refuse, with the reason, a reference whose episodes are not paired with the run's."""
+    seed, episodes, env, levels = _cells(run.get("suite", {}))
+    rseed, repisodes, renv, rlevels = _cells(ref.get("suite", {}))
+    if seed != rseed or not isinstance(repisodes, int) or episodes > repisodes:
+        raise BenchError(f"{ref_dir} has other seeds (base seed {rseed}, {repisodes} episodes "
+                         f"per cell) than this run (base seed {seed}, {episodes}): its "
+                         "episodes are not paired with yours")
+    if env != renv:
+        raise BenchError(f"{ref_dir} ran another env ({renv or 'defaults'}) than this run "
+                         f"({env or 'defaults'})")
+    for label, cell in levels.items():
+        if rlevels.get(label) != cell:
+            raise BenchError(f"{ref_dir} has no level {label!r} with attack {cell[0]} "
+                             f"{cell[1]}: it is another suite (levels: {', '.join(rlevels)})")
+    recorded = ref.get("controller_provenance") or {}
+    changed = sorted(k for k, v in current_weights(ref).items() if recorded.get(k) != v)
+    if changed:
+        raise BenchError(f"{ref_dir} was run with other weights for {', '.join(changed)} than "
+                         "the ones installed now (retrained since?): rerun the reference "
+                         f"with --force, or compare against a run of these weights")
+
+
+def merge_runs(run_dir: Path, refs: list[Path]) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The run's rows plus each reference's rows for the controllers the run lacks, on the
+    run's levels and episodes; and the merged manifest the tables read."""
+    import pandas as pd
+
+    man = load_manifest(run_dir)
+    if "suite" not in man:
+        raise BenchError(f"{run_dir} has no manifest.json with its suite: cannot pair it")
+    frames, entries = [load_episodes(run_dir)], list(man["suite"].get("controllers", []))
+    names = {c["name"] for c in entries}
+    _, episodes, _, levels = _cells(man["suite"])
+    prov = dict(man.get("controller_provenance") or {})
+    privileged = set(man.get("privileged_controllers") or [])
+    sources = [{"dir": str(run_dir), "suite_hash": man.get("suite_hash"),
+                "git_commit": man.get("git_commit")}]
+    base: list[dict[str, Any]] = []
+    for ref_dir in refs:
+        ref = load_manifest(ref_dir)
+        if "suite" not in ref:
+            raise BenchError(f"{ref_dir} has no manifest.json: not a 'bench run' folder")
+        check_covers(man, ref, ref_dir)
+        take = [c for c in ref["suite"].get("controllers", []) if c["name"] not in names]
+        skip = sorted(names & {c["name"] for c in ref["suite"].get("controllers", [])})
+        if skip:
+            print(f"bench report: {', '.join(skip)}: this run's rows, not {ref_dir}'s",
+                  file=sys.stderr)
+        df = load_episodes(ref_dir)
+        keep = (df["controller"].isin([c["name"] for c in take]) & df["level"].isin(levels)
+                & (df["episode"] < episodes))
+        frames.append(df[keep])
+        base += take
+        names |= {c["name"] for c in take}
+        prov.update({k: v for k, v in (ref.get("controller_provenance") or {}).items()
+                     if k in {c["name"] for c in take}})
+        privileged |= set(ref.get("privileged_controllers") or []) & names
+        sources.append({"dir": str(ref_dir), "suite_hash": ref.get("suite_hash"),
+                        "git_commit": ref.get("git_commit")})
+    merged = pd.concat(frames, ignore_index=True)
+    manifest = {**man, "suite": {**man["suite"], "controllers": base + entries},
+                "controller_provenance": prov, "privileged_controllers": sorted(privileged),
+                "episodes": len(merged), "merged_from": sources}
+    return merged, manifest

@@ -1,0 +1,64 @@
+"""Nothing a user reads can be false: every figure the READMEs quote from a run is tagged
+with that run (committed in the repository) and must equal what the run's files say; every
+command the READMEs show names a real subcommand and real options."""
+
+from __future__ import annotations
+
+import re
+import shlex
+
+import pytest
+from docs_figures import DOCS, REF, ROOT, TABLE, check
+
+from bench.cli import COMMANDS, build_parser
+
+
+@pytest.mark.parametrize("doc", DOCS)
+def test_quoted_figures_match_their_runs(doc):
+    text = (ROOT / doc).read_text()
+    assert not check(text), check(text)
+
+
+def test_the_main_readme_quotes_the_reference_run():
+    text = (ROOT / "README.md").read_text()
+    assert len(REF.findall(text)) >= 20 and len(TABLE.findall(text)) == 1
+    assert "aoi-full" not in text  # a run no clone has
+
+
+def _commands(text: str) -> list[list[str]]:
+    """``bench ...`` lines of the fenced shell blocks (continuations joined)."""
+    out = []
+    for block in re.findall(r"```bash\n(.*?)```", text, re.S):
+        for line in block.replace("\\\n", " ").splitlines():
+            line = line.split("#", 1)[0].strip()
+            for part in line.split("&&"):
+                words = shlex.split(part.strip())
+                if words[:1] == ["bench"] and len(words) > 1:
+                    out.append(words[1:])
+    return out
+
+
+@pytest.mark.parametrize("doc", DOCS)
+def test_documented_commands_parse(doc):
+    """Each documented ``bench`` command is accepted by the real parser (options exist,
+    choices are valid); placeholders like <agent> are replaced by a valid value."""
+    subs = {"<agent>": "ddpg", "<S>": "0", "W": "2", "N": "2", "I": "0"}
+    for words in _commands((ROOT / doc).read_text()):
+        words = [subs.get(w, w) for w in words]
+        if words[0] not in COMMANDS:
+            pytest.fail(f"{doc}: unknown command in: bench {' '.join(words)}")
+        parser = build_parser(words[0])
+        try:
+            parser.parse_args(words)
+        except SystemExit:
+            pytest.fail(f"{doc}: 'bench {' '.join(words)}' does not parse")
+
+
+def test_python_snippets_run_as_written():
+    """The README's Python blocks run in a fresh namespace, as a reader would paste them."""
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks
+    for code in blocks:
+        if code.lstrip().startswith("import"):
+            exec(compile(code, "README.md", "exec"), {})
