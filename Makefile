@@ -23,3 +23,7 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 	$(BIN)/pytest -q
+
+.PHONY: docs
+docs: $(STAMP)  # rewrite the figures the READMEs quote from the committed runs
+	$(BIN)/python tests/docs_figures.py --write

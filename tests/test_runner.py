@@ -8,6 +8,7 @@ user's module.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import os
@@ -161,28 +162,12 @@ levels:
 
 def test_same_command_same_csv_and_ray_agrees(tmp_path):
     suite = user_suite(tmp_path)
-    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "ray"
+    a, b = tmp_path / "a", tmp_path / "b"
     bench("run", "--suite", str(suite), "--out", str(a), "--workers", "2", "--no-progress")
     bench("run", "--suite", str(suite), "--out", str(b), "--workers", "1", "--no-progress",
           "--no-report")
     pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
                                   csv_without_timing(b / "episodes.csv"))
-    pytest.importorskip("ray")
-    ray_file = Path("/tmp/ray/ray_current_cluster")  # a stale cluster an earlier 'ray start'
-    saved = ray_file.read_text() if ray_file.exists() else None  # left: must be ignored
-    ray_file.parent.mkdir(parents=True, exist_ok=True)
-    ray_file.write_text("127.0.0.1:1\n")
-    try:
-        bench("run", "--suite", str(suite), "--out", str(c), "--workers", "2", "--backend",
-              "ray", "--no-progress", "--no-report")
-    finally:
-        if saved is None:
-            ray_file.unlink(missing_ok=True)
-        else:
-            ray_file.write_text(saved)
-    pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
-                                  csv_without_timing(c / "episodes.csv"))
-    assert json.loads((c / "manifest.json").read_text())["ray"]["nodes"] >= 1
     # The plugin's phantom-dodging shows up as a deviation from its clean run.
     df = pd.read_csv(a / "episodes.csv")
     assert (df[df.controller == "homing"]["deviation_vs_clean"] == 0).all()
@@ -270,6 +255,33 @@ levels:
     assert r.returncode == 2 and "does not record which weights mine used" in r.stderr
 
 
+@contextlib.contextmanager
+def stale_ray_cluster_file():
+    """The file an earlier 'ray start' leaves: a local Ray run must ignore it."""
+    ray_file = Path("/tmp/ray/ray_current_cluster")
+    saved = ray_file.read_text() if ray_file.exists() else None
+    ray_file.parent.mkdir(parents=True, exist_ok=True)
+    ray_file.write_text("127.0.0.1:1\n")
+    try:
+        yield
+    finally:
+        if saved is None:
+            ray_file.unlink(missing_ok=True)
+        else:
+            ray_file.write_text(saved)
+
+
+def test_torch_is_seeded_even_when_a_plugin_imports_it_late():
+    code = ("from bench.harness.tasks import seed_globals\n"
+            "seed_globals(123)\n"
+            "import torch\n"
+            "a = torch.randn(3)\n"
+            "torch.manual_seed(123)\n"
+            "assert (a == torch.randn(3)).all()\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+
+
 def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
     """A plugin drawing from the global random/numpy/torch generators, and a built-in,
     give the same rows for blocks of 1, 2 and 4 episodes, locally and on Ray."""
@@ -280,9 +292,12 @@ def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
         p = tmp_path / f"seeded{block}.yaml"
         p.write_text(SEEDED_SUITE.format(block=block))
         out = tmp_path / f"b{block}"
-        bench("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend",
-              backend, "--no-progress", "--no-report")
+        with stale_ray_cluster_file():
+            bench("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend",
+                  backend, "--no-progress", "--no-report")
         runs.append(csv_without_timing(out / "episodes.csv"))
+        if backend == "ray":
+            assert json.loads((out / "manifest.json").read_text())["ray"]["nodes"] >= 1
     for other in runs[1:]:
         pd.testing.assert_frame_equal(runs[0], other)
     assert len(runs) >= 2 and len(runs[0]) == 16

@@ -7,8 +7,11 @@ backend, block or attempt ran it. Both backends run tasks through :func:`run_epi
 
 from __future__ import annotations
 
+import importlib.abc
+import importlib.util
 import json
 import random
+import sys
 import time
 import traceback
 from collections.abc import Iterator
@@ -76,19 +79,56 @@ def failed_episode(task: Task, episode: int, seed: int, message: str,
                                    **error_row(message, wall_s=wall_s)})
 
 
-def seed_globals(seed: int) -> None:
-    """Seed the global RNGs a careless plugin might use, so its rows are reproducible.
+class _SeedTorchOnImport(importlib.abc.MetaPathFinder):
+    """Seeds torch with the running episode's seed at the moment something imports it.
 
-    torch is imported here (once per worker) even if nothing has imported it yet: a
-    plugin that imports it lazily, inside ``act``, would otherwise draw from an unseeded
-    generator in the first episode a fresh worker runs, and its rows would depend on
-    how episodes were spread over workers.
+    A plugin that imports torch lazily, inside ``act``, would otherwise draw from an
+    unseeded generator in the first episode a fresh worker runs, and its rows would depend
+    on how episodes were spread over workers. Importing torch in every worker up front
+    would fix that too, at 2-3 s per worker for suites that never use it.
     """
-    import torch
 
+    def __init__(self) -> None:
+        self.seed = 0
+        self.busy = False  # while asking the real finders, do not answer ourselves
+
+    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
+        if fullname != "torch" or self.busy:
+            return None
+        self.busy = True
+        try:
+            spec = importlib.util.find_spec(fullname)
+        finally:
+            self.busy = False
+        if spec is None or spec.loader is None:
+            return spec
+        run, hook = spec.loader.exec_module, self
+
+        def exec_and_seed(module: Any) -> None:
+            run(module)
+            module.manual_seed(hook.seed)
+            if hook in sys.meta_path:
+                sys.meta_path.remove(hook)
+
+        spec.loader.exec_module = exec_and_seed  # type: ignore[method-assign]
+        return spec
+
+
+_TORCH_HOOK = _SeedTorchOnImport()
+
+
+def seed_globals(seed: int) -> None:
+    """Seed the global RNGs a careless plugin might use, so its rows are reproducible:
+    ``random``, numpy's legacy global state and torch (now, or when it is imported)."""
     random.seed(seed)
     np.random.seed(seed % 2**32)  # noqa: NPY002 (the legacy global state, on purpose)
-    torch.manual_seed(seed)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.manual_seed(seed)
+        return
+    _TORCH_HOOK.seed = seed
+    if _TORCH_HOOK not in sys.meta_path:
+        sys.meta_path.insert(0, _TORCH_HOOK)
 
 
 def _env_for(task: Task, cache: dict[Any, Any]) -> Any:
