@@ -22,7 +22,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n 2  # two processes: most tests wait on subprocesses
 
 .PHONY: docs
 docs: $(STAMP)  # rewrite the figures the READMEs quote from the committed runs

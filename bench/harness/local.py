@@ -23,6 +23,7 @@ from typing import Any
 from bench.harness.tasks import EpisodeResult, Task, failed_episode, run_episodes
 
 Job = tuple[Task, list[tuple[int, int]]]  # a task and its episodes not yet reported
+STARTUP_GRACE_S = 60.0  # the most a new worker's imports may take before it says "ready"
 
 
 def _worker_main(conn: Connection) -> None:
@@ -31,6 +32,10 @@ def _worker_main(conn: Connection) -> None:
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one core per worker, no oversubscription
     cache: dict[Any, Any] = {}
+    try:
+        conn.send(("ready", "", None))  # imports done: the parent starts the clock now
+    except (BrokenPipeError, OSError):
+        return
     while True:
         try:
             msg = conn.recv()
@@ -53,6 +58,12 @@ class _Worker:
     conn: Connection
     job: Job | None = None
     since: float = 0.0  # when the current episode started (monotonic s)
+    fresh: bool = True  # not ready yet: its imports count against no episode
+
+    def deadline(self) -> float:
+        """When the current episode is overdue; a fresh worker first gets its start-up."""
+        assert self.job is not None
+        return self.since + self.job[0].timeout_s + (STARTUP_GRACE_S if self.fresh else 0.0)
 
 
 class LocalPool:
@@ -120,6 +131,10 @@ class LocalPool:
                 kind, _, res = w.conn.recv()
             except (EOFError, OSError):
                 return
+            if kind == "ready":
+                w.fresh = False
+                w.since = time.monotonic()
+                continue
             if w.job is None:
                 continue
             task, eps = w.job
@@ -154,7 +169,7 @@ class LocalPool:
             self._fail_current(w, f"worker process died (exit code {code}) while running "
                                "this episode, twice", retry=True)
             self._retire(w, kill=False)
-        elif w.job is not None and time.monotonic() - w.since > w.job[0].timeout_s:
+        elif w.job is not None and time.monotonic() > w.deadline():
             limit = w.job[0].timeout_s
             self._retire(w, kill=True)
             self._fail_current(w, f"timeout: episode exceeded the wall-time limit of "
@@ -172,8 +187,7 @@ class LocalPool:
             while self.left > 0:
                 busy = self._dispatch()
                 now = time.monotonic()
-                wait_s = min([w.since + w.job[0].timeout_s - now for w in busy
-                              if w.job is not None] + [1.0])
+                wait_s = min([w.deadline() - now for w in busy if w.job is not None] + [1.0])
                 ready = wait([w.conn for w in busy] + [w.proc.sentinel for w in busy],
                              timeout=max(0.0, wait_s))
                 for w in busy:
