@@ -64,8 +64,10 @@ class _ActorController:
         return [r for r in runs if (r / TRAIN_EPISODES).exists()]
 
     def provenance(self) -> dict[str, str]:
-        """SHA-256 of each loaded actor file: a resumed run refuses changed weights."""
-        return {str(f): hashlib.sha256((f / ACTOR_FILE).read_bytes()).hexdigest()
+        """SHA-256 of each loaded actor file, keyed by its folder's name (``seed0``...), so
+        the record does not depend on where the checkout lives: a resumed run, or a
+        reference run compared with, refuses changed weights."""
+        return {f.name: hashlib.sha256((f / ACTOR_FILE).read_bytes()).hexdigest()
                 for f in self.folders}
 
     def reset(self, perception: Perception, *, seed: int) -> None:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from bench.analysis.report import load_episodes, load_manifest
 from bench.errors import BenchError
 from bench.harness.controllers import make_controller
+from bench.harness.provenance import same_weights
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -61,7 +62,8 @@ def check_covers(run: dict[str, Any], ref: dict[str, Any], ref_dir: Path) -> Non
             raise BenchError(f"{ref_dir} has no level {label!r} with attack {cell[0]} "
                              f"{cell[1]}: it is another suite (levels: {', '.join(rlevels)})")
     recorded = ref.get("controller_provenance") or {}
-    changed = sorted(k for k, v in current_weights(ref).items() if recorded.get(k) != v)
+    changed = sorted(k for k, v in current_weights(ref).items()
+                     if not same_weights(recorded.get(k), v))
     if changed:
         raise BenchError(f"{ref_dir} was run with other weights for {', '.join(changed)} than "
                          "the ones installed now (retrained since?): rerun the reference "

@@ -59,3 +59,12 @@ def provenance() -> dict[str, Any]:
     return {"git_commit": git_commit(), "git_dirty": bool(status) if status is not None
             else None, "versions": versions(), "host": platform.node(),
             "platform": platform.platform(), "cpu": cpu(), "cpu_count": os.cpu_count()}
+
+
+def same_weights(a: Any, b: Any) -> bool:
+    """Whether two controllers' ``provenance()`` records name the same weights. Mappings
+    compare by their values (the hashes), so records made in another checkout folder,
+    keyed by absolute paths, still match."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return sorted(map(str, a.values())) == sorted(map(str, b.values()))
+    return bool(a == b)

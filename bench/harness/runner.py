@@ -26,7 +26,7 @@ from typing import Any
 
 from bench.errors import BenchError
 from bench.harness.controllers import make_controller, uses_ground_truth
-from bench.harness.provenance import now, provenance
+from bench.harness.provenance import now, provenance, same_weights
 from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
 from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
 from bench.harness.tasks import EpisodeResult, Task, plan
@@ -157,7 +157,8 @@ def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]
             raise BenchError(f"{out} does not record which weights {', '.join(sorted(prov))} "
                              "used: use --force to rerun it")
         return
-    changed = sorted(k for k in set(before) | set(prov) if before.get(k) != prov.get(k))
+    changed = sorted(k for k in set(before) | set(prov)
+                     if not same_weights(before.get(k), prov.get(k)))
     if changed:
         raise BenchError(f"{out} was run with other weights for {', '.join(changed)} (their "
                          "checkpoints changed since): use --force to rerun it")
