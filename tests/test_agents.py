@@ -123,6 +123,24 @@ def test_hparam_overrides_are_validated():
         load_config("ppo")
 
 
+@pytest.mark.parametrize(("agent", "item", "pattern"), [
+    ("eddpg", "noise.sgma=0.1", r"training config noise: unknown key 'sgma'; valid: type, sigma"),
+    ("eddpg", "adversarial.size=[2.5]", r"adversarial.size=\[2.5\] is invalid: must be a list "
+     "of 2 values"),
+    ("ddpg", "net_arch=[64, wide]", r"net_arch\[1\]='wide' is invalid: must be an integer"),
+    ("ddpg", "gamma=1.5", r"gamma=1.5 is invalid: must be in \(0, 1\]"),
+    ("ddpg", "per=true", r"per=True is invalid: prioritized replay is eddpg's"),
+    ("eddpg", "adversarial.p_attack=2", r"p_attack=2.0 must be in \[0, 1\]"),
+    ("ddpg", "learning_rate=1e-4", None),  # YAML 1.1 reads 1e-4 as text: still a number
+])
+def test_typed_training_config_names_the_bad_key(agent, item, pattern):
+    if pattern is None:
+        assert load_config(agent, [item]).learning_rate == 1e-4
+        return
+    with pytest.raises(BenchError, match=pattern):
+        load_config(agent, [item])
+
+
 def test_learning_rate_decays_linearly_when_asked():
     assert learning_rate(load_config("ddpg", ["learning_rate_final=null"])) == 1e-3
     sched = learning_rate(load_config("ddpg", ["learning_rate_final=1e-4"]))

@@ -96,13 +96,6 @@ def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
      r"training config learning_rate='banana' is invalid: must be a number"),
     (["train", "--agent", "eddpg", "--set", "per=maybe"],
      r"training config per='maybe' is invalid: must be true or false"),
-    (["train", "--agent", "eddpg", "--set", "noise.sgma=0.1"],
-     r"training config noise: unknown key 'sgma'; valid: type, sigma, theta, dt"),
-    (["train", "--agent", "eddpg", "--set", "adversarial.size=[2.5]"],
-     r"adversarial.size=\[2.5\] is invalid: must be a list of 2 values"),
-    (["train", "--agent", "ddpg", "--set", "net_arch=[64, wide]"],
-     r"net_arch\[1\]='wide' is invalid: must be an integer"),
-    (["train", "--agent", "ddpg", "--set", "gamma=1.5"], r"gamma=1.5 is invalid"),
     (["run", "--suite", "smoke", "--workers", "0"], r"--workers must be >= 1, got 0"),
     (["perf", "--train-steps", "0"], r"must be > 0"),
 ])

@@ -10,7 +10,7 @@ seed: 0
 episodes: 200
 block: 20
 episode_timeout_s: 300
-env: {}          # the paper's world: 100 m x 100 m, 500 steps (bench.config defaults)
+env: {}          # the paper's world: 100 m x 100 m, 500 steps (bench.env.config defaults)
 controllers:
   - apf
   - rrtstar
