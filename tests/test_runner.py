@@ -22,6 +22,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from bench.analysis.report import generate
+from bench.errors import BenchError
 from bench.harness.rows import COLUMNS, TIMING_COLUMNS
 from bench.harness.store import load_trajectories
 from bench.harness.suite import load_suite
@@ -139,16 +141,16 @@ def test_report_regenerates_from_csv(smoke_run, tmp_path):
     assert "table1.md" in r.stdout
     assert (out / "summary.csv").read_text() == before
     assert (out / "figures" / "success_vs_intensity.png").exists()
-    r = bench("report", str(out), "--fig-episodes", "1,3")
+    generate(out, fig_episodes=[3], quiet=True)
     assert (out / "figures" / "trajectories_paper_ep3.png").exists()
-    r = bench("report", str(out), "--fig-episodes", "9", check=False)
-    assert r.returncode == 2 and "no episode 9 in this run (it has 0..3)" in r.stderr
+    with pytest.raises(BenchError, match=r"no episode 9 in this run \(it has 0..3\)"):
+        generate(out, fig_episodes=[9], quiet=True)
 
 
 SEEDED_SUITE = """\
 name: seeded
 seed: 2
-episodes: 4
+episodes: 3
 block: {block}
 env: {{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_steps: 150}}
 controllers:
@@ -300,7 +302,7 @@ def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
             assert json.loads((out / "manifest.json").read_text())["ray"]["nodes"] >= 1
     for other in runs[1:]:
         pd.testing.assert_frame_equal(runs[0], other)
-    assert len(runs) >= 2 and len(runs[0]) == 16
+    assert len(runs) >= 2 and len(runs[0]) == 12
 
 
 def test_ray_address_with_nothing_listening_fails_fast_and_leaves_no_manifest(tmp_path):

@@ -3,7 +3,8 @@
 Faults, as in the local pool: a block whose worker died (Ray retries it once) or that ran
 past its episodes' wall-time limits is cancelled and split into one Ray task per episode,
 so only the guilty episode becomes an ``error`` row. At most as many tasks as CPUs are in
-flight, so a task's deadline counts from about when it starts.
+flight, so a task's deadline counts from about when it starts; the workers are started
+(and have imported the harness) before the first task is submitted.
 
 Without an address a fresh local Ray is started (``address="local"``), never a cluster
 the machine happens to know from an earlier ``ray start``; with one, the address is
@@ -23,13 +24,20 @@ from typing import Any
 from bench.errors import BenchError
 from bench.harness.tasks import EpisodeResult, Task, failed_episode, run_episodes
 
-RAY_GRACE_S = 5.0  # worker start-up allowance on top of the per-episode limits
+RAY_GRACE_S = 5.0  # allowance on top of the per-episode limits (scheduling, a fresh worker)
+WARM_UP_TIMEOUT_S = 120.0  # the most the workers may take to start before the first task
 CONNECT_TIMEOUT_S = 5.0  # an --address that does not answer in this time is an error
 Episodes = tuple[tuple[int, int], ...] | None  # None: the whole task
 
 
 def _ray_task(task: Task, episodes: Episodes = None) -> list[EpisodeResult]:
     return list(run_episodes(task, episodes))
+
+
+def _warm_up() -> int:
+    """Runs once per worker before any task: its imports are done (this module imported
+    the harness) and do not count against the first episodes' time limits."""
+    return os.getpid()
 
 
 def check_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
@@ -128,7 +136,12 @@ class _RayRun:
                    "worker replaced")
             self.record(task, [failed_episode(task, ep, sd, msg) for ep, sd in eps])
 
+    def warm_up(self) -> None:
+        warm = self.ray.remote(num_cpus=1)(_warm_up)
+        self.ray.get([warm.remote() for _ in range(self.cpus)], timeout=WARM_UP_TIMEOUT_S)
+
     def run(self) -> None:
+        self.warm_up()
         while self.queue or self.pending:
             self.submit()
             wait_s = max(0.0, min(d for _, _, d in self.pending.values()) - time.monotonic())

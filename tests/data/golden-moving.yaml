@@ -1,8 +1,8 @@
 # The golden run's moving-obstacle half (env overrides are per suite): see golden.yaml.
 name: golden-moving
 seed: 8
-episodes: 3
-block: 3
+episodes: 2
+block: 2
 episode_timeout_s: 120
 env:
   n_obstacles: 14

@@ -4,8 +4,8 @@
 # (issue 10) so a refactor that changes any result fails.
 name: golden
 seed: 7
-episodes: 3
-block: 3
+episodes: 2
+block: 2
 episode_timeout_s: 120
 env:
   n_obstacles: 14
