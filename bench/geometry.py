@@ -195,6 +195,32 @@ def remaining_length(path: np.ndarray, seg: int, q: np.ndarray) -> float:
     return path_length(np.concatenate([np.reshape(q, (1, 2)), path[seg + 1:]]))
 
 
+def ray_cast(x: float, y: float, angles: np.ndarray, boxes: np.ndarray, max_range: float
+             ) -> np.ndarray:
+    """Distance (m) along each ray from (x, y) at ``angles`` (rad) to the first box it
+    meets, at most ``max_range``; 0 for a point inside a box. One slab test over all
+    rays x boxes at once: (R, N) arrays, no Python loop."""
+    angles = np.asarray(angles, dtype=float)
+    out = np.full(angles.shape, float(max_range))
+    if len(boxes) == 0 or angles.size == 0:
+        return out
+    dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx1, tx2 = (boxes[None, :, 0] - x) / dx, (boxes[None, :, 2] - x) / dx
+        ty1, ty2 = (boxes[None, :, 1] - y) / dy, (boxes[None, :, 3] - y) / dy
+    inside_x = (boxes[None, :, 0] <= x) & (x <= boxes[None, :, 2])
+    inside_y = (boxes[None, :, 1] <= y) & (y <= boxes[None, :, 3])
+    # A ray parallel to a slab is in it for all t, or never.
+    lo_x = np.where(dx == 0, np.where(inside_x, -np.inf, np.inf), np.minimum(tx1, tx2))
+    hi_x = np.where(dx == 0, np.where(inside_x, np.inf, -np.inf), np.maximum(tx1, tx2))
+    lo_y = np.where(dy == 0, np.where(inside_y, -np.inf, np.inf), np.minimum(ty1, ty2))
+    hi_y = np.where(dy == 0, np.where(inside_y, np.inf, -np.inf), np.maximum(ty1, ty2))
+    t_in, t_out = np.maximum(lo_x, lo_y), np.minimum(hi_x, hi_y)
+    hit = (t_in <= t_out) & (t_out >= 0)
+    t = np.where(hit, np.maximum(t_in, 0.0), np.inf).min(axis=1)
+    return np.minimum(out, t)
+
+
 # ---------------------------------------------------------------------------- paths
 def path_length(path: np.ndarray) -> float:
     """Length (m) of a polyline (P, 2); 0 for fewer than two points."""

@@ -334,3 +334,22 @@ def test_rl_observation_layout_is_pinned_with_a_phantom_in_view():
     np.testing.assert_array_equal(p.obstacles, [[22.0, 49.0, 23.0, 51.0], [19.0, 53.0, 21.0, 55.0]])
     np.testing.assert_array_equal(p.vector, obs)
     assert len(info["phantoms"]) == 1
+
+
+def test_range_scan_sees_real_obstacles_never_phantoms():
+    """scan_rays = N: ray k at heading + 2 pi k / N, counter-clockwise, at most the sensor
+    range, cast against the real obstacles only (a phantom in the obstacle list is not in
+    the scan)."""
+    env = gym.make(bench.ENV_ID, scan_rays=4)
+    env.unwrapped.attack = _FixedPhantom([19.0, 53.0, 21.0, 55.0])  # 3 m ahead
+    boxes = np.array([[22.0, 49.0, 23.0, 51.0]])  # 2 m to the right (facing +y)
+    lay = Layout(boxes, np.array([20.0, 50.0]), np.array([60.0, 50.0]), math.pi / 2,
+                 np.zeros((1, 2)))
+    env.reset(seed=0, options={"layout": lay})
+    p = env.unwrapped.perceive()
+    # rays: ahead (+y), left (-x), behind (-y), right (+x): only the real box answers
+    np.testing.assert_allclose(p.scan, [10.0, 10.0, 10.0, 2.0])
+    assert len(p.obstacles) == 2  # the phantom is perceived, just not scanned
+    off = gym.make(bench.ENV_ID)
+    off.reset(seed=0)
+    assert off.unwrapped.perceive().scan.shape == (0,)

@@ -84,3 +84,32 @@ def test_speed_arithmetic():
     t = veh.throttle_for(0.7, 0.5, cfg)
     assert veh.next_speed(0.5, t, cfg) == pytest.approx(0.7)
     assert veh.throttle_for(5.0, 0.3, cfg) == 1.0
+
+
+def _march(x: float, y: float, a: float, boxes: np.ndarray, max_range: float,
+           step: float = 0.002) -> float:
+    """Brute force: walk along the ray until a point lies in a (closed) box."""
+    for t in np.arange(0.0, max_range + step, step):
+        px, py = x + t * math.cos(a), y + t * math.sin(a)
+        if np.any((boxes[:, 0] <= px) & (px <= boxes[:, 2]) & (boxes[:, 1] <= py)
+                  & (py <= boxes[:, 3])):
+            return float(t)
+    return max_range
+
+
+def test_ray_cast_matches_a_brute_force_march():
+    from bench.geometry import ray_cast
+
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        c = rng.uniform(-8, 8, size=(6, 2))
+        s = rng.uniform(0.5, 3.0, size=(6, 2))
+        boxes = np.concatenate([c - s / 2, c + s / 2], axis=1)
+        x, y = rng.uniform(-1, 1, size=2)
+        angles = 0.3 + 2 * math.pi * np.arange(36) / 36
+        angles = np.concatenate([angles, [0.0, math.pi / 2, math.pi, -math.pi / 2]])  # axis rays
+        got = ray_cast(x, y, angles, boxes, 10.0)
+        want = [_march(x, y, a, boxes, 10.0) for a in angles]
+        np.testing.assert_allclose(got, want, atol=0.005)
+    inside = ray_cast(0.0, 0.0, np.array([0.0, 1.0]), np.array([[-1.0, -1.0, 1.0, 1.0]]), 10.0)
+    np.testing.assert_array_equal(inside, [0.0, 0.0])

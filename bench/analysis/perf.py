@@ -24,18 +24,23 @@ from bench.harness.controllers import make_controller
 from bench.harness.rollout import rollout
 
 
-def env_steps_per_s(seconds: float = 2.0, seed: int = 0, **env_kwargs: Any) -> float:
+def env_steps_per_s(seconds: float = 2.0, seed: int = 0, perceive: bool = False,
+                    **env_kwargs: Any) -> float:
     """Steps/s of one env through ``gymnasium.make`` with uniform random actions.
 
-    Episode resets are included (they are part of the work of any rollout).
+    Episode resets are included (they are part of the work of any rollout); with
+    ``perceive`` each step also builds the controller's Perception (and its scan).
     """
     env = gym.make(bench.ENV_ID, **env_kwargs)
+    base = env.unwrapped
     env.reset(seed=seed)
     acts = np.random.default_rng(seed).uniform(-1, 1, (4096, 2)).astype(np.float32)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         for a in acts[:512]:
             _, _, term, trunc, _ = env.step(a)
+            if perceive:
+                base.perceive()  # type: ignore[attr-defined]
             if term or trunc:
                 env.reset()
         n += 512
@@ -43,14 +48,20 @@ def env_steps_per_s(seconds: float = 2.0, seed: int = 0, **env_kwargs: Any) -> f
 
 
 def env_report(seconds: float) -> dict[str, Any]:
+    base = env_steps_per_s(seconds)
     out: dict[str, Any] = {
-        "env_steps_per_s": round(env_steps_per_s(seconds)),
+        "env_steps_per_s": round(base),
         "env_steps_per_s_attack": round(env_steps_per_s(seconds, attack="onpath")),
         "env_steps_per_s_by_obstacles": {},
+        "scan_ms_per_step": {},
     }
     for n in (10, 40, 160):
         out["env_steps_per_s_by_obstacles"][str(n)] = round(
             env_steps_per_s(seconds, n_obstacles=n, corridor_halfwidth=max(12.0, n / 4)))
+    for rays in (72, 360):  # the range scan's extra cost per step (perceive() each step)
+        with_scan = env_steps_per_s(seconds, scan_rays=rays, perceive=True)
+        without = env_steps_per_s(seconds, perceive=True)
+        out["scan_ms_per_step"][str(rays)] = round(1e3 / with_scan - 1e3 / without, 4)
     return out
 
 

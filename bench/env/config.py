@@ -49,6 +49,7 @@ class SensorConfig:
     sensor_range: float = 10.0  # m, obstacles farther than this are not perceived
     n_closest: int = 5  # obstacle edge points in the RL vector (paper)
     obs_frame: str = "ego"  # "ego" (vehicle frame) | "world" (paper's global axes)
+    scan_rays: int = 0  # rays of the independent range scan (Perception.scan); 0 = off
 
 
 @dataclass(frozen=True)
@@ -167,6 +168,8 @@ def validate(cfg: EnvConfig) -> None:
     _check(isinstance(s.n_closest, int) and s.n_closest >= 1, "n_closest",
            "must be an integer >= 1", s.n_closest)
     _check(s.obs_frame in ("ego", "world"), "obs_frame", "valid: ego, world", s.obs_frame)
+    _check(isinstance(s.scan_rays, int) and not isinstance(s.scan_rays, bool)
+           and s.scan_rays >= 0, "scan_rays", "must be an integer >= 0", s.scan_rays)
     _check(r.r_target > 0, "r_target", "must be > 0", r.r_target)
     _check(r.r2_min < 0, "r2_min", "must be < 0", r.r2_min)
     _check(r.heading_form in ("cos", "cos2"), "heading_form", "valid: cos, cos2", r.heading_form)

@@ -18,7 +18,7 @@ from bench.env.attacks import Attack, AttackWorld, make_attack
 from bench.env.config import EnvConfig, make_config
 from bench.env.perception import Perception, encode, obs_size
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
-from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points
+from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points, ray_cast
 
 # How an episode ends, in info["outcome"] at its last step (the harness adds "error").
 OUTCOMES = ("success", "collision", "out_of_bounds", "trapped", "timeout")
@@ -60,7 +60,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     * v0: the initial version (issues 1-9). Moving the code into ``bench/env/`` (issue 10)
       changed no behaviour: a golden run reproduces every row (``tests/test_golden.py``).
       A change of behaviour (dynamics, reward, observation, termination, layout sampling)
-      registers a new id, ``bench/AOINav-v1``.
+      registers a new id, ``bench/AOINav-v1``. The optional range scan (``scan_rays``,
+      default 0 = off) adds to the perception without changing anything else.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium API)
@@ -242,11 +243,20 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             seen = self.obstacles[self._truth_seen]  # fancy indexing: a copy
         else:
             obs, seen = self._obs, self._all_boxes()[self._seen]
-        target, obs = self.target.copy(), obs.copy()
-        for arr in (seen, target, obs):
+        target, obs, scan = self.target.copy(), obs.copy(), self.scan()
+        for arr in (seen, target, obs, scan):
             arr.flags.writeable = False
         return Perception(s.x, s.y, s.heading, s.speed, target, seen, obs, self.t,
-                          c.world.world_size, c.sensor.sensor_range, c.vehicle)
+                          c.world.world_size, c.sensor.sensor_range, c.vehicle, scan)
+
+    def scan(self) -> np.ndarray:
+        """The independent range scan of the current step (see :class:`Perception`):
+        real obstacles only, so phantoms never show in it; empty when ``scan_rays`` is 0."""
+        n, s = self.cfg.sensor.scan_rays, self.state
+        if n == 0:
+            return np.zeros(0)
+        angles = s.heading + 2.0 * math.pi * np.arange(n) / n
+        return ray_cast(s.x, s.y, angles, self.obstacles, self.cfg.sensor.sensor_range)
 
     # ------------------------------------------------------------------ helpers
     def grid_path(self) -> GridPath:

@@ -22,7 +22,7 @@ the point at sensor range directly behind the vehicle: (-1, 0) in the ego frame.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,6 +48,10 @@ class Perception:
     world_size: float  # m
     sensor_range: float  # m
     vehicle: VehicleConfig  # public vehicle parameters (wheelbase, limits, radius)
+    # Independent range scan (env config scan_rays = N): (N,) ranges in m, ray k at angle
+    # heading + 2 pi k / N counter-clockwise, at most sensor_range, cast against the REAL
+    # obstacles only (the attacker writes into the obstacle list, not into the scan).
+    scan: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def position(self) -> np.ndarray:
