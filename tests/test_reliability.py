@@ -68,7 +68,7 @@ GOOD_CTRL = "controllers: ['plugins:Homing']\n"
      r"p_active=2 is invalid: must be in \[0, 1\]"),
     (BASE + "controllers: [apff]\n" + GOOD_LEVELS, r"unknown controller 'apff'; valid: apf, "),
     (BASE + GOOD_CTRL + "levels: [{label: x, attack: lidar}]\n",
-     r"unknown attack in level 'x' 'lidar'; valid: none, onpath"),
+     r"unknown attack in level 'x' 'lidar'; valid: .*none, onpath"),
     (BASE + "controllers: ['no_such_module_xyz:Planner']\n" + GOOD_LEVELS,
      r"cannot import module 'no_such_module_xyz'"),
     (BASE + "controllers: ['faulty_controllers:NotAController']\n" + GOOD_LEVELS,

@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from bench.env.attacks import ATTACKS
+from bench.env.attacks import attack_parameters, available_attacks, resolve_attack
 from bench.harness.controllers import available
 from bench.harness.suite import builtin_names
+
+
+def _attack_line(name: str) -> str:
+    """``name  first doc line`` and its parameters with their defaults."""
+    cls = resolve_attack(name)
+    doc = (cls.__doc__ or "").strip().splitlines()
+    params = ", ".join(f"{k}={v!r}" for k, v in attack_parameters(cls).items())
+    return f"{name:12s} {doc[0] if doc else ''}\n{'':14s} params: {params}"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -17,8 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     sections = {
         "controllers": [f"{n:12s} {src}" for n, src in sorted(available().items())],
-        "attacks": [f"{n:12s} {cls.__doc__.splitlines()[0] if cls.__doc__ else ''}"
-                    for n, cls in sorted(ATTACKS.items())],
+        "attacks": [_attack_line(n) for n in sorted(available_attacks())],
         "suites": builtin_names(),
     }
     for name, rows in sections.items():

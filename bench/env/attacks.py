@@ -8,6 +8,11 @@ each step for the phantoms (rows ``[xmin, ymin, xmax, ymax]``) given the vehicle
   ``lookahead`` metres ahead (the k-th one ``k * spacing`` further).
 - ``static``: phantoms placed once on the initial optimal path, then fixed in the world.
 - ``random``: phantoms at random positions near the vehicle, re-drawn every ``period`` steps.
+
+**Attacks are plugins**, found like controllers: a built-in name, an entry point in group
+``bench.attacks``, or a ``module:Class`` spec (in a suite level's ``attack:`` and in
+``gymnasium.make(..., attack=...)``). A plugin subclasses :class:`Attack`; see its
+docstring for the contract and for what an attacker knows.
 """
 
 from __future__ import annotations
@@ -15,28 +20,49 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from bench.env.world import GridPath
+from bench.errors import BenchError, UnknownNameError
 from bench.geometry import EMPTY_BOXES, squares
+from bench.plugins import load_entry_point, load_object, plugin_entry_points
 from bench.validation import check, is_int, is_number
 
 
 @dataclass
 class AttackWorld:
-    """What the attacker knows: the real world and the optimal path (it sits in the loop)."""
+    """What the attacker knows: the real world and the optimal path (it sits in the loop
+    between the sensors and the navigation module). Never the controller's internals."""
 
-    start: np.ndarray
-    target: np.ndarray
-    r_target: float
-    path: Callable[[], GridPath]  # lazily built shortest-path field
+    start: np.ndarray  # (2,) m
+    target: np.ndarray  # (2,) m
+    r_target: float  # m, arrival radius (a phantom inside it would block arrival itself)
+    path: Callable[[], GridPath]  # lazily built shortest-path field around the real obstacles
+    obstacles: np.ndarray = field(default_factory=lambda: EMPTY_BOXES)  # (N, 4) real, at reset
+    sensor_range: float = 10.0  # m, how far the vehicle perceives
 
 
 class Attack:
-    """Base class: seeded, reset per episode; ``phantoms`` returns (K, 4) boxes."""
+    """Base class of every attack, built-in or plugin.
+
+    Contract:
+
+    - ``__init__(**params)``: keyword parameters (a suite level's ``params``); validate
+      them and raise ``ValueError`` naming the bad one. ``n_phantoms``, ``size`` (m) and
+      ``p_active`` are shared by all.
+    - ``reset(rng, world)``: once per episode, before the first step, with the attack's own
+      seeded ``numpy`` generator (draw every random number from it, so rows are
+      reproducible) and the :class:`AttackWorld`. Call ``super().reset`` first.
+    - ``phantoms(x, y, heading, t) -> (K, 4)``: each step, the phantom boxes
+      ``[xmin, ymin, xmax, ymax]`` (m) to inject, given the vehicle's true pose (m, rad)
+      and the step index. K may change between steps; return ``EMPTY_BOXES`` for none.
+
+    The env checks every answer: a non-finite value or a shape other than (K, 4) ends the
+    episode as an ``error`` row with the message, and so does an exception; the run goes on.
+    """
 
     name: ClassVar[str] = ""
     needs_path: ClassVar[bool] = True
@@ -168,20 +194,64 @@ class RandomAttack(Attack):
 ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (OnPathAttack, StaticAttack, RandomAttack)}
 
 
+ENTRY_POINT_GROUP = "bench.attacks"
+
+
+def available_attacks() -> dict[str, str]:
+    """Every attack name -> where it comes from (built-ins and installed plugins)."""
+    names = {n: f"{c.__module__}:{c.__name__}" for n, c in ATTACKS.items()}
+    for name, ep in plugin_entry_points(ENTRY_POINT_GROUP).items():
+        names.setdefault(name, ep.value)
+    return names
+
+
+def resolve_attack(spec: str) -> type[Attack]:
+    """The attack class for a built-in name, an entry-point name or a ``module:Class``."""
+    cls: Any = ATTACKS.get(spec)
+    if cls is None and ":" not in spec:
+        ep = plugin_entry_points(ENTRY_POINT_GROUP).get(spec)
+        if ep is None:
+            raise UnknownNameError("attack", spec, ["none", *available_attacks()])
+        cls = load_entry_point(ep, "attack")
+    elif cls is None:
+        cls = load_object(spec, "attack")
+    if not (isinstance(cls, type) and issubclass(cls, Attack)):
+        raise BenchError(f"attack {spec!r} is not an attack class (subclass "
+                         "bench.env.attacks.Attack)")
+    return cls
+
+
+def attack_parameters(cls: type[Attack]) -> dict[str, Any]:
+    """The keyword parameters of an attack class and their defaults."""
+    sig = inspect.signature(cls)
+    return {p.name: p.default for p in sig.parameters.values()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
 def make_attack(name: str | None, **params: Any) -> Attack | None:
-    """Build a registered attack by name (``None`` = clean); bad names/params -> ValueError."""
+    """Build an attack by name or spec (``None``/``"none"`` = clean). A bad name is an
+    :class:`UnknownNameError` (a ``ValueError``) listing the valid ones; bad parameters are
+    a ``ValueError`` naming them."""
     if name is None or name == "none":
         if params:
             raise ValueError(f"attack_params given without an attack: {sorted(params)}")
         return None
-    if name not in ATTACKS:
-        raise ValueError(f"unknown attack {name!r}; valid: none, {', '.join(sorted(ATTACKS))}")
-    cls = ATTACKS[name]
-    valid = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    cls = resolve_attack(name)
+    valid = list(attack_parameters(cls))
     bad = sorted(set(params) - set(valid))
     if bad:
         raise ValueError(f"attack {name!r}: unknown parameter(s) {bad}; valid: {', '.join(valid)}")
     return cls(**params)
+
+
+def checked_phantoms(boxes: Any, attack: Attack) -> np.ndarray:
+    """An attack's answer as a (K, 4) float array of finite boxes, or a ValueError."""
+    a = np.asarray(boxes, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 4 or not np.all(np.isfinite(a)):
+        raise ValueError(f"attack {type(attack).__name__} returned phantoms of shape "
+                         f"{a.shape}{'' if np.all(np.isfinite(a)) else ' with non-finite values'}"
+                         ": must be a (K, 4) array of finite [xmin, ymin, xmax, ymax]")
+    return a
 
 
 def _require(ok: bool, name: str, what: str, value: Any) -> None:

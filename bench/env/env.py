@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from bench.env import vehicle as veh
-from bench.env.attacks import Attack, AttackWorld, make_attack
+from bench.env.attacks import Attack, AttackWorld, checked_phantoms, make_attack
 from bench.env.config import EnvConfig, make_config
 from bench.env.perception import Perception, encode, obs_size
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
@@ -52,8 +52,9 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     Touching a phantom never ends an episode.
 
     ## Arguments
-    Any field of :mod:`bench.env.config` as a keyword, plus ``attack`` (a name from
-    :data:`bench.env.attacks.ATTACKS` or None), ``attack_params`` and ``render_mode``.
+    Any field of :mod:`bench.env.config` as a keyword, plus ``attack`` (a built-in name, an
+    entry point of group ``bench.attacks``, a ``module:Class`` spec, or None),
+    ``attack_params`` and ``render_mode``.
     ``reset(options={"layout": Layout})`` runs a fixed layout instead of a sampled one.
 
     ## Version History
@@ -112,7 +113,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.trajectory = [(self.state.x, self.state.y)]
         if self.attack is not None:
             world = AttackWorld(np.array(layout.start, dtype=float), self.target,
-                                c.reward.r_target, self.grid_path)
+                                c.reward.r_target, self.grid_path, self.obstacles,
+                                c.sensor.sensor_range)
             self.attack.reset(np.random.default_rng(attack_seed), world)
         obs, _ = self._sense()
         return obs, self._info({}, None, False)
@@ -199,7 +201,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         ph = EMPTY_BOXES
         if not truth:
             if self.attack is not None:
-                ph = self.attack.phantoms(px, py, s.heading, self.t)
+                ph = checked_phantoms(self.attack.phantoms(px, py, s.heading, self.t),
+                                      self.attack)
             self.phantoms = ph
         if len(ph):
             pcx, pcy = clamp_to_boxes(px, py, ph)

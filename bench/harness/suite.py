@@ -40,7 +40,7 @@ from typing import Any
 
 import yaml
 
-from bench.env.attacks import ATTACKS, make_attack
+from bench.env.attacks import make_attack, resolve_attack
 from bench.env.config import make_config
 from bench.errors import BenchError, UnknownNameError
 from bench.harness.controllers import available
@@ -73,7 +73,7 @@ class Level:
     """One attack level: an attack kind (or ``none``), its parameters, a numeric intensity."""
 
     label: str
-    attack: str  # "none" or a name in bench.env.attacks.ATTACKS
+    attack: str  # "none", an attack name or a module:Class spec (bench.env.attacks)
     params: dict[str, Any] = field(default_factory=dict)
     intensity: float = 0.0
     description: str = ""
@@ -295,8 +295,14 @@ def _level(lv: Any, where: str) -> Level:
     where = f"level {label!r}"
     attack = lv.get("attack", "none")
     attack = "none" if attack is None else attack
-    if attack != "none" and attack not in ATTACKS:
-        raise UnknownNameError(f"attack in {where}", str(attack), ["none", *ATTACKS])
+    if attack != "none":
+        if not (isinstance(attack, str) and SPEC_RE.match(attack)):
+            raise BenchError(f"suite: {where}.attack={attack!r} is invalid: must be an attack "
+                             "name or 'module:Class'")
+        try:
+            resolve_attack(attack)
+        except UnknownNameError as e:
+            raise UnknownNameError(f"attack in {where}", attack, e.valid) from e
     params = lv.get("params") or {}
     _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
     try:
