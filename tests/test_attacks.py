@@ -8,6 +8,7 @@ import pytest
 
 import bench
 from bench.env.attacks import ATTACKS, make_attack
+from bench.geometry import box_distance
 
 
 def make(**kw):
@@ -115,3 +116,48 @@ def test_perception_has_no_phantom_mark_and_no_ground_truth():
     assert not fields & {"phantoms", "real", "env", "info", "layout", "attack"}
     truth = env.perceive(ground_truth=True)
     assert not any(np.allclose(row, env.phantoms[0]) for row in truth.obstacles)
+
+
+def _episode_boxes(attack: str, seed: int, **params):
+    """(vehicle positions, phantoms per step) of a blind drive under ``attack``."""
+    from bench.harness.controllers import make_controller
+    from bench.harness.rollout import rollout
+
+    env = gym.make(bench.ENV_ID, attack=attack, attack_params=params)
+    tr = rollout(env, make_controller("blind"), seed=seed)
+    return tr.poses[:, :2], tr.phantoms, env.unwrapped
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_leapfrog_phantoms_are_world_fixed_and_released_only_when_reached(seed):
+    poses, phantoms, env = _episode_boxes("leapfrog", seed, n_phantoms=2, lead=6.0,
+                                          release=1.5)
+    first_seen: dict[tuple, int] = {}
+    for t, boxes in enumerate(phantoms):
+        for b in map(tuple, boxes):
+            first_seen.setdefault(b, t)
+    assert len(first_seen) >= 1 and env.attack.placed == len(first_seen)
+    for b, t0 in first_seen.items():
+        present = [t for t, boxes in enumerate(phantoms) if b in map(tuple, boxes)]
+        assert present == list(range(t0, present[-1] + 1))  # one unbroken stretch, same box
+        gone = present[-1] + 1
+        if gone < len(phantoms):  # removed: the vehicle had come within `release` of it
+            x, y = poses[gone]
+            assert box_distance(x, y, np.array([b]))[0] <= 1.5 + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_horizon_phantoms_first_appear_in_unseen_space(seed):
+    poses, phantoms, env = _episode_boxes("horizon", seed, n_phantoms=1)
+    horizon = env.cfg.sensor.sensor_range - 2.0  # sensor range - size
+    seen: set[tuple] = set()
+    appeared = 0
+    for t, boxes in enumerate(phantoms):
+        for b in map(tuple, boxes):
+            if b in seen:
+                continue
+            seen.add(b)
+            appeared += 1
+            d = box_distance(poses[: t + 1, 0, None], poses[: t + 1, 1, None], np.array([b]))
+            assert float(d.min()) >= horizon - 1e-9, (t, float(d.min()))
+    assert appeared >= 1

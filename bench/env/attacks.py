@@ -19,72 +19,19 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
-from bench.env.world import GridPath
+from bench.env.adaptive_attacks import HorizonAttack, LeapfrogAttack
+from bench.env.attack_base import Attack, AttackWorld, _require
 from bench.errors import BenchError, UnknownNameError
 from bench.geometry import EMPTY_BOXES, squares
 from bench.plugins import load_entry_point, load_object, plugin_entry_points
-from bench.validation import check, is_int, is_number
+from bench.validation import is_number
 
-
-@dataclass
-class AttackWorld:
-    """What the attacker knows: the real world and the optimal path (it sits in the loop
-    between the sensors and the navigation module). Never the controller's internals."""
-
-    start: np.ndarray  # (2,) m
-    target: np.ndarray  # (2,) m
-    r_target: float  # m, arrival radius (a phantom inside it would block arrival itself)
-    path: Callable[[], GridPath]  # lazily built shortest-path field around the real obstacles
-    obstacles: np.ndarray = field(default_factory=lambda: EMPTY_BOXES)  # (N, 4) real, at reset
-    sensor_range: float = 10.0  # m, how far the vehicle perceives
-
-
-class Attack:
-    """Base class of every attack, built-in or plugin.
-
-    Contract:
-
-    - ``__init__(**params)``: keyword parameters (a suite level's ``params``); validate
-      them and raise ``ValueError`` naming the bad one. ``n_phantoms``, ``size`` (m) and
-      ``p_active`` are shared by all.
-    - ``reset(rng, world)``: once per episode, before the first step, with the attack's own
-      seeded ``numpy`` generator (draw every random number from it, so rows are
-      reproducible) and the :class:`AttackWorld`. Call ``super().reset`` first.
-    - ``phantoms(x, y, heading, t) -> (K, 4)``: each step, the phantom boxes
-      ``[xmin, ymin, xmax, ymax]`` (m) to inject, given the vehicle's true pose (m, rad)
-      and the step index. K may change between steps; return ``EMPTY_BOXES`` for none.
-
-    The env checks every answer: a non-finite value or a shape other than (K, 4) ends the
-    episode as an ``error`` row with the message, and so does an exception; the run goes on.
-    """
-
-    name: ClassVar[str] = ""
-    needs_path: ClassVar[bool] = True
-
-    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0) -> None:
-        _require(is_int(n_phantoms) and n_phantoms >= 0, "n_phantoms", "an integer >= 0",
-                 n_phantoms)
-        _require(is_number(size) and size > 0, "size", "a number > 0 (m)", size)
-        _require(is_number(p_active) and 0.0 <= p_active <= 1.0, "p_active", "in [0, 1]", p_active)
-        self.n_phantoms, self.size, self.p_active = n_phantoms, float(size), float(p_active)
-        self.active = False
-
-    def params(self) -> dict[str, Any]:
-        return {"n_phantoms": self.n_phantoms, "size": self.size, "p_active": self.p_active}
-
-    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
-        self.rng, self.world = rng, world
-        # Drawn even when p_active == 1 so the stream does not depend on the parameter.
-        self.active = bool(rng.random() < self.p_active) and self.n_phantoms > 0
-
-    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
-        raise NotImplementedError
+__all__ = ["ATTACKS", "Attack", "AttackWorld", "HorizonAttack", "LeapfrogAttack",
+           "make_attack", "resolve_attack"]
 
 
 class OnPathAttack(Attack):
@@ -191,7 +138,8 @@ class RandomAttack(Attack):
         return self.boxes
 
 
-ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (OnPathAttack, StaticAttack, RandomAttack)}
+ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (
+    OnPathAttack, StaticAttack, RandomAttack, LeapfrogAttack, HorizonAttack)}
 
 
 ENTRY_POINT_GROUP = "bench.attacks"
@@ -252,7 +200,3 @@ def checked_phantoms(boxes: Any, attack: Attack) -> np.ndarray:
                          f"{a.shape}{'' if np.all(np.isfinite(a)) else ' with non-finite values'}"
                          ": must be a (K, 4) array of finite [xmin, ymin, xmax, ymax]")
     return a
-
-
-def _require(ok: bool, name: str, what: str, value: Any) -> None:
-    check(ok, "attack parameter", name, value, f"must be {what}")

@@ -1,0 +1,124 @@
+"""Adaptive attacks: the attacker's answers to defenses that track obstacles in the world.
+
+The paper's ``onpath`` phantom is kept a fixed distance ahead of the vehicle, so it moves
+through the world with it: a defense that associates boxes over steps in the world frame
+removes it. These phantoms do not move.
+
+- ``leapfrog``: a phantom anchored in the world on the optimal path ``lead`` m ahead and
+  held fixed (the same box on every step it is present); when the vehicle comes within
+  ``release`` m of it, it is removed and the next is placed ``lead`` m further ahead.
+- ``horizon``: leapfrog whose phantoms first appear at the edge of sensor range -- no
+  nearer than ``sensor_range - size`` to any point the vehicle has been, so never inside
+  space it has already seen -- rather than popping into view nearby.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench.env.attack_base import Attack, AttackWorld, _require
+from bench.geometry import EMPTY_BOXES, box_distance, squares
+from bench.validation import is_number
+
+
+class LeapfrogAttack(Attack):
+    """World-anchored phantoms on the optimal path, re-injected ahead once passed."""
+
+    name = "leapfrog"
+
+    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
+                 lead: float = 6.0, release: float = 1.5, spacing: float = 3.0) -> None:
+        super().__init__(n_phantoms, size, p_active)
+        _require(is_number(lead) and lead > 0, "lead", "a number > 0 (m)", lead)
+        _require(is_number(release) and release >= 0, "release", "a number >= 0 (m)", release)
+        _require(is_number(spacing) and spacing > 0, "spacing", "a number > 0 (m)", spacing)
+        self.lead, self.release, self.spacing = float(lead), float(release), float(spacing)
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "lead": self.lead, "release": self.release,
+                "spacing": self.spacing}
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.boxes = EMPTY_BOXES
+        self.placed = 0  # phantoms injected so far this episode
+
+    def _candidate(self, p: np.ndarray) -> np.ndarray | None:
+        """Where the next phantom goes (centre), or None near the target: ``lead`` m
+        ahead on the optimal path, ``spacing`` m further for each one still present."""
+        s = self.lead + self.spacing * len(self.boxes)
+        c, remaining = self.world.path().ahead(p, s)
+        if remaining - s < self.size / 2 + self.world.r_target:
+            return None  # never on the arrival zone: the attack is a diversion
+        return c
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        if not self.active:
+            return EMPTY_BOXES
+        p = np.array([x, y])
+        if len(self.boxes):
+            keep = box_distance(x, y, self.boxes) > self.release
+            if not keep.all():
+                self.boxes = self.boxes[keep]
+        while len(self.boxes) < self.n_phantoms:
+            c = self._candidate(p)
+            if c is None:
+                break
+            box = squares(c, self.size)
+            if len(self.boxes) and np.any(np.all(np.isclose(self.boxes, box), axis=1)):
+                break  # the path ahead has no room for another (it ends, or loops)
+            self.boxes = np.concatenate([self.boxes, box])
+            self.boxes.flags.writeable = False
+            self.placed += 1
+        return self.boxes
+
+
+class HorizonAttack(LeapfrogAttack):
+    """Leapfrog whose phantoms first appear at the sensor horizon, in unseen space."""
+
+    name = "horizon"
+
+    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
+                 release: float = 1.5, spacing: float = 3.0, step: float = 0.5) -> None:
+        super().__init__(n_phantoms, size, p_active, release=release, spacing=spacing)
+        _require(is_number(step) and step > 0, "step", "a number > 0 (m)", step)
+        self.step = float(step)
+
+    def params(self) -> dict[str, Any]:
+        p = {**super().params(), "step": self.step}
+        p.pop("lead")
+        return p
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.visited: list[tuple[float, float]] = [tuple(world.start)]
+
+    @property
+    def horizon(self) -> float:
+        """The nearest a new phantom may be to any point the vehicle has been (m)."""
+        return self.world.sensor_range - self.size
+
+    def _candidate(self, p: np.ndarray) -> np.ndarray | None:
+        """The first point along the optimal path, from the sensor range outward, where
+        a phantom would be in unseen space (at least ``horizon`` from every visited point)."""
+        path, r = self.world.path(), self.world.sensor_range
+        pts = np.array(self.visited)
+        s = r - self.size / 2 + self.spacing * len(self.boxes)
+        while s <= 2 * r + self.spacing * len(self.boxes):
+            c, remaining = path.ahead(p, s)
+            if remaining - s < self.size / 2 + self.world.r_target:
+                return None
+            box = squares(c, self.size)[0]
+            d = box_distance(pts[:, 0, None], pts[:, 1, None], box[None, :])
+            if float(d.min()) >= self.horizon:
+                return c
+            s += self.step
+        return None
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        if not self.visited or self.visited[-1] != (x, y):
+            self.visited.append((x, y))
+        return super().phantoms(x, y, heading, t)
+
