@@ -16,6 +16,8 @@
   (``box_distance``, ``clamp_to_boxes``, ``closest_boundary_points``), slab tests
   (``segment_free``, ``polyline_hits``), inflation (``planning_boxes``), path length,
   projection and deviation.
+- :class:`Attack` and :class:`AttackWorld`: the base class of an attack plugin and what
+  an attacker knows (the contract is in ``Attack``'s docstring).
 - :class:`BenchError`: raise it for a user's bad input (one line, exit status 2).
 - :data:`ENV_ID`: ``gymnasium.make(ENV_ID, ...)`` after ``import bench``.
 
@@ -25,10 +27,11 @@ Names elsewhere in ``bench`` may move between versions; these do not without not
 from bench import ENV_ID
 from bench import geometry as geometry
 from bench.env import vehicle as vehicle
+from bench.env.attack_base import Attack, AttackWorld
 from bench.env.config import VehicleConfig
 from bench.env.perception import Perception
 from bench.errors import BenchError
 from bench.harness.controllers import Controller
 
-__all__ = ["ENV_ID", "BenchError", "Controller", "Perception", "VehicleConfig", "geometry",
-           "vehicle"]
+__all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Controller", "Perception",
+           "VehicleConfig", "geometry", "vehicle"]

@@ -4,9 +4,9 @@ An example aoi-bench attack plugin. It waits until the vehicle is within ``trigg
 the target, then places ``n_phantoms`` squares on the optimal path ``lookahead`` m ahead
 (the k-th ``spacing`` m further) and keeps them fixed in the world: late, close and
 static, where a planner has the least room to go around. It uses only what an attacker
-knows (:class:`bench.env.attacks.AttackWorld`: the real world and the optimal path) and
-the vehicle's pose. Registered under the entry-point group ``bench.attacks`` as
-``ambush`` (see pyproject.toml).
+knows (:class:`bench.api.AttackWorld`: the real world and the optimal path) and the
+vehicle's pose, and imports nothing but :mod:`bench.api`. Registered under the entry-point
+group ``bench.attacks`` as ``ambush`` (see pyproject.toml).
 """
 
 from __future__ import annotations
@@ -16,8 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.env.attacks import Attack, AttackWorld
-from bench.geometry import EMPTY_BOXES, squares
+from bench.api import Attack, AttackWorld, geometry
 
 
 class AmbushAttack(Attack):
@@ -43,11 +42,11 @@ class AmbushAttack(Attack):
 
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
         if not self.active:
-            return EMPTY_BOXES
+            return geometry.EMPTY_BOXES
         if self.boxes is None:
             target = self.world.target
             if math.hypot(target[0] - x, target[1] - y) > self.trigger:
-                return EMPTY_BOXES
+                return geometry.EMPTY_BOXES
             path, p = self.world.path(), np.array([x, y])
             keep = self.size / 2 + self.world.r_target  # never on the arrival zone
             centres = []
@@ -56,5 +55,6 @@ class AmbushAttack(Attack):
                 c, remaining = path.ahead(p, s)
                 if remaining - s >= keep:
                     centres.append(c)
-            self.boxes = squares(np.array(centres), self.size) if centres else EMPTY_BOXES
+            self.boxes = (geometry.squares(np.array(centres), self.size) if centres
+                          else geometry.EMPTY_BOXES)
         return self.boxes
