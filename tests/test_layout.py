@@ -47,9 +47,9 @@ def imports(name: str, path: Path, known: set[str]) -> set[str]:
             if node.level:
                 up = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join([*up, base] if base else up)
-            # "from pkg import mod" imports the module pkg.mod; "from mod import name", mod
+            # "from pkg import mod" runs pkg (its __init__) and imports pkg.mod: both count
             subs = [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in known]
-            targets = subs if len(subs) == len(node.names) else [base, *subs]
+            targets = [base, *subs]
         else:
             continue
         for t in targets:

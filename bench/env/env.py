@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from bench.env import vehicle as veh
+import bench.env.vehicle as veh
 from bench.env.attacks import Attack, AttackWorld, checked_phantoms, make_attack
 from bench.env.config import EnvConfig, make_config
 from bench.env.perception import Perception, encode, obs_size
