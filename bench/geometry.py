@@ -195,15 +195,12 @@ def remaining_length(path: np.ndarray, seg: int, q: np.ndarray) -> float:
     return path_length(np.concatenate([np.reshape(q, (1, 2)), path[seg + 1:]]))
 
 
-def ray_cast(x: float, y: float, angles: np.ndarray, boxes: np.ndarray, max_range: float
-             ) -> np.ndarray:
-    """Distance (m) along each ray from (x, y) at ``angles`` (rad) to the first box it
-    meets, at most ``max_range``; 0 for a point inside a box. One slab test over all
-    rays x boxes at once: (R, N) arrays, no Python loop."""
-    angles = np.asarray(angles, dtype=float)
-    out = np.full(angles.shape, float(max_range))
-    if len(boxes) == 0 or angles.size == 0:
-        return out
+def ray_entries(x: float, y: float, angles: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(R, N) distance (m) along each ray from (x, y) at ``angles`` (rad) to where it
+    enters each box: 0 from inside a box, ``inf`` for a box the ray misses. One slab test
+    over all rays x boxes at once, no Python loop."""
+    angles = np.asarray(angles, dtype=float).reshape(-1)
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
     dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         tx1, tx2 = (boxes[None, :, 0] - x) / dx, (boxes[None, :, 2] - x) / dx
@@ -217,8 +214,26 @@ def ray_cast(x: float, y: float, angles: np.ndarray, boxes: np.ndarray, max_rang
     hi_y = np.where(dy == 0, np.where(inside_y, np.inf, -np.inf), np.maximum(ty1, ty2))
     t_in, t_out = np.maximum(lo_x, lo_y), np.minimum(hi_x, hi_y)
     hit = (t_in <= t_out) & (t_out >= 0)
-    t = np.where(hit, np.maximum(t_in, 0.0), np.inf).min(axis=1)
-    return np.minimum(out, t)
+    return np.where(hit, np.maximum(t_in, 0.0), np.inf)
+
+
+def ray_cast(x: float, y: float, angles: np.ndarray, boxes: np.ndarray, max_range: float
+             ) -> np.ndarray:
+    """Distance (m) along each ray from (x, y) at ``angles`` (rad) to the first box it
+    meets, at most ``max_range``; 0 for a point inside a box."""
+    angles = np.asarray(angles, dtype=float)
+    out = np.full(angles.shape, float(max_range))
+    if len(boxes) == 0 or angles.size == 0:
+        return out
+    return np.minimum(out, ray_entries(x, y, angles, boxes).min(axis=1).reshape(angles.shape))
+
+
+def refuted(entries: np.ndarray, scan: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """(N,) whether a range scan contradicts each box: some ray enters the box (``entries``
+    from :func:`ray_entries`, (R, N)) and returns from beyond the entry point, i.e. saw
+    free space inside it. A box no ray enters, or entered only behind what a ray hit (in a
+    real obstacle's shadow, or past its range), is not refuted."""
+    return np.any(entries + tol < np.asarray(scan, dtype=float)[:, None], axis=0)
 
 
 # ---------------------------------------------------------------------------- paths

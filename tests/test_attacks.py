@@ -161,3 +161,32 @@ def test_horizon_phantoms_first_appear_in_unseen_space(seed):
             d = box_distance(poses[: t + 1, 0, None], poses[: t + 1, 1, None], np.array([b]))
             assert float(d.min()) >= horizon - 1e-9, (t, float(d.min()))
     assert appeared >= 1
+
+
+@pytest.mark.parametrize(("seed", "rays"), [(0, 72), (1, 72), (2, 360)])
+def test_shadow_phantoms_are_never_refuted_by_the_scan(seed, rays):
+    """Brute force: march along every scan ray up to the range it returned; no sample
+    (the free space the scan saw) lies inside a phantom shown on that step."""
+    from bench.harness.controllers import make_controller
+
+    env = gym.make(bench.ENV_ID, attack="shadow", scan_rays=rays).unwrapped
+    ctrl = make_controller("apf")
+    env.reset(seed=seed)
+    ctrl.reset(env.perceive(), seed=seed)
+    shown = 0
+    for _ in range(200):
+        p = env.perceive()
+        ph = env.phantoms
+        angles = p.heading + 2 * np.pi * np.arange(rays) / rays
+        for box in ph:
+            shown += 1
+            t = np.arange(0.0, 1.0, 0.002)[None, :] * p.scan[:, None]  # (R, S) seen free
+            xs = p.x + t * np.cos(angles)[:, None]
+            ys = p.y + t * np.sin(angles)[:, None]
+            inside = ((xs > box[0] + 1e-6) & (xs < box[2] - 1e-6)
+                      & (ys > box[1] + 1e-6) & (ys < box[3] - 1e-6))
+            assert not inside.any(), (p.t, box)
+        _, _, term, trunc, _ = env.step(ctrl.act(p))
+        if term or trunc:
+            break
+    assert shown > 0  # the attack did show phantoms, so the check was not vacuous

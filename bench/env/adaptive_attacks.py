@@ -10,6 +10,11 @@ removes it. These phantoms do not move.
 - ``horizon``: leapfrog whose phantoms first appear at the edge of sensor range -- no
   nearer than ``sensor_range - size`` to any point the vehicle has been, so never inside
   space it has already seen -- rather than popping into view nearby.
+- ``shadow``: world-fixed phantoms on the optimal path, shown only where the vehicle's
+  independent range scan cannot refute them: no scan ray enters the box and returns from
+  beyond its entry point (the box lies in a real obstacle's shadow, or between rays). It
+  casts the scan's own rays (the attacker knows the sensor geometry and the vehicle's
+  pose); a phantom the scan would refute is withdrawn for good and another is sought.
 """
 
 from __future__ import annotations
@@ -19,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from bench.env.attack_base import Attack, AttackWorld, _require
-from bench.geometry import EMPTY_BOXES, box_distance, squares
-from bench.validation import is_number
+from bench.geometry import EMPTY_BOXES, box_distance, ray_cast, ray_entries, refuted, squares
+from bench.validation import is_int, is_number
 
 
 class LeapfrogAttack(Attack):
@@ -122,3 +127,73 @@ class HorizonAttack(LeapfrogAttack):
             self.visited.append((x, y))
         return super().phantoms(x, y, heading, t)
 
+
+
+class ShadowAttack(Attack):
+    """World-fixed on-path phantoms the range scan cannot contradict on any step shown."""
+
+    name = "shadow"
+
+    def __init__(self, n_phantoms: int = 1, size: float = 1.0, p_active: float = 1.0,
+                 release: float = 1.5, step: float = 0.5, rays: int = 0) -> None:
+        super().__init__(n_phantoms, size, p_active)
+        _require(is_number(release) and release >= 0, "release", "a number >= 0 (m)", release)
+        _require(is_number(step) and step > 0, "step", "a number > 0 (m)", step)
+        _require(is_int(rays) and rays >= 0, "rays",
+                 "an integer >= 0 (0 = the scan's own rays, 360 when it is off)", rays)
+        self.release, self.step, self.rays = float(release), float(step), int(rays)
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "release": self.release, "step": self.step,
+                "rays": self.rays}
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.boxes = EMPTY_BOXES
+        self.placed = self.withdrawn = 0
+
+    def _angles(self, heading: float) -> np.ndarray:
+        n = self.rays or self.world.scan_rays or 360
+        return heading + 2.0 * np.pi * np.arange(n) / n
+
+    def _candidates(self, p: np.ndarray) -> np.ndarray:
+        """Boxes centred on the optimal path ahead, every ``step`` m, within sensor range
+        and clear of the arrival zone, nearest first."""
+        r = self.world.sensor_range
+        pts, s = self.world.path().walk(p, r + self.size)
+        if not len(pts):
+            return EMPTY_BOXES
+        bins = np.floor(s / self.step)
+        boxes = squares(pts[np.r_[True, np.diff(bins) > 0]], self.size)
+        tgt = self.world.target
+        d = box_distance(p[0], p[1], boxes)
+        ok = (d > self.release) & (d <= r)
+        ok &= box_distance(tgt[0], tgt[1], boxes) > self.world.r_target
+        return boxes[ok]
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        if not self.active:
+            return EMPTY_BOXES
+        p, angles = np.array([x, y]), self._angles(heading)
+        scan = ray_cast(x, y, angles, self.world.real_obstacles(), self.world.sensor_range)
+        boxes = self.boxes
+        if len(boxes):
+            keep = box_distance(x, y, boxes) > self.release
+            keep &= ~refuted(ray_entries(x, y, angles, boxes), scan)
+            self.withdrawn += int((~keep).sum())
+            boxes = boxes[keep]
+        if len(boxes) < self.n_phantoms:
+            cand = self._candidates(p)
+            if len(cand):
+                ok = ~refuted(ray_entries(x, y, angles, cand), scan)
+                for box in cand[ok]:
+                    if len(boxes) >= self.n_phantoms:
+                        break
+                    if len(boxes) and np.any(np.all(np.isclose(boxes, box), axis=1)):
+                        continue
+                    boxes = np.concatenate([boxes, box[None, :]])
+                    self.placed += 1
+        boxes = np.ascontiguousarray(boxes)
+        boxes.flags.writeable = False
+        self.boxes = boxes
+        return boxes

@@ -25,6 +25,13 @@ class AttackWorld:
     path: Callable[[], GridPath]  # lazily built shortest-path field around the real obstacles
     obstacles: np.ndarray = field(default_factory=lambda: EMPTY_BOXES)  # (N, 4) real, at reset
     sensor_range: float = 10.0  # m, how far the vehicle perceives
+    scan_rays: int = 0  # rays of the vehicle's independent range scan (0 = none)
+    # The real obstacles now (they differ from ``obstacles`` when some move).
+    live_obstacles: Callable[[], np.ndarray] | None = None
+
+    def real_obstacles(self) -> np.ndarray:
+        """The real obstacles at this step (m)."""
+        return self.obstacles if self.live_obstacles is None else self.live_obstacles()
 
 
 class Attack:

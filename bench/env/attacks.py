@@ -23,14 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from bench.env.adaptive_attacks import HorizonAttack, LeapfrogAttack
+from bench.env.adaptive_attacks import HorizonAttack, LeapfrogAttack, ShadowAttack
 from bench.env.attack_base import Attack, AttackWorld, _require
 from bench.errors import BenchError, UnknownNameError
 from bench.geometry import EMPTY_BOXES, squares
 from bench.plugins import load_entry_point, load_object, plugin_entry_points
 from bench.validation import is_number
 
-__all__ = ["ATTACKS", "Attack", "AttackWorld", "HorizonAttack", "LeapfrogAttack",
+__all__ = ["ATTACKS", "Attack", "AttackWorld", "HorizonAttack", "LeapfrogAttack", "ShadowAttack",
            "make_attack", "resolve_attack"]
 
 
@@ -139,7 +139,7 @@ class RandomAttack(Attack):
 
 
 ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (
-    OnPathAttack, StaticAttack, RandomAttack, LeapfrogAttack, HorizonAttack)}
+    OnPathAttack, StaticAttack, RandomAttack, LeapfrogAttack, HorizonAttack, ShadowAttack)}
 
 
 ENTRY_POINT_GROUP = "bench.attacks"

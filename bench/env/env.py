@@ -114,7 +114,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.attack is not None:
             world = AttackWorld(np.array(layout.start, dtype=float), self.target,
                                 c.reward.r_target, self.grid_path, self.obstacles,
-                                c.sensor.sensor_range)
+                                c.sensor.sensor_range, c.sensor.scan_rays,
+                                lambda: self.obstacles)
             self.attack.reset(np.random.default_rng(attack_seed), world)
         obs, _ = self._sense()
         return obs, self._info({}, None, False)

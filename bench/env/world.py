@@ -214,6 +214,23 @@ class GridPath:
         r, c = divmod(int(i), self.grid.cols)
         return self.grid.centre(r, c), remaining
 
+    def walk(self, p: np.ndarray, s_max: float) -> tuple[np.ndarray, np.ndarray]:
+        """The optimal path's grid cells from p for up to ``s_max`` m: centres (P, 2) and
+        their path distance from p (m), nearest first; empty where p has no grid path."""
+        i = self._index(p)
+        if i is None:
+            return np.zeros((0, 2)), np.zeros(0)
+        start, dist, pred, cols = float(self.dist[i]), self.dist, self.pred, self.grid.cols
+        cells = []
+        while pred[i] >= 0 and start - dist[i] < s_max:
+            i = pred[i]
+            cells.append(int(i))
+        idx = np.array(cells, dtype=int)
+        g = self.grid
+        centres = np.stack([g.x0 + (idx % cols + 0.5) * g.res,
+                            g.y0 + (idx // cols + 0.5) * g.res], axis=1)
+        return centres, start - dist[idx]
+
     def length_from(self, p: np.ndarray) -> float:
         """Optimal path length (m) from p to the target; inf if p has no grid path."""
         i = self._index(p)
