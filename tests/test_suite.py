@@ -64,7 +64,7 @@ def test_user_file_and_builtin_name(tmp_path):
      r"unknown parameter\(s\) \['sise'\]"),
     (minimal(levels=[{"label": "x", "attack": "laser"}]),
      r"unknown attack in level 'x' 'laser'; valid: (ambush, )?horizon, leapfrog, none, onpath, "
-     r"random, static"),
+     r"random, shadow, static"),
     (minimal(controllers=["apff"]), r"unknown controller 'apff'; valid: apf, apf-escape"),
     (minimal(env={"max_steps": 0}), r"env: env parameter max_steps=0 is invalid"),
     (minimal(env={"max_stepz": 5}), r"env: unknown env parameter 'max_stepz'"),
