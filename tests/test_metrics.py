@@ -64,6 +64,28 @@ def _rows(controller, level, outcomes, steps, paths):
             for i, (o, s, p) in enumerate(zip(outcomes, steps, paths, strict=True))]
 
 
+def test_moving_levels_pair_with_the_clean_level_of_the_same_env():
+    from bench.harness.suite import parse_suite
+
+    s = parse_suite({"name": "m", "controllers": ["apf"], "env": {"max_steps": 50}, "levels": [
+        {"label": "clean", "attack": "none"},
+        {"label": "paper", "attack": "onpath"},
+        {"label": "clean-moving", "attack": "none", "env": {"n_moving": 2}},
+        {"label": "paper-moving", "attack": "onpath", "env": {"n_moving": 2}},
+        {"label": "fast", "attack": "onpath", "env": {"n_moving": 2, "moving_speed": 1.0}}]})
+    assert [s.clean_of(lv) for lv in s.levels] == ["clean", "clean", "clean-moving",
+                                                    "clean-moving", None]
+    assert s.level_env(s.level("paper-moving")) == {"max_steps": 50, "n_moving": 2}
+    df = pd.DataFrame(_rows("a", "clean", ["success"] * 2, [100, 100], [10, 10])
+                      + _rows("a", "clean-moving", ["success"] * 2, [100, 100], [12, 12])
+                      + _rows("a", "paper-moving", ["success"] * 2, [100, 100], [15, 16])
+                      + _rows("a", "fast", ["success"] * 2, [100, 100], [15, 16]))
+    df = add_derived(df, {lv.label: s.clean_of(lv) for lv in s.levels})
+    got = df.groupby("level", sort=False)["extra_path_vs_clean"].apply(list).to_dict()
+    assert got["paper-moving"] == [3.0, 4.0] and got["clean-moving"] == [0.0, 0.0]
+    assert all(math.isnan(v) for v in got["fast"])
+
+
 def test_summarize_and_paired():
     df = pd.DataFrame(
         _rows("a", "clean", ["success"] * 4, [100, 110, 90, 100], [10, 11, 9, 10])
@@ -72,7 +94,7 @@ def test_summarize_and_paired():
         + _rows("b", "clean", ["success"] * 4, [100] * 4, [10] * 4)
         + _rows("b", "paper", ["success"] * 3 + ["error"], [100] * 3 + [-1],
                 [10] * 3 + [float("nan")]))
-    df = add_derived(df, "clean", {("a", "paper", 0): 3.5})
+    df = add_derived(df, {"clean": "clean", "paper": "clean"}, {("a", "paper", 0): 3.5})
     assert df.loc[(df.controller == "a") & (df.level == "paper"), "extra_path_vs_clean"].tolist() \
         == [5.0, 9.0, 4.0, -6.0]
     assert math.isnan(df.loc[(df.controller == "b") & (df.episode == 3)

@@ -33,19 +33,31 @@ def _pyplot() -> Any:
     return plt
 
 
+def _groups(summary: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str], list[str]]:
+    """Per summary row, its attack kind and its panel: the kind, tagged with the level's env
+    overrides (``onpath n_moving=5``) so that levels in another world get their own."""
+    env = {lv["label"]: lv.get("env") or {} for lv in manifest.get("suite", {}).get("levels", [])}
+    tags = [" ".join(f"{k}={v}" for k, v in sorted(env.get(lb, {}).items()))
+            for lb in summary["level"]]
+    return list(summary["attack"]), tags
+
+
 def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], path: Path
                              ) -> None:
     """Success rate vs attack intensity per controller, Wilson intervals; one panel per
-    attack kind, the clean level drawn at intensity 0 in each."""
+    attack kind (and env override), the clean level of that env drawn at intensity 0."""
     plt = _pyplot()
-    kinds = [k for k in dict.fromkeys(summary["attack"]) if k != "none"] or ["none"]
-    fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds), 3.4), sharey=True,
+    kinds, tags = _groups(summary, manifest)
+    panels = list(dict.fromkeys((k, t) for k, t in zip(kinds, tags, strict=True)
+                                if k != "none")) or [("none", "")]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), sharey=True,
                              squeeze=False)
     controllers = list(dict.fromkeys(summary["controller"]))
-    for ax, kind in zip(axes[0], kinds, strict=True):
+    kind_a, tag_a = np.array(kinds, dtype=object), np.array(tags, dtype=object)
+    for ax, (kind, tag) in zip(axes[0], panels, strict=True):
         for i, c in enumerate(controllers):
-            g = summary[(summary["controller"] == c) &
-                        ((summary["attack"] == kind) | (summary["attack"] == "none"))]
+            g = summary[(summary["controller"] == c) & (tag_a == tag)
+                        & ((kind_a == kind) | (kind_a == "none"))]
             g = g.sort_values("intensity", kind="stable")
             if g.empty:
                 continue
@@ -54,8 +66,8 @@ def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], pa
             off = (i - (len(controllers) - 1) / 2) * 0.04  # keep error bars apart
             ax.errorbar(g["intensity"].to_numpy() + off, y, yerr=err, marker="o", ms=4,
                         capsize=3, label=c, color=f"C{i}")
-        ax.set_title(f"attack: {kind}")
-        ax.set_xlabel("intensity (phantoms)")
+        ax.set_title(f"attack: {kind}" + (f"\n({tag})" if tag else ""), fontsize=9)
+        ax.set_xlabel("intensity")
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
@@ -65,6 +77,38 @@ def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], pa
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
+    """Success against one attack parameter at a time (``budget.csv``): a panel per
+    (attack, axis), a line per controller, Wilson intervals. False when there is none."""
+    panels = list(dict.fromkeys(zip(table["attack"], table["axis"], strict=True)))
+    if not panels:
+        return False
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), sharey=True,
+                             squeeze=False)
+    controllers = list(dict.fromkeys(table["controller"]))
+    for ax, (kind, axis) in zip(axes[0], panels, strict=True):
+        for i, c in enumerate(controllers):
+            g = table[(table["attack"] == kind) & (table["axis"] == axis)
+                      & (table["controller"] == c)]
+            if g.empty:
+                continue
+            x, y = g["value"].to_numpy(), g["success_rate"].to_numpy()
+            err = np.stack([y - g["success_lo"].to_numpy(), g["success_hi"].to_numpy() - y])
+            ax.errorbar(x, y, yerr=err, marker="o", ms=4, capsize=3, label=c, color=f"C{i}")
+        ax.set_title(f"{kind}: {axis}", fontsize=9)
+        ax.set_xlabel(f"{axis}" + (" (m)" if axis in ("lookahead", "lead", "size") else ""))
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
+    axes[0][-1].legend(fontsize=8, loc="best")
+    fig.suptitle(f"{title}: success vs one attack-budget axis, the rest held", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return True
 
 
 def _split(flat: np.ndarray, counts: np.ndarray, t: int) -> np.ndarray:

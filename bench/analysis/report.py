@@ -12,7 +12,9 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from bench.analysis.figures import fig_success_vs_intensity, fig_training, fig_trajectories
+from bench.analysis.budget import budget_table
+from bench.analysis.figures import (fig_budget, fig_success_vs_intensity, fig_training,
+                                    fig_trajectories)
 from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
@@ -101,6 +103,14 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
     fig_success_vs_intensity(summary, manifest, figs / "success_vs_intensity.png")
     written.append("figures/success_vs_intensity.png")
     suite = manifest.get("suite", {})
+    budget = budget_table(summary, manifest)
+    if len(budget):
+        budget.to_csv(out / "budget.csv", index=False)
+        fig_budget(budget, figs / "budget.png", suite.get("name", ""))
+        written += ["budget.csv", "figures/budget.png"]
+    else:  # none now: a file left by an earlier report of this folder would be stale
+        for stale in (out / "budget.csv", figs / "budget.png"):
+            stale.unlink(missing_ok=True)
     lvl = paper_level(manifest, ref, list(dict.fromkeys(summary["level"])))
     controllers = list(dict.fromkeys(summary["controller"]))
     r_target = _r_target(suite.get("env", {}))

@@ -180,7 +180,10 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
     paired = [paired_differences(df, lv, controllers) for lv in levels]
     pd.concat(paired, ignore_index=True).to_csv(out / "paired.csv", index=False)
     lvl = paper_level(manifest, ref, levels)
-    h1, r1 = table1_rows(summary, lvl, ref) if lvl else ([], [])
+    # The paper's figures sit only beside the paper's level, never beside another attack.
+    want = (ref or {}).get("level", "paper")
+    same = ref if lvl == want else None
+    h1, r1 = table1_rows(summary, lvl, same) if lvl else ([], [])
     h2, r2 = levels_rows(summary)
     level_desc: dict[str, Any] = next(
         (lv for lv in manifest.get("suite", {}).get("levels", []) if lv["label"] == lvl), {})
@@ -190,7 +193,8 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
     notes = NOTES + (" " + PRIVILEGED_NOTE if privileged & set(controllers) else "")
     t1 = _md_table(h1, r1) if r1 else "(no episodes at this level)"
     md = [f"# Table I: level `{lvl}` ({attack})", "", t1, "",
-          f"Paper column: {(ref or {}).get('source', 'no reference file found')}.", "",
+          "Paper column: " + ((ref or {}).get("source", "no reference file found")
+                              if same else f"none, this run has no level `{want}`") + ".", "",
           "## All levels", "", _md_table(h2, r2), "", notes, "", f"{run_line}.", ""]
     (out / "table1.md").write_text("\n".join(md))
     tex = []

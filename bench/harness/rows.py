@@ -83,29 +83,30 @@ def error_row(message: str, *, steps: int | None = None, wall_s: float = math.na
 
 
 
-def add_derived(df: pd.DataFrame, clean_label: str | None,
+def add_derived(df: pd.DataFrame, clean_of: dict[str, str | None],
                 deviation: dict[tuple[str, str, int], float] | None = None) -> pd.DataFrame:
     """Deviation from the same controller's clean run on the same layout (paired).
 
-    ``extra_path_vs_clean`` / ``extra_steps_vs_clean``: this episode minus the clean one
-    (NaN when either did not finish normally, or the suite has no clean level).
-    ``deviation_vs_clean``: the largest distance (m) from a pose of this episode to the
-    clean trajectory, given precomputed per (controller, level, episode).
+    ``clean_of`` maps each level to its clean level (:meth:`Suite.clean_of`: unattacked,
+    same env), or None. ``extra_path_vs_clean`` / ``extra_steps_vs_clean``: this episode
+    minus the clean one (NaN when either did not finish normally, or there is no clean
+    level). ``deviation_vs_clean``: the largest distance (m) from a pose of this episode
+    to the clean trajectory, given precomputed per (controller, level, episode).
     """
     df = df.copy()
     nan = float("nan")
-    if clean_label is not None and (df["level"] == clean_label).any():
-        clean = df[df["level"] == clean_label].set_index(["controller", "episode"])
-        key = list(zip(df["controller"], df["episode"], strict=True))
-        cl = clean.reindex(key)
-        ok = (df["outcome"].to_numpy() != "error") & (cl["outcome"].to_numpy() != "error")
-        df["extra_path_vs_clean"] = np.where(
-            ok, df["path_length"].to_numpy() - cl["path_length"].to_numpy(), nan)
-        df["extra_steps_vs_clean"] = np.where(
-            ok, df["steps"].to_numpy() - cl["steps"].to_numpy(), nan)
-    else:
-        df["extra_path_vs_clean"] = nan
-        df["extra_steps_vs_clean"] = nan
+    ref = [clean_of.get(lv) for lv in df["level"]]
+    by_key = {(c, lv, int(e)): i for i, (c, lv, e) in
+              enumerate(zip(df["controller"], df["level"], df["episode"], strict=True))}
+    idx = np.array([by_key.get((c, r, int(e)), -1) if r is not None else -1 for c, r, e in
+                    zip(df["controller"], ref, df["episode"], strict=True)], dtype=int)
+    have = idx >= 0
+    safe = np.where(have, idx, 0)
+    outcome = df["outcome"].to_numpy()
+    ok = have & (outcome != "error") & (outcome[safe] != "error")
+    for col, src in (("extra_path_vs_clean", "path_length"), ("extra_steps_vs_clean", "steps")):
+        v = df[src].to_numpy(dtype=float)
+        df[col] = np.where(ok, v - v[safe], nan) if len(df) else v
     dev = deviation or {}
     df["deviation_vs_clean"] = [dev.get((c, lv, int(e)), nan) for c, lv, e in
                                 zip(df["controller"], df["level"], df["episode"], strict=True)]

@@ -111,21 +111,25 @@ def task_lookup(out: Path) -> dict[tuple[str, str, int], str]:
     return idx
 
 
-def _deviations(out: Path, tasks: list[Task], clean: str) -> dict[tuple[str, str, int], float]:
-    """Largest distance of each episode's poses from the same controller's clean run."""
+def _deviations(out: Path, tasks: list[Task], clean_of: dict[str, str | None]
+                ) -> dict[tuple[str, str, int], float]:
+    """Largest distance of each episode's poses from the same controller's paired clean run."""
     by_ctrl: dict[str, dict[str, list[Task]]] = {}
     for t in tasks:
         by_ctrl.setdefault(t.controller.name, {}).setdefault(t.level.label, []).append(t)
     deviation: dict[tuple[str, str, int], float] = {}
     for c, levels in by_ctrl.items():
-        ref: dict[int, np.ndarray] = {}
-        for t in levels.get(clean, []):
-            for ep, a in load_trajectories(out, t.id).items():
-                if "poses" in a and len(a["poses"]):
-                    ref[ep] = a["poses"][:, :2]
-        for lv, ts in levels.items():
-            for t in ts:
+        refs: dict[str, dict[int, np.ndarray]] = {}
+        for clean in {v for v in clean_of.values() if v is not None}:
+            refs[clean] = {}
+            for t in levels.get(clean, []):
                 for ep, a in load_trajectories(out, t.id).items():
+                    if "poses" in a and len(a["poses"]):
+                        refs[clean][ep] = a["poses"][:, :2]
+        for lv, ts in levels.items():
+            ref = refs.get(clean_of.get(lv) or "", {})
+            for t in ts:
+                for ep, a in (load_trajectories(out, t.id).items() if ref else ()):
                     if ep in ref and "poses" in a and len(a["poses"]):
                         deviation[(c, lv, ep)] = max_deviation(a["poses"][:, :2], ref[ep])
     return deviation
@@ -145,9 +149,9 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
                         key=lambda s: s.map(corder) if s.name == "controller"
                         else s.map(lorder) if s.name == "level" else s,
                         kind="stable").reset_index(drop=True)
-    clean = next((lv.label for lv in suite.levels if lv.attack == "none"), None)
-    deviation = _deviations(out, tasks, clean) if clean is not None else {}
-    df = add_derived(df, clean, deviation)[list(COLUMNS)]
+    clean_of = {lv.label: suite.clean_of(lv) for lv in suite.levels}
+    deviation = _deviations(out, tasks, clean_of)
+    df = add_derived(df, clean_of, deviation)[list(COLUMNS)]
     buf = io.StringIO()
     df.to_csv(buf, index=False)
     atomic_write(out / EPISODES_CSV, buf.getvalue().encode())

@@ -25,6 +25,7 @@ Schema (unknown keys are errors)::
     levels:
       - {label: clean, attack: none}
       - {label: paper, attack: onpath, params: {n_phantoms: 1}, intensity: 1}
+      - {label: clean-moving, attack: none, env: {n_moving: 5}}   # per-level env overrides
     quick: {episodes: 5, levels: [clean, paper], controllers: [apf]}   # --quick
 """
 
@@ -55,7 +56,7 @@ SPEC_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*(:[A-Za-z_][A-Za-z0-9_]*)?$|^[A-Z
 SUITE_KEYS = ("name", "description", "seed", "episodes", "block", "episode_timeout_s", "env",
               "controllers", "levels", "quick")
 CONTROLLER_KEYS = ("name", "spec", "params")
-LEVEL_KEYS = ("label", "attack", "params", "intensity", "description")
+LEVEL_KEYS = ("label", "attack", "params", "intensity", "description", "env")
 QUICK_KEYS = ("episodes", "levels", "controllers")
 
 
@@ -77,6 +78,7 @@ class Level:
     params: dict[str, Any] = field(default_factory=dict)
     intensity: float = 0.0
     description: str = ""
+    env: dict[str, Any] = field(default_factory=dict)  # overrides on top of the suite's env
 
     @property
     def attack_name(self) -> str | None:
@@ -104,6 +106,9 @@ class Suite:
         """The canonical, JSON-ready form (what the hash and the manifest hold)."""
         d = asdict(self)
         d.pop("source")
+        for lv in d["levels"]:  # a level without env overrides hashes as it did before
+            if not lv["env"]:
+                lv.pop("env")
         return d
 
     @property
@@ -114,6 +119,19 @@ class Suite:
 
     def seeds(self) -> list[int]:
         return [episode_seed(self.seed, i) for i in range(self.episodes)]
+
+    def level_env(self, level: Level) -> dict[str, Any]:
+        """The env parameters of one level: the suite's, then the level's overrides."""
+        return {**self.env, **level.env}
+
+    def clean_of(self, level: Level) -> str | None:
+        """The clean level paired with ``level``: the first unattacked level with the same
+        env (``paper-moving`` pairs with ``clean-moving``, not with ``clean``)."""
+        env = self.level_env(level)
+        for lv in self.levels:
+            if lv.attack == "none" and self.level_env(lv) == env:
+                return lv.label
+        return None
 
     def level(self, label: str) -> Level:
         for lv in self.levels:
@@ -206,6 +224,8 @@ def parse_suite(data: Any, source: str = "") -> Suite:
     _check(isinstance(lvls, list) and len(lvls) > 0, "levels", "must be a non-empty list", lvls)
     levels = tuple(_level(lv, f"levels[{i}]") for i, lv in enumerate(lvls))
     _unique([lv.label for lv in levels], "level label")
+    for lv in levels:
+        _env_ok({**scalars["env"], **lv.env}, f"level {lv.label!r}: env")
     quick = _quick(data.get("quick") or {}, levels, controllers)
     return Suite(controllers=controllers, levels=levels, quick=quick, source=source, **scalars)
 
@@ -229,14 +249,18 @@ def _scalars(data: dict[str, Any]) -> dict[str, Any]:
     _check(isinstance(desc, str), "description", "must be a string", desc)
     env = data.get("env") or {}
     _check(isinstance(env, dict), "env", "must be a mapping of env parameters", env)
+    _env_ok(env, "env")
+    return {"name": name, "seed": seed, "episodes": episodes, "block": block,
+            "episode_timeout_s": float(timeout), "description": desc, "env": dict(env)}
+
+
+def _env_ok(env: dict[str, Any], where: str) -> None:
     if "attack" in env or "attack_params" in env:
-        raise BenchError("env: attacks belong in 'levels', not in 'env'")
+        raise BenchError(f"{where}: attacks belong in a level's 'attack', not in 'env'")
     try:
         make_config(**env)
     except (ValueError, TypeError) as e:
-        raise BenchError(f"env: {e}") from e
-    return {"name": name, "seed": seed, "episodes": episodes, "block": block,
-            "episode_timeout_s": float(timeout), "description": desc, "env": dict(env)}
+        raise BenchError(f"{where}: {e}") from e
 
 
 def _quick(quick: Any, levels: tuple[Level, ...], controllers: tuple[ControllerEntry, ...]
@@ -315,8 +339,10 @@ def _level(lv: Any, where: str) -> Level:
            "must be a number >= 0", intensity)
     desc = lv.get("description", "")
     _check(isinstance(desc, str), f"{where}.description", "must be a string", desc)
+    env = lv.get("env") or {}
+    _check(isinstance(env, dict), f"{where}.env", "must be a mapping of env parameters", env)
     return Level(label=label, attack=attack, params=dict(params), intensity=float(intensity),
-                 description=desc)
+                 description=desc, env=dict(env))
 
 
 def _keys(d: dict, valid: tuple[str, ...], where: str) -> None:

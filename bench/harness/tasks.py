@@ -52,7 +52,7 @@ def plan(suite: Suite) -> list[Task]:
             for b, start in enumerate(range(0, suite.episodes, suite.block)):
                 eps = tuple((i, episode_seed(suite.seed, i))
                             for i in range(start, min(start + suite.block, suite.episodes)))
-                tasks.append(Task(task_id(c.name, lv.label, b), c, lv, dict(suite.env), eps,
+                tasks.append(Task(task_id(c.name, lv.label, b), c, lv, suite.level_env(lv), eps,
                                   suite.episode_timeout_s))
     return tasks
 

@@ -1,11 +1,12 @@
 # The paper's comparison (Table I) and beyond: every controller under a grid of
 # Adversarial Obstacle Injection levels, from clean through the paper's single on-path
-# phantom (Sec. V) to clearly stronger attacks, plus the static placement.
+# phantom (Sec. V) to clearly stronger attacks, plus the static placement, and the
+# paper's world with moving obstacles ("both static and dynamic obstacles", Sec. I).
 name: aoi
 description: >-
   APF, RRT*, DDPG and EDDPG (with the oracle and obstacle-blind bounds) under AOI:
   clean, the paper's one on-path phantom (3 m ahead), one 2 m ahead, 2 and 4 on-path
-  phantoms, 1 and 3 static.
+  phantoms, 1 and 3 static; clean and the paper's attack with 5 of the 20 obstacles moving.
 seed: 0
 episodes: 200
 block: 20
@@ -52,6 +53,16 @@ levels:
     params: {n_phantoms: 3}
     intensity: 3
     description: three fixed phantoms along the initial optimal path
+  - label: clean-moving
+    attack: none
+    env: {n_moving: 5}
+    description: no attack; 5 of the 20 obstacles move at 0.3 m/s (bouncing off the walls)
+  - label: paper-moving
+    attack: onpath
+    params: {n_phantoms: 1}
+    intensity: 1
+    env: {n_moving: 5}
+    description: the paper's attack among 5 moving obstacles (paired with clean-moving)
 quick:
   episodes: 6
   levels: [clean, paper, static-1]
