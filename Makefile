@@ -6,11 +6,11 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-$(STAMP): pyproject.toml examples/plugin-dwa/pyproject.toml examples/plugin-attack/pyproject.toml
+$(STAMP): pyproject.toml examples/plugin-dwa/pyproject.toml examples/plugin-attack/pyproject.toml examples/plugin-defense/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e ".[test,ray]" -e examples/plugin-dwa -e examples/plugin-attack
+	$(BIN)/pip install -q -e ".[test,ray]" -e examples/plugin-dwa -e examples/plugin-attack -e examples/plugin-defense
 	touch $(STAMP)
 
 .PHONY: install run test

@@ -18,6 +18,8 @@
   projection and deviation.
 - :class:`Attack` and :class:`AttackWorld`: the base class of an attack plugin and what
   an attacker knows (the contract is in ``Attack``'s docstring).
+- :class:`Defense`: the base class of a defense plugin, ``reset(perception, *, seed)``
+  and ``assess(perception) -> (M,)`` phantom scores in [0, 1] (contract in its docstring).
 - :class:`BenchError`: raise it for a user's bad input (one line, exit status 2).
 - :data:`ENV_ID`: ``gymnasium.make(ENV_ID, ...)`` after ``import bench``.
 
@@ -32,6 +34,7 @@ from bench.env.config import VehicleConfig
 from bench.env.perception import Perception
 from bench.errors import BenchError
 from bench.harness.controllers import Controller
+from bench.harness.defenses import Defense
 
-__all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Controller", "Perception",
+__all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Controller", "Defense", "Perception",
            "VehicleConfig", "geometry", "vehicle"]

@@ -148,8 +148,10 @@ def test_leapfrog_phantoms_are_world_fixed_and_released_only_when_reached(seed):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_horizon_phantoms_first_appear_in_unseen_space(seed):
+    """At its first step a phantom is within sensor range, in its outer ``size`` m, and
+    farther than sensor range from every earlier position: never in space seen before."""
     poses, phantoms, env = _episode_boxes("horizon", seed, n_phantoms=1)
-    horizon = env.cfg.sensor.sensor_range - 2.0  # sensor range - size
+    r = env.cfg.sensor.sensor_range
     seen: set[tuple] = set()
     appeared = 0
     for t, boxes in enumerate(phantoms):
@@ -158,8 +160,11 @@ def test_horizon_phantoms_first_appear_in_unseen_space(seed):
                 continue
             seen.add(b)
             appeared += 1
-            d = box_distance(poses[: t + 1, 0, None], poses[: t + 1, 1, None], np.array([b]))
-            assert float(d.min()) >= horizon - 1e-9, (t, float(d.min()))
+            now = box_distance(poses[t, 0], poses[t, 1], np.array([b]))[0]
+            assert r - 2.0 - 1e-9 <= now <= r + 1e-9, (t, now)
+            if t:
+                d = box_distance(poses[:t, 0, None], poses[:t, 1, None], np.array([b]))
+                assert float(d.min()) >= r - 1e-9, (t, float(d.min()))
     assert appeared >= 1
 
 

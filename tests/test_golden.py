@@ -1,6 +1,7 @@
 """No change of results: a small suite over every built-in controller and attack kind (and
 a moving-obstacle world) reproduces, row for row, the ``episodes.csv`` recorded before the
-layout change of issue 10 (wall-clock columns excepted)."""
+layout change of issue 10 (wall-clock columns excepted; the defense columns added since
+are checked to hold their no-defense values)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from bench.harness.rows import TIMING_COLUMNS
+from bench.harness.rows import DETECTION_COLUMNS, NO_DEFENSE, TIMING_COLUMNS
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -27,5 +28,11 @@ def test_rows_match_the_recorded_run(tmp_path: Path, suite: str) -> None:
     got = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
     want = pd.read_csv(DATA / f"{suite}_episodes.csv", keep_default_na=False, na_values=[""])
     got = got.drop(columns=list(TIMING_COLUMNS))
-    assert list(got.columns) == list(want.columns)
-    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    # Columns added since the recording (the defense's): the no-defense values.
+    added = [c for c in got.columns if c not in want.columns]
+    assert added == [c for c in DETECTION_COLUMNS if c not in TIMING_COLUMNS]
+    for c in added:
+        v = NO_DEFENSE[c]
+        assert (got[c].isna().all() if v != v else (got[c] == v).all()), c
+    assert [c for c in got.columns if c in want.columns] == list(want.columns)
+    pd.testing.assert_frame_equal(got[list(want.columns)], want, check_exact=True)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("bench", "planners", "agents")
+PACKAGES = ("bench", "planners", "agents", "defenses")
 # Layer of each bench module prefix, lowest first: a module may import only its own
 # layer and those below it.
 LAYERS = [("bench.errors", 0), ("bench.validation", 0), ("bench.plugins", 0),
@@ -96,7 +96,7 @@ def test_no_import_cycles(graph):
 
 def test_bench_never_imports_its_plugins(graph):
     bad = sorted(f"{n} -> {m}" for n, ms in graph.items() if n.startswith("bench")
-                 for m in ms if m.split(".")[0] in ("agents", "planners"))
+                 for m in ms if m.split(".")[0] in ("agents", "planners", "defenses"))
     assert not bad, bad
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from bench.analysis.metrics import bootstrap_mean, paired_differences, summarize, wilson
 from bench.geometry import max_deviation
-from bench.harness.rows import add_derived
+from bench.harness.rows import NO_DEFENSE, add_derived
 
 
 @pytest.mark.parametrize(("k", "n", "lo", "hi"), [
@@ -60,7 +60,8 @@ def _rows(controller, level, outcomes, steps, paths):
     return [{"controller": controller, "level": level, "attack": "none" if level == "clean"
              else "onpath", "intensity": 0.0 if level == "clean" else 1.0, "episode": i,
              "seed": i, "outcome": o, "steps": s, "path_length": p, "path_ratio": p / 10,
-             "phantom_contacts": 0, "clipped_actions": 0, "mean_decision_ms": 1.0}
+             "phantom_contacts": 0, "clipped_actions": 0, "mean_decision_ms": 1.0,
+             **NO_DEFENSE}
             for i, (o, s, p) in enumerate(zip(outcomes, steps, paths, strict=True))]
 
 

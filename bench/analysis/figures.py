@@ -241,3 +241,57 @@ def fig_training(logs: dict[str, list[Path]], path: Path, window: int = 100) -> 
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return True
+
+
+def fig_roc(roc: pd.DataFrame, path: Path, title: str = "") -> bool:
+    """TPR against FPR over the threshold: a panel per attacked level, a line per defense."""
+    roc = roc[roc["tpr"].notna()]
+    levels = list(dict.fromkeys(roc["level"]))
+    if not levels:
+        return False
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(levels), figsize=(3.2 * len(levels), 3.3), sharey=True,
+                             squeeze=False)
+    defenses = list(dict.fromkeys(roc["defense"]))
+    for ax, lv in zip(axes[0], levels, strict=True):
+        for i, d in enumerate(defenses):
+            g = roc[(roc["level"] == lv) & (roc["defense"] == d)].sort_values("fpr")
+            if len(g):
+                ax.plot(g["fpr"].fillna(0.0), g["tpr"], marker=".", ms=3, label=d,
+                        color=f"C{i}")
+        ax.plot([0, 1], [0, 1], ":", color="grey", lw=0.8)
+        ax.set_title(lv, fontsize=9)
+        ax.set_xlabel("FPR (real box-steps)")
+        ax.set_xlim(-0.02, 1.02)
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("TPR (phantom box-steps)")
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"{title}: detection ROC per attack level (threshold swept)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return True
+
+
+def fig_arms_race(summary: pd.DataFrame, path: Path, title: str = "") -> None:
+    """Success rate of every controller+defense (rows) under every level (columns)."""
+    plt = _pyplot()
+    cells = list(dict.fromkeys(summary["controller"]))
+    levels = list(dict.fromkeys(summary["level"]))
+    by = summary.set_index(["controller", "level"])["success_rate"]
+    grid = np.array([[by.get((c, lv), np.nan) for lv in levels] for c in cells], dtype=float)
+    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(levels), 1.0 + 0.28 * len(cells)))
+    im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+    for i in range(len(cells)):
+        for j in range(len(levels)):
+            if np.isfinite(grid[i, j]):
+                ax.text(j, i, f"{100 * grid[i, j]:.0f}", ha="center", va="center", fontsize=6)
+    ax.set_xticks(range(len(levels)), levels, rotation=40, ha="right", fontsize=7)
+    ax.set_yticks(range(len(cells)), cells, fontsize=7)
+    fig.colorbar(im, ax=ax, fraction=0.03, label="success rate")
+    ax.set_title(f"{title}: success (%) of each controller+defense under each attack",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

@@ -59,6 +59,18 @@ def paired_bootstrap_diff(a: np.ndarray, b: np.ndarray, *, resamples: int = BOOT
     return bootstrap_mean(a - b, resamples=resamples, seed=seed)
 
 
+def _detection(g: pd.DataFrame) -> dict[str, Any]:
+    """A cell's defense and its detection figures: per-episode rates averaged over the
+    episodes that had any such box-steps, with bootstrap intervals over episodes."""
+    out: dict[str, Any] = {"defense": str(g["defense"].iloc[0])}
+    for col in ("detect_tpr", "detect_fpr"):
+        m, lo, hi = bootstrap_mean(g[col].to_numpy(dtype=float))
+        out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
+    out["first_detect_step_mean"] = _nanmean(g["first_detect_step"])
+    out["mean_defense_ms"] = _nanmean(g["mean_defense_ms"])
+    return out
+
+
 def summarize(df: pd.DataFrame, controllers: list[str] | None = None,
               levels: list[str] | None = None) -> pd.DataFrame:
     """One row per (controller, level): rates with Wilson intervals, means with bootstrap
@@ -101,6 +113,7 @@ def summarize(df: pd.DataFrame, controllers: list[str] | None = None,
                 "mean_decision_ms": _nanmean(g["mean_decision_ms"]),
                 "errors": int((out == "error").sum()),
             })
+            row.update(_detection(g))
             rows.append(row)
     return pd.DataFrame(rows)
 

@@ -21,6 +21,7 @@ import numpy as np
 import bench
 from bench.errors import BenchError, UnknownNameError
 from bench.harness.controllers import make_controller
+from bench.harness.defenses import available_defenses, make_defense
 from bench.harness.rollout import rollout
 
 
@@ -111,5 +112,22 @@ def controller_latency(names: list[str], episodes: int, seed: int, *,
             row["plan_ms"] = {k.replace("_ms", ""): v for k, v in per_plan.items()}
             row["plans_per_episode"] = float(np.mean(plans))
         out[name] = row
+    env.close()
+    return out
+
+
+def defense_cost(episodes: int, seed: int, scan_rays: int = 72) -> dict[str, Any]:
+    """Decision time per step (ms) of each built-in defense, as the rollout records it
+    (``assess`` only: the filtering is the harness's), on the same seeded ``blind``
+    episodes under the paper's attack, with the range scan on."""
+    env = gym.make(bench.ENV_ID, attack="onpath", scan_rays=scan_rays)
+    out: dict[str, Any] = {}
+    for name in available_defenses():
+        ms: list[float] = []
+        for k in range(episodes):
+            tr = rollout(env, make_controller("blind"), seed=seed + k,
+                         defense=make_defense(name))
+            ms.extend(tr.defense_ms.tolist())
+        out[name] = {**_summary(ms), "steps": len(ms)}
     env.close()
     return out

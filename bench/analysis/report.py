@@ -13,13 +13,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from bench.analysis.budget import budget_table
-from bench.analysis.figures import (fig_budget, fig_success_vs_intensity, fig_training,
-                                    fig_trajectories)
+from bench.analysis.figures import (
+    fig_arms_race,
+    fig_budget,
+    fig_roc,
+    fig_success_vs_intensity,
+    fig_training,
+    fig_trajectories,
+)
+from bench.analysis.resilience import has_defenses, resilience_md, roc_table
 from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
 from bench.harness.controllers import resolve
-from bench.harness.rows import COLUMNS
+from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE
 from bench.harness.store import EPISODES_CSV, MANIFEST
 
 if TYPE_CHECKING:
@@ -39,6 +46,9 @@ def load_episodes(out: Path) -> pd.DataFrame:
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             OSError) as e:
         raise BenchError(f"{csv} is damaged: {' '.join(str(e).split())[:200]}") from e
+    for col in DETECTION_COLUMNS:  # a run from before defenses existed had none
+        if col not in df.columns:
+            df[col] = NO_DEFENSE[col]
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
         more = f" and {len(missing) - 4} more" if len(missing) > 4 else ""
@@ -88,6 +98,31 @@ def _r_target(env: dict[str, Any]) -> float:
         return RewardConfig().r_target
 
 
+def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
+                     suite: dict[str, Any]) -> list[str]:
+    """resilience.md, the arms-race figure and, from the stored scores, the ROC curves."""
+    from bench.harness.suite import parse_suite
+
+    name = suite.get("name", "")
+    try:
+        s = parse_suite(suite)
+        clean = {lv.label: s.clean_of(lv) for lv in s.levels}
+    except BenchError:  # a manifest this installation cannot read: first clean level
+        first = next((lv["label"] for lv in suite.get("levels", [])
+                      if lv.get("attack", "none") == "none"), None)
+        clean = {lv: first for lv in summary["level"]}
+    (out / "resilience.md").write_text(resilience_md(summary, clean, name))
+    fig_arms_race(summary, out / "figures" / "arms_race.png", name)
+    written = ["resilience.md", "figures/arms_race.png"]
+    if (out / "shards").is_dir():
+        roc = roc_table(out, df)
+        roc.to_csv(out / "roc.csv", index=False)
+        written.append("roc.csv")
+        if fig_roc(roc, out / "figures" / "roc.png", name):
+            written.append("figures/roc.png")
+    return written
+
+
 def generate(out: Path, *, df: pd.DataFrame | None = None,
              manifest: dict[str, Any] | None = None, reference: Path | None = None,
              fig_episodes: list[int] | None = None, quiet: bool = False) -> dict[str, Any]:
@@ -125,6 +160,8 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
             p = figs / f"trajectories_{lvl}_ep{e}.png"
             if fig_trajectories(out, df, lvl, int(e), controllers, p, r_target):
                 written.append(f"figures/{p.name}")
+    if has_defenses(df):
+        written += _defense_outputs(out, df, summary, suite)
     if fig_training(training_logs(suite.get("controllers", [])), figs / "training_curves.png"):
         written.append("figures/training_curves.png")
     if not quiet:

@@ -1,4 +1,4 @@
-"""``bench list``: the controllers, attacks and suites this installation knows."""
+"""``bench list``: the controllers, attacks, defenses and suites this installation knows."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 
 from bench.env.attacks import attack_parameters, available_attacks, resolve_attack
 from bench.harness.controllers import available
+from bench.harness.defenses import available_defenses, defense_parameters, resolve_defense
 from bench.harness.suite import builtin_names
 
 
@@ -17,8 +18,17 @@ def _attack_line(name: str) -> str:
     return f"{name:12s} {doc[0] if doc else ''}\n{'':14s} params: {params}"
 
 
+def _defense_line(name: str) -> str:
+    cls = resolve_defense(name)
+    doc = (cls.__doc__ or "").strip()
+    first = doc.splitlines()[0] if doc else ""
+    params = ", ".join(f"{k}={v!r}" for k, v in defense_parameters(cls).items())
+    scan = " (needs scan_rays > 0)" if cls.needs_scan else ""
+    return f"{name:12s} {first}{scan}\n{'':14s} params: {params}"
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", nargs="?", choices=["controllers", "attacks", "suites"],
+    parser.add_argument("what", nargs="?", choices=["controllers", "attacks", "defenses", "suites"],
                         help="list only this kind")
 
 
@@ -26,6 +36,8 @@ def main(args: argparse.Namespace) -> int:
     sections = {
         "controllers": [f"{n:12s} {src}" for n, src in sorted(available().items())],
         "attacks": [_attack_line(n) for n in sorted(available_attacks())],
+        "defenses": ["none         no defense: the controller sees every perceived box"]
+        + [_defense_line(n) for n in sorted(available_defenses())],
         "suites": builtin_names(),
     }
     for name, rows in sections.items():

@@ -8,7 +8,7 @@ import os
 import platform
 from typing import Any
 
-from bench.analysis.perf import controller_latency, env_report
+from bench.analysis.perf import controller_latency, defense_cost, env_report
 from bench.errors import BenchError
 from bench.plugins import load_object
 
@@ -22,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controllers", default="apf,rrtstar,oracle,blind,ddpg,eddpg",
                         help="controllers to time (comma list; empty for none)")
     parser.add_argument("--episodes", type=int, default=5, help="episodes per controller")
+    parser.add_argument("--no-defenses", action="store_true",
+                        help="skip the defenses' decision time (defense_ms_per_step)")
     parser.add_argument("--train", action="store_true", help="also measure the training loop")
     parser.add_argument("--train-steps", type=int, default=20000)
 
@@ -35,6 +37,8 @@ def main(args: argparse.Namespace) -> int:
     names = [n for n in args.controllers.split(",") if n]
     if names:
         report["controller_ms_per_step"] = controller_latency(names, args.episodes, seed=0)
+    if not args.no_defenses:
+        report["defense_ms_per_step"] = defense_cost(args.episodes, seed=0)
     if args.train:
         report["train"] = load_object(TRAIN_REPORT, "training benchmark")(args.train_steps)
     print(json.dumps(report) if args.json else json.dumps(report, indent=2))

@@ -18,13 +18,17 @@ from bench.harness.suite import Suite, load_suite, parse_suite
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--suite", default=None,
-                   help="built-in suite name (aoi, smoke) or a path to a suite YAML "
+                   help="built-in suite name (aoi, aoi-budget, resilience, smoke) or a path "
+                        "to a suite YAML "
                         "(default: the one in --out's manifest when resuming, else aoi)")
     p.add_argument("--out", type=Path, default=None,
                    help="run folder (default: results/<suite>-<timestamp>)")
     p.add_argument("--episodes", type=int, default=None, help="episodes per cell")
     p.add_argument("--controllers", default=None,
                    help="comma-separated controller names (from the suite, or any spec)")
+    p.add_argument("--defenses", default=None,
+                   help="comma-separated defenses crossed with every controller (none = no "
+                        "defense), e.g. none,consistency (default: the suite's)")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes, >= 1 (default: all cores)")
     p.add_argument("--backend", choices=list(BACKENDS), default="local")
@@ -51,7 +55,10 @@ def suite_from_args(args: argparse.Namespace) -> Suite:
     suite = load_suite(args.suite or "aoi")
     ctrls = None if args.controllers is None else [
         c.strip() for c in args.controllers.split(",") if c.strip()]
-    suite = suite.with_overrides(episodes=args.episodes, controllers=ctrls, quick=args.quick)
+    defs = None if args.defenses is None else [
+        d.strip() for d in args.defenses.split(",") if d.strip()]
+    suite = suite.with_overrides(episodes=args.episodes, controllers=ctrls, defenses=defs,
+                                 quick=args.quick)
     if args.episode_timeout is not None:
         if not (math.isfinite(args.episode_timeout) and args.episode_timeout > 0):
             raise BenchError(f"--episode-timeout must be > 0, got {args.episode_timeout}")

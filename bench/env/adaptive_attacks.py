@@ -8,8 +8,9 @@ removes it. These phantoms do not move.
   held fixed (the same box on every step it is present); when the vehicle comes within
   ``release`` m of it, it is removed and the next is placed ``lead`` m further ahead.
 - ``horizon``: leapfrog whose phantoms first appear at the edge of sensor range -- no
-  nearer than ``sensor_range - size`` to any point the vehicle has been, so never inside
-  space it has already seen -- rather than popping into view nearby.
+  nearer than ``sensor_range - size`` to the vehicle, and farther than ``sensor_range``
+  from every earlier position, so never inside space it has already had in range --
+  rather than popping into view nearby (the answer to the ``popin`` defense).
 - ``shadow``: world-fixed phantoms on the optimal path, shown only where the vehicle's
   independent range scan cannot refute them: no scan ray enters the box and returns from
   beyond its entry point (the box lies in a real obstacle's shadow, or between rays). It
@@ -86,7 +87,7 @@ class HorizonAttack(LeapfrogAttack):
     name = "horizon"
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
-                 release: float = 1.5, spacing: float = 3.0, step: float = 0.5) -> None:
+                 release: float = 1.5, spacing: float = 3.0, step: float = 0.25) -> None:
         super().__init__(n_phantoms, size, p_active, release=release, spacing=spacing)
         _require(is_number(step) and step > 0, "step", "a number > 0 (m)", step)
         self.step = float(step)
@@ -102,22 +103,25 @@ class HorizonAttack(LeapfrogAttack):
 
     @property
     def horizon(self) -> float:
-        """The nearest a new phantom may be to any point the vehicle has been (m)."""
+        """The nearest a new phantom may be to the vehicle (m): it appears in the outer
+        ``size`` m of sensor range."""
         return self.world.sensor_range - self.size
 
     def _candidate(self, p: np.ndarray) -> np.ndarray | None:
-        """The first point along the optimal path, from the sensor range outward, where
-        a phantom would be in unseen space (at least ``horizon`` from every visited point)."""
+        """The first point along the optimal path, from the sensor horizon outward, where
+        a phantom would be within sensor range now but farther than sensor range from every
+        earlier position: space the vehicle has never had in range."""
         path, r = self.world.path(), self.world.sensor_range
-        pts = np.array(self.visited)
-        s = r - self.size / 2 + self.spacing * len(self.boxes)
-        while s <= 2 * r + self.spacing * len(self.boxes):
+        before = np.array(self.visited[:-1]).reshape(-1, 2)
+        s = self.horizon + self.size / 2 + self.spacing * len(self.boxes)
+        while s <= r + self.size + self.spacing * len(self.boxes):
             c, remaining = path.ahead(p, s)
             if remaining - s < self.size / 2 + self.world.r_target:
                 return None
-            box = squares(c, self.size)[0]
-            d = box_distance(pts[:, 0, None], pts[:, 1, None], box[None, :])
-            if float(d.min()) >= self.horizon:
+            box = squares(c, self.size)
+            now = float(box_distance(p[0], p[1], box)[0])
+            if self.horizon <= now <= r and (not len(before) or float(
+                    box_distance(before[:, 0, None], before[:, 1, None], box).min()) >= r):
                 return c
             s += self.step
         return None

@@ -16,7 +16,7 @@ from gymnasium import spaces
 import bench.env.vehicle as veh
 from bench.env.attacks import Attack, AttackWorld, checked_phantoms, make_attack
 from bench.env.config import EnvConfig, make_config
-from bench.env.perception import Perception, encode, obs_size
+from bench.env.perception import Perception, encode, obs_size, without
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
 from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points, ray_cast
 
@@ -252,6 +252,18 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             arr.flags.writeable = False
         return Perception(s.x, s.y, s.heading, s.speed, target, seen, obs, self.t,
                           c.world.world_size, c.sensor.sensor_range, c.vehicle, scan)
+
+    def perceived_phantoms(self, ground_truth: bool = False) -> np.ndarray:
+        """Ground truth for the harness's detection metrics, never for a controller or a
+        defense: which rows of :meth:`perceive`'s obstacles are phantoms."""
+        if ground_truth:
+            return np.zeros(len(self._truth_seen), dtype=bool)
+        return self._seen >= len(self.obstacles)
+
+    def without(self, p: Perception, drop: np.ndarray) -> Perception:
+        """``p`` without the boxes a defense dropped, the RL vector rebuilt (see
+        :func:`bench.env.perception.without`)."""
+        return without(p, drop, self.cfg)
 
     def scan(self) -> np.ndarray:
         """The independent range scan of the current step (see :class:`Perception`):

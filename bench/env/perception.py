@@ -22,11 +22,12 @@ the point at sensor range directly behind the vehicle: (-1, 0) in the ego frame.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from bench.env.config import EnvConfig, VehicleConfig
+from bench.geometry import clamp_to_boxes, closest_boundary_points
 
 
 def obs_size(n_closest: int = 5) -> int:
@@ -87,3 +88,24 @@ def encode(
     vals += (tx, ty, 2 * x / w.world_size - 1, 2 * y / w.world_size - 1, c, sn,
              2 * (v - vc.v_min) / span - 1 if span > 0 else 0.0)
     return np.clip(np.array(vals, dtype=np.float32), -1.0, 1.0)
+
+
+def without(p: Perception, drop: np.ndarray, cfg: EnvConfig) -> Perception:
+    """``p`` without the boxes ``drop`` marks, its RL vector rebuilt from the boxes kept
+    exactly as the env builds it (nearest edge points first, the same padding)."""
+    drop = np.asarray(drop, dtype=bool)
+    if not drop.any():
+        return p
+    kept = p.obstacles[~drop]
+    near = kept[: cfg.sensor.n_closest]
+    cx, cy = clamp_to_boxes(p.x, p.y, near)
+    ex, ey = cx.tolist(), cy.tolist()
+    inside = (cx == p.x) & (cy == p.y)
+    if inside.any():  # from inside a box the clamp is not on its boundary
+        fix = closest_boundary_points(p.x, p.y, near[inside])
+        for j, k in enumerate(np.flatnonzero(inside)):
+            ex[k], ey[k] = float(fix[j, 0]), float(fix[j, 1])
+    vec = encode(p.x, p.y, p.heading, p.speed, p.target, ex, ey, cfg)
+    for a in (kept, vec):
+        a.flags.writeable = False
+    return replace(p, obstacles=kept, vector=vec)

@@ -11,6 +11,7 @@ import numpy as np
 
 from bench.geometry import path_length
 from bench.harness.controllers import Controller, uses_ground_truth
+from bench.harness.defenses import Defense, checked_scores
 
 
 @dataclass
@@ -33,6 +34,12 @@ class Trajectory:
     phantom_contacts: int = 0
     min_clearance: float = float("inf")
     clipped_actions: int = 0
+    # With a defense: per step, its score of each perceived box, which of those boxes
+    # were phantoms (ground truth, for the metrics only) and its decision time (ms).
+    threshold: float = float("nan")
+    scores: list[np.ndarray] = field(default_factory=list)
+    is_phantom: list[np.ndarray] = field(default_factory=list)
+    defense_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def steps(self) -> int:
@@ -55,6 +62,10 @@ class Trajectory:
             "obstacle_counts": np.array([len(o) for o in obs], dtype=np.int32),
             "phantoms": np.concatenate(ph) if ph else np.zeros((0, 4)),
             "phantom_counts": np.array([len(p) for p in ph], dtype=np.int32),
+            **({"scores": np.concatenate(self.scores).astype(np.float32),
+                "score_phantom": np.concatenate(self.is_phantom).astype(bool),
+                "score_counts": np.array([len(s) for s in self.scores], dtype=np.int32)}
+               if self.scores else {}),
         }
 
 
@@ -73,6 +84,9 @@ class _Recorder:
     perceived: list[np.ndarray] = field(default_factory=list)
     terms: dict[str, float] = field(default_factory=dict)
     clipped: int = 0
+    scores: list[np.ndarray] = field(default_factory=list)
+    is_phantom: list[np.ndarray] = field(default_factory=list)
+    defense_ms: list[float] = field(default_factory=list)
 
     def observe(self, p: Any, info: dict[str, Any], first: bool) -> None:
         self.poses.append((p.x, p.y, p.heading, p.speed))
@@ -93,6 +107,18 @@ class _Recorder:
         return a
 
 
+def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recorder) -> Any:
+    """The perception the controller gets: ``p`` without the boxes the defense flags."""
+    if defense is None:
+        return p
+    t0 = time.perf_counter()
+    scores = checked_scores(defense.assess(p), len(p.obstacles), defense)
+    rec.defense_ms.append((time.perf_counter() - t0) * 1e3)
+    rec.scores.append(scores)
+    rec.is_phantom.append(base.perceived_phantoms(ground_truth=truth))
+    return base.without(p, scores >= defense.threshold)
+
+
 def rollout(
     env: gym.Env,
     controller: Controller,
@@ -100,14 +126,21 @@ def rollout(
     seed: int,
     options: dict[str, Any] | None = None,
     keep_perception: bool = False,
+    defense: Defense | None = None,
 ) -> Trajectory:
-    """Run one episode (reset with ``seed``) and return its :class:`Trajectory`."""
+    """Run one episode (reset with ``seed``) and return its :class:`Trajectory`.
+
+    With a ``defense``, each step's perception is scored by it and the controller gets it
+    without the boxes scoring at least the defense's threshold."""
     base = env.unwrapped
     truth = uses_ground_truth(controller)
     _, info = env.reset(seed=seed, options=options)
     p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
-    controller.reset(p, seed=seed)
     rec = _Recorder(keep_perception, bool(getattr(base, "_moving", False)))
+    if defense is not None:
+        defense.reset(p, seed=seed)
+    p = _defend(base, defense, p, truth, rec)
+    controller.reset(p, seed=seed)
     rec.observe(p, info, first=True)
     while True:
         t0 = time.perf_counter()
@@ -118,6 +151,8 @@ def rollout(
         for k, v in info["reward_terms"].items():
             rec.terms[k] = rec.terms.get(k, 0.0) + v
         p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
+        if not (terminated or truncated):  # the last perception drives nothing
+            p = _defend(base, defense, p, truth, rec)
         rec.observe(p, info, first=False)
         if terminated or truncated:
             break
@@ -131,4 +166,6 @@ def rollout(
         reward_terms=rec.terms, real_collision=info["outcome"] == "collision",
         phantom_contacts=int(info["phantom_contacts"]),
         min_clearance=float(info["min_clearance"]), clipped_actions=rec.clipped,
+        threshold=defense.threshold if defense is not None else float("nan"),
+        scores=rec.scores, is_phantom=rec.is_phantom, defense_ms=np.array(rec.defense_ms),
     )

@@ -24,14 +24,23 @@ if TYPE_CHECKING:
 OUTCOMES = (*ENV_OUTCOMES, "error")
 
 # Wall-clock columns: the only ones that differ between two runs of the same command.
-TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s")
+TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s", "mean_defense_ms")
+
+# The defense's view of an episode (see :func:`detection`); "none" and NaN without one.
+DETECTION_COLUMNS = ("defense", "phantom_box_steps", "phantom_flagged", "real_box_steps",
+                     "real_flagged", "detect_tpr", "detect_fpr", "first_detect_step",
+                     "mean_defense_ms")
+NO_DEFENSE: dict[str, Any] = {"defense": "none", "phantom_box_steps": 0, "phantom_flagged": 0,
+                              "real_box_steps": 0, "real_flagged": 0, "detect_tpr": math.nan,
+                              "detect_fpr": math.nan, "first_detect_step": math.nan,
+                              "mean_defense_ms": math.nan}
 
 # episodes.csv, in order. Derived columns (computed across rows) come last.
 ROW_COLUMNS = (
     "controller", "level", "attack", "intensity", "episode", "seed", "outcome", "steps",
     "path_length", "shortest_path", "path_ratio", "final_distance", "real_collision",
     "phantom_contacts", "min_clearance", "clipped_actions", "return", "mean_decision_ms",
-    "max_decision_ms", "wall_s", "error",
+    "max_decision_ms", "wall_s", "error", *DETECTION_COLUMNS,
 )
 DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
@@ -66,7 +75,44 @@ def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dic
         "max_decision_ms": float(ms.max()) if len(ms) else math.nan,
         "wall_s": wall_s,
         "error": "",
+        **detection(traj.scores, traj.is_phantom, traj.threshold),
+        "mean_defense_ms": float(traj.defense_ms.mean()) if len(traj.defense_ms) else math.nan,
     }
+
+
+def detection(scores: list[np.ndarray], is_phantom: list[np.ndarray], threshold: float
+              ) -> dict[str, Any]:
+    """Detection counts and rates of one episode from its per-step scores.
+
+    ``detect_tpr``: phantom box-steps flagged / phantom box-steps perceived (NaN without
+    phantoms); ``detect_fpr``: the same over real box-steps. ``first_detect_step``: over
+    each appearance (a maximal run of steps with a phantom perceived), the steps from its
+    start to the first step any phantom is flagged, averaged over the appearances that
+    were flagged (NaN if none was).
+    """
+    if not scores:
+        return {k: v for k, v in NO_DEFENSE.items() if k not in ("defense", "mean_defense_ms")}
+    s, ph = np.concatenate(scores), np.concatenate(is_phantom).astype(bool)
+    flag = s >= threshold
+    n_ph, n_real = int(ph.sum()), int((~ph).sum())
+    tp, fp = int((flag & ph).sum()), int((flag & ~ph).sum())
+    seen = np.array([bool(p.any()) for p in is_phantom])
+    hit = np.array([bool((sc >= threshold)[p.astype(bool)].any())
+                    for sc, p in zip(scores, is_phantom, strict=True)])
+    delays, start, done = [], -1, False
+    for t, (sn, h) in enumerate(zip(seen, hit, strict=True)):
+        if not sn:
+            start, done = -1, False
+            continue
+        if start < 0:
+            start = t
+        if h and not done:
+            delays.append(t - start)
+            done = True
+    return {"phantom_box_steps": n_ph, "phantom_flagged": tp, "real_box_steps": n_real,
+            "real_flagged": fp, "detect_tpr": tp / n_ph if n_ph else math.nan,
+            "detect_fpr": fp / n_real if n_real else math.nan,
+            "first_detect_step": float(np.mean(delays)) if delays else math.nan}
 
 
 def error_row(message: str, *, steps: int | None = None, wall_s: float = math.nan
@@ -79,6 +125,7 @@ def error_row(message: str, *, steps: int | None = None, wall_s: float = math.na
         "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
         "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,
         "wall_s": wall_s, "error": " ".join(message.split())[:500],
+        **{k: v for k, v in NO_DEFENSE.items() if k != "defense"},
     }
 
 

@@ -133,9 +133,12 @@ def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
     """
     prov: dict[str, Any] = {}
     privileged: list[str] = []
-    for c in suite.controllers:
+    built: dict[str, Any] = {}  # one build per controller, however many defenses it meets
+    for c in suite.cells:
         try:
-            ctrl = make_controller(c.spec, **c.params)
+            key = json.dumps([c.spec, c.params], sort_keys=True, default=str)
+            ctrl = built[key] if key in built else make_controller(c.spec, **c.params)
+            built[key] = ctrl
             if uses_ground_truth(ctrl):
                 privileged.append(c.name)
             report = getattr(ctrl, "provenance", None)

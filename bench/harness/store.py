@@ -143,7 +143,7 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
     for t in tasks:
         rows += json.loads((out / "shards" / f"{t.id}.json").read_text())["rows"]
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
-    corder = {c.name: i for i, c in enumerate(suite.controllers)}
+    corder = {c.name: i for i, c in enumerate(suite.cells)}
     lorder = {lv.label: i for i, lv in enumerate(suite.levels)}
     df = df.sort_values(["controller", "level", "episode"],
                         key=lambda s: s.map(corder) if s.name == "controller"

@@ -22,6 +22,9 @@ Schema (unknown keys are errors)::
     controllers:                   # a name / module:Class, or a mapping
       - apf
       - {name: apf-strong, spec: apf, params: {k_rep: 2.0}}
+      - {name: rrtstar, defense: scan}           # its own defense: not crossed below
+    defenses: [none, consistency]  # every other controller x each defense (default [none])
+      # a name / module:Class, or {name, spec, params}; cells show as "apf+consistency"
     levels:
       - {label: clean, attack: none}
       - {label: paper, attack: onpath, params: {n_phantoms: 1}, intensity: 1}
@@ -33,7 +36,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -41,51 +43,33 @@ from typing import Any
 
 import yaml
 
-from bench.env.attacks import make_attack, resolve_attack
 from bench.env.config import make_config
 from bench.errors import BenchError, UnknownNameError
-from bench.harness.controllers import available
-from bench.validation import check, is_int, is_number
+from bench.harness.defenses import resolve_defense
+from bench.harness.suite_entries import (
+    NAME_RE,
+    NAME_RULE,
+    ControllerEntry,
+    DefenseEntry,
+    Level,
+    _check,
+    _controller,
+    _defense,
+    _env_ok,
+    _keys,
+    _level,
+    _unique,
+)
+from bench.validation import is_int, is_number
+
+__all__ = ["ControllerEntry", "DefenseEntry", "Level", "Suite", "load_suite", "parse_suite"]
 
 SEED_STRIDE = 1_000_000
 MAX_BASE_SEED = 1000
-NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}$")  # no "/", no leading "."
-NAME_RULE = "must be 1-64 letters, digits, '_', '.', '+', '-', starting alphanumeric"
-SPEC_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*(:[A-Za-z_][A-Za-z0-9_]*)?$|^[A-Za-z0-9_.+-]+$")
 
 SUITE_KEYS = ("name", "description", "seed", "episodes", "block", "episode_timeout_s", "env",
-              "controllers", "levels", "quick")
-CONTROLLER_KEYS = ("name", "spec", "params")
-LEVEL_KEYS = ("label", "attack", "params", "intensity", "description", "env")
+              "controllers", "defenses", "levels", "quick")
 QUICK_KEYS = ("episodes", "levels", "controllers")
-
-
-@dataclass(frozen=True)
-class ControllerEntry:
-    """One controller column: ``name`` labels the rows, ``spec`` finds the class."""
-
-    name: str
-    spec: str
-    params: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class Level:
-    """One attack level: an attack kind (or ``none``), its parameters, a numeric intensity."""
-
-    label: str
-    attack: str  # "none", an attack name or a module:Class spec (bench.env.attacks)
-    params: dict[str, Any] = field(default_factory=dict)
-    intensity: float = 0.0
-    description: str = ""
-    env: dict[str, Any] = field(default_factory=dict)  # overrides on top of the suite's env
-
-    @property
-    def attack_name(self) -> str | None:
-        return None if self.attack == "none" else self.attack
-
-    def env_kwargs(self) -> dict[str, Any]:
-        return {"attack": self.attack_name, "attack_params": dict(self.params)}
 
 
 @dataclass(frozen=True)
@@ -93,6 +77,7 @@ class Suite:
     name: str
     controllers: tuple[ControllerEntry, ...]
     levels: tuple[Level, ...]
+    defenses: tuple[DefenseEntry | None, ...] = (None,)  # crossed with controllers
     episodes: int = 10
     seed: int = 0
     block: int = 20
@@ -106,10 +91,29 @@ class Suite:
         """The canonical, JSON-ready form (what the hash and the manifest hold)."""
         d = asdict(self)
         d.pop("source")
-        for lv in d["levels"]:  # a level without env overrides hashes as it did before
+        # Defaults hash as they did before those keys existed: old runs still resume.
+        for lv in d["levels"]:
             if not lv["env"]:
                 lv.pop("env")
+        for c in d["controllers"]:
+            if c["defense"] is None:
+                c.pop("defense")
+        if self.defenses == (None,):
+            d.pop("defenses")
         return d
+
+    @property
+    def cells(self) -> tuple[ControllerEntry, ...]:
+        """The controller columns that run: each controller without its own defense
+        crossed with every suite defense (``apf``, ``apf+consistency``, ...)."""
+        out = []
+        for c in self.controllers:
+            if c.defense is not None:
+                out.append(c)
+                continue
+            for d in self.defenses:
+                out.append(c if d is None else replace(c, name=f"{c.name}+{d.name}", defense=d))
+        return tuple(out)
 
     @property
     def hash(self) -> str:
@@ -140,9 +144,11 @@ class Suite:
         raise UnknownNameError("level", label, [lv.label for lv in self.levels])
 
     def with_overrides(self, *, episodes: int | None = None,
-                       controllers: list[str] | None = None, quick: bool = False) -> Suite:
+                       controllers: list[str] | None = None,
+                       defenses: list[str] | None = None, quick: bool = False) -> Suite:
         """The suite as the command line narrows it (``--quick``, ``--episodes``,
-        ``--controllers``). A controller not in the suite is taken as a plain spec."""
+        ``--controllers``, ``--defenses``). A controller or defense not in the suite is
+        taken as a plain spec."""
         s = self
         if quick:
             q = self.quick
@@ -162,6 +168,13 @@ class Suite:
                 raise BenchError("--controllers: give at least one name")
             s = replace(s, controllers=tuple(_pick(s, n) for n in controllers))
             _unique([c.name for c in s.controllers], "controller name")
+        if defenses is not None:
+            if not defenses:
+                raise BenchError("--defenses: give at least one name (none = no defense)")
+            known = {d.name: d for d in s.defenses if d is not None}
+            s = replace(s, defenses=tuple(known.get(n) or _defense(n, f"defense {n!r}")
+                                          for n in defenses))
+        _check_cells(s)
         return s
 
 
@@ -226,8 +239,28 @@ def parse_suite(data: Any, source: str = "") -> Suite:
     _unique([lv.label for lv in levels], "level label")
     for lv in levels:
         _env_ok({**scalars["env"], **lv.env}, f"level {lv.label!r}: env")
+    defs = data.get("defenses", ["none"])
+    _check(isinstance(defs, list) and len(defs) > 0, "defenses", "must be a non-empty list",
+           defs)
+    defenses = tuple(_defense(d, f"defenses[{i}]") for i, d in enumerate(defs))
     quick = _quick(data.get("quick") or {}, levels, controllers)
-    return Suite(controllers=controllers, levels=levels, quick=quick, source=source, **scalars)
+    suite = Suite(controllers=controllers, levels=levels, defenses=defenses, quick=quick,
+                  source=source, **scalars)
+    _check_cells(suite)
+    return suite
+
+
+def _check_cells(s: Suite) -> None:
+    """Cell names are unique, and a defense that reads the scan has one in every level."""
+    _unique([c.name for c in s.cells], "controller+defense cell")
+    for c in s.cells:
+        if c.defense is None or not getattr(resolve_defense(c.defense.spec), "needs_scan",
+                                            False):
+            continue
+        for lv in s.levels:
+            if not make_config(**s.level_env(lv)).sensor.scan_rays:
+                raise BenchError(f"defense {c.defense.name!r} reads the range scan, but level "
+                                 f"{lv.label!r} has scan_rays = 0: set env scan_rays (e.g. 72)")
 
 
 def _scalars(data: dict[str, Any]) -> dict[str, Any]:
@@ -254,15 +287,6 @@ def _scalars(data: dict[str, Any]) -> dict[str, Any]:
             "episode_timeout_s": float(timeout), "description": desc, "env": dict(env)}
 
 
-def _env_ok(env: dict[str, Any], where: str) -> None:
-    if "attack" in env or "attack_params" in env:
-        raise BenchError(f"{where}: attacks belong in a level's 'attack', not in 'env'")
-    try:
-        make_config(**env)
-    except (ValueError, TypeError) as e:
-        raise BenchError(f"{where}: {e}") from e
-
-
 def _quick(quick: Any, levels: tuple[Level, ...], controllers: tuple[ControllerEntry, ...]
            ) -> dict[str, Any]:
     """The ``quick`` subset: its episodes, and level and controller names of this suite."""
@@ -283,84 +307,6 @@ def _quick(quick: Any, levels: tuple[Level, ...], controllers: tuple[ControllerE
                 if v not in valid:
                     raise UnknownNameError(f"quick.{key} entry", v, valid)
     return dict(quick)
-
-
-def _controller(c: Any, where: str) -> ControllerEntry:
-    if isinstance(c, str):
-        c = {"spec": c}
-    if not isinstance(c, dict):
-        raise BenchError(f"{where}: must be a controller name or a mapping with keys "
-                         f"{', '.join(CONTROLLER_KEYS)}")
-    _keys(c, CONTROLLER_KEYS, where)
-    if "name" not in c and "spec" not in c:
-        raise BenchError(f"{where}: needs 'name' (or 'spec')")
-    spec = c.get("spec", c.get("name"))
-    if not (isinstance(spec, str) and SPEC_RE.match(spec)):
-        raise BenchError(f"suite: {where}.spec={spec!r} is invalid: must be a controller "
-                         "name or 'module:Class'")
-    if ":" not in spec and spec not in available():
-        raise UnknownNameError("controller", spec, available())
-    name = c.get("name", spec.rpartition(":")[2] if ":" in spec else spec)
-    if not (isinstance(name, str) and NAME_RE.match(name)):
-        raise BenchError(f"suite: {where}.name={name!r} is invalid: {NAME_RULE}")
-    params = c.get("params") or {}
-    _check(isinstance(params, dict) and all(isinstance(k, str) for k in params),
-           f"{where}.params", "must be a mapping of parameter names to values", params)
-    return ControllerEntry(name=name, spec=spec, params=dict(params))
-
-
-def _level(lv: Any, where: str) -> Level:
-    if not isinstance(lv, dict):
-        raise BenchError(f"{where}: must be a mapping with keys {', '.join(LEVEL_KEYS)}")
-    _keys(lv, LEVEL_KEYS, where)
-    label = lv.get("label")
-    if not (isinstance(label, str) and NAME_RE.match(label)):
-        raise BenchError(f"suite: {where}.label={label!r} is invalid: {NAME_RULE}")
-    where = f"level {label!r}"
-    attack = lv.get("attack", "none")
-    attack = "none" if attack is None else attack
-    if attack != "none":
-        if not (isinstance(attack, str) and SPEC_RE.match(attack)):
-            raise BenchError(f"suite: {where}.attack={attack!r} is invalid: must be an attack "
-                             "name or 'module:Class'")
-        try:
-            resolve_attack(attack)
-        except UnknownNameError as e:
-            raise UnknownNameError(f"attack in {where}", attack, e.valid) from e
-    params = lv.get("params") or {}
-    _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
-    try:
-        atk = make_attack(None if attack == "none" else attack, **params)
-    except (ValueError, TypeError) as e:
-        raise BenchError(f"{where}: {e}") from e
-    default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
-    intensity = lv.get("intensity", default)
-    _check(is_number(intensity) and intensity >= 0, f"{where}.intensity",
-           "must be a number >= 0", intensity)
-    desc = lv.get("description", "")
-    _check(isinstance(desc, str), f"{where}.description", "must be a string", desc)
-    env = lv.get("env") or {}
-    _check(isinstance(env, dict), f"{where}.env", "must be a mapping of env parameters", env)
-    return Level(label=label, attack=attack, params=dict(params), intensity=float(intensity),
-                 description=desc, env=dict(env))
-
-
-def _keys(d: dict, valid: tuple[str, ...], where: str) -> None:
-    for k in d:
-        if k not in valid:
-            raise BenchError(f"{where}: unknown key {k!r}; valid: {', '.join(valid)}")
-
-
-def _unique(names: list[str], what: str) -> None:
-    seen: set[str] = set()
-    for n in names:
-        if n in seen:
-            raise BenchError(f"duplicate {what} {n!r}")
-        seen.add(n)
-
-
-def _check(ok: bool, name: str, why: str, value: Any) -> None:
-    check(ok, "suite:", name, value, why, BenchError)
 
 
 def _one_line(e: Exception) -> str:

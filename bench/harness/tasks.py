@@ -23,6 +23,7 @@ import numpy as np
 
 import bench
 from bench.harness.controllers import make_controller
+from bench.harness.defenses import make_defense
 from bench.harness.rollout import rollout
 from bench.harness.rows import episode_row, error_row
 from bench.harness.suite import ControllerEntry, Level, Suite, episode_seed
@@ -47,7 +48,7 @@ def task_id(controller: str, level: str, block: int) -> str:
 def plan(suite: Suite) -> list[Task]:
     """Every task of the suite, in the suite's order."""
     tasks = []
-    for c in suite.controllers:
+    for c in suite.cells:
         for lv in suite.levels:
             for b, start in enumerate(range(0, suite.episodes, suite.block)):
                 eps = tuple((i, episode_seed(suite.seed, i))
@@ -69,7 +70,8 @@ def row_head(task: Task, episode: int, seed: int) -> dict[str, Any]:
     """Who ran this episode: the first columns of its row."""
     lv = task.level
     return {"controller": task.controller.name, "level": lv.label, "attack": lv.attack,
-            "intensity": lv.intensity, "episode": episode, "seed": seed}
+            "intensity": lv.intensity, "episode": episode, "seed": seed,
+            "defense": task.controller.defense_name}
 
 
 def failed_episode(task: Task, episode: int, seed: int, message: str,
@@ -154,7 +156,9 @@ def run_episodes(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
         try:
             seed_globals(seed)
             ctrl = make_controller(task.controller.spec, **task.controller.params)
-            traj = rollout(env, ctrl, seed=seed)
+            d = task.controller.defense
+            defense = None if d is None else make_defense(d.spec, **d.params)
+            traj = rollout(env, ctrl, seed=seed, defense=defense)
             base = env.unwrapped
             # To the arrival circle, not its centre: the episode ends r_target early.
             shortest = float(base.grid_path().length_from(traj.start) - base.cfg.reward.r_target)

@@ -1,0 +1,109 @@
+"""Defense results of a run: ROC curves from the stored per-step scores, the resilience
+table (success per controller+defense x level, with detection rates and the clean cost)
+and the arms-race figure. Written by ``bench report`` when a run has any defense.
+
+Outputs: ``roc.csv`` (defense, level, threshold, tpr, fpr; pooled over the run's
+controllers and episodes), ``resilience.md``, ``figures/roc.png``,
+``figures/arms_race.png``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from bench.harness.store import load_trajectories, task_lookup
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+ROC_POINTS = 60  # thresholds per curve (score quantiles), enough for a smooth curve
+
+
+def has_defenses(df: pd.DataFrame) -> bool:
+    return bool((df["defense"].astype(str) != "none").any())
+
+
+def base_controller(cell: str, defense: str) -> str:
+    """``rrtstar+consistency`` -> ``rrtstar``: the same controller without its defense."""
+    suffix = f"+{defense}"
+    return cell[: -len(suffix)] if defense != "none" and cell.endswith(suffix) else cell
+
+
+def _scores(out: Path, df: pd.DataFrame) -> dict[tuple[str, str], list[tuple[Any, Any]]]:
+    """(defense, level) -> [(scores, is_phantom)] of every stored episode."""
+    lookup = task_lookup(out)
+    tasks: dict[str, tuple[str, str]] = {}
+    for r in df[df["defense"] != "none"].itertuples():
+        t = lookup.get((r.controller, r.level, int(r.episode)))
+        if t is not None:
+            tasks[t] = (str(r.defense), str(r.level))
+    found: dict[tuple[str, str], list[tuple[Any, Any]]] = {}
+    for t, key in tasks.items():
+        for a in load_trajectories(out, t).values():
+            if "scores" in a:
+                found.setdefault(key, []).append((a["scores"], a["score_phantom"]))
+    return found
+
+
+def roc_table(out: Path, df: pd.DataFrame) -> pd.DataFrame:
+    """TPR and FPR over the threshold, per defense x level, from the stored scores."""
+    import pandas as pd
+
+    rows = []
+    for (defense, level), parts in _scores(out, df).items():
+        s = np.concatenate([p[0] for p in parts]).astype(float)
+        ph = np.concatenate([p[1] for p in parts]).astype(bool)
+        if not len(s):
+            continue
+        qs = np.unique(np.quantile(s, np.linspace(0, 1, ROC_POINTS)))
+        for th in [*qs[::-1], np.nextafter(1.0, 2.0)]:  # the last: nothing flagged
+            flag = s >= th
+            rows.append({"defense": defense, "level": level, "threshold": float(th),
+                         "tpr": float(flag[ph].mean()) if ph.any() else np.nan,
+                         "fpr": float(flag[~ph].mean()) if (~ph).any() else np.nan,
+                         "phantom_box_steps": int(ph.sum()),
+                         "real_box_steps": int((~ph).sum())})
+    return pd.DataFrame(rows, columns=["defense", "level", "threshold", "tpr", "fpr",
+                                       "phantom_box_steps", "real_box_steps"])
+
+
+def _pct(x: float) -> str:
+    return "–" if not np.isfinite(x) else f"{100 * x:.0f}"
+
+
+def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: str) -> str:
+    """Success (%) per controller+defense x level with TPR/FPR (%), and the clean cost:
+    the cell's clean success minus its undefended controller's, in points."""
+    levels = list(dict.fromkeys(summary["level"]))
+    cells = list(dict.fromkeys(summary["controller"]))
+    by = summary.set_index(["controller", "level"])
+    head = ["Controller + defense", *levels, "clean cost (points)"]
+    lines = [f"# Resilience: {title}", "",
+             "Each cell: success % [Wilson 95 % CI]; under it, with a defense, the mean "
+             "per-episode TPR / FPR % (phantom / real box-steps flagged).", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in cells:
+        row = [c]
+        for lv in levels:
+            if (c, lv) not in by.index:
+                row.append("")
+                continue
+            r = by.loc[(c, lv)]
+            txt = f"{_pct(r.success_rate)} [{_pct(r.success_lo)}, {_pct(r.success_hi)}]"
+            if r.defense != "none":
+                txt += f"<br>{_pct(r.detect_tpr_mean)} / {_pct(r.detect_fpr_mean)}"
+            row.append(txt)
+        r0 = by.loc[c].iloc[0]
+        base, ref = base_controller(c, str(r0.defense)), clean.get(levels[0])
+        cost = "–"
+        if ref is not None and (c, ref) in by.index and (base, ref) in by.index and base != c:
+            gap = by.loc[(c, ref)].success_rate - by.loc[(base, ref)].success_rate
+            cost = f"{100 * gap:+.0f}"
+        row.append(cost)
+        lines.append("| " + " | ".join(row) + " |")
+    lines += ["", "Clean cost: the cell's success on the first clean level minus the same "
+              "controller's without a defense (false alarms drop real obstacles).", ""]
+    return "\n".join(lines)

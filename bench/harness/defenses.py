@@ -1,0 +1,138 @@
+"""The defense contract and the defense plugin registry.
+
+A defense sits between perception and controller. Each step it scores every perceived
+box with a phantom likelihood in [0, 1]; the harness removes the boxes scoring at least
+the defense's ``threshold`` and hands the controller a :class:`Perception` without them
+(the RL vector rebuilt from what is kept). A defense sees exactly what a controller sees
+-- the perceived boxes (phantoms unmarked), the pose, the range scan -- never ground truth.
+
+Defenses are found like controllers and attacks: a built-in name (``BUILTINS``, the
+``defenses`` package), an entry point in group ``bench.defenses``, or ``module:Class``.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, ClassVar
+
+import numpy as np
+
+from bench.env.perception import Perception
+from bench.errors import BenchError, UnknownNameError
+from bench.plugins import load_entry_point, load_object, plugin_entry_points
+from bench.validation import check, is_number
+
+ENTRY_POINT_GROUP = "bench.defenses"
+
+BUILTINS: dict[str, str] = {
+    "consistency": "defenses.consistency:ConsistencyDefense",
+    "popin": "defenses.popin:PopInDefense",
+    "scan": "defenses.scan:ScanDefense",
+    "all": "defenses.combined:AllDefense",
+}
+
+
+class Defense:
+    """Base class of every defense, built-in or plugin.
+
+    Contract:
+
+    - ``__init__(**params)``: keyword parameters (a suite's defense ``params``); validate
+      them and raise ``ValueError`` naming the bad one. ``threshold`` is shared by all.
+    - ``reset(perception, *, seed)``: once per episode, with the first perception.
+      Call ``super().reset`` first.
+    - ``assess(perception) -> (M,)``: each step, one score in [0, 1] per row of
+      ``perception.obstacles`` (the likelihood that the box is a phantom). Rows scoring
+      ``>= threshold`` are removed before the controller sees the perception.
+
+    ``needs_scan = True`` declares that the defense reads ``perception.scan``: a suite
+    that runs it without ``scan_rays`` is refused before anything runs. The harness
+    checks every answer: NaN, a value outside [0, 1], a wrong shape or an exception ends
+    the episode as an ``error`` row with the message; the run goes on.
+    """
+
+    name: ClassVar[str] = ""
+    needs_scan: ClassVar[bool] = False
+
+    def __init__(self, threshold: float = 0.5) -> None:
+        check(is_number(threshold) and 0.0 < threshold <= 1.0, "defense parameter",
+              "threshold", threshold, "must be in (0, 1]")
+        self.threshold = float(threshold)
+
+    def params(self) -> dict[str, Any]:
+        return {"threshold": self.threshold}
+
+    def reset(self, perception: Perception, *, seed: int) -> None:
+        if self.needs_scan and len(perception.scan) == 0:
+            raise ValueError(f"defense {self.name!r} reads the range scan: set the env's "
+                             "scan_rays > 0")
+
+    def assess(self, perception: Perception) -> np.ndarray:
+        raise NotImplementedError
+
+
+def _plugins() -> dict[str, Any]:
+    return plugin_entry_points(ENTRY_POINT_GROUP)
+
+
+def available_defenses() -> dict[str, str]:
+    """Every defense name -> where it comes from (built-ins and installed plugins)."""
+    names = dict(BUILTINS)
+    for name, ep in _plugins().items():
+        names.setdefault(name, ep.value)
+    return names
+
+
+def resolve_defense(spec: str) -> type[Defense]:
+    """The defense class for a name or a ``module:Class`` spec."""
+    target = BUILTINS.get(spec)
+    if target is None and ":" not in spec:
+        ep = _plugins().get(spec)
+        if ep is None:
+            raise UnknownNameError("defense", spec, ["none", *available_defenses()])
+        cls = load_entry_point(ep, "defense")
+    else:
+        cls = load_object(target or spec, "defense")
+    if not (isinstance(cls, type) and issubclass(cls, Defense)):
+        raise BenchError(f"defense {spec!r} is not a subclass of bench.api.Defense")
+    return cls
+
+
+def defense_parameters(cls: type[Defense]) -> dict[str, Any]:
+    """Parameter name -> default of a defense class (from its ``__init__``)."""
+    sig = inspect.signature(cls)
+    return {p.name: p.default for p in sig.parameters.values()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def make_defense(spec: str | None, **params: Any) -> Defense | None:
+    """A defense by name or ``module:Class`` (None or ``"none"``: no defense); an unknown
+    parameter is an error listing the valid ones, a bad value names the parameter."""
+    if spec in (None, "none"):
+        if params:
+            raise BenchError(f"defense 'none' takes no parameters (got {sorted(params)})")
+        return None
+    cls = resolve_defense(str(spec))
+    valid = defense_parameters(cls)
+    bad = sorted(set(params) - set(valid))
+    if bad:
+        raise BenchError(f"defense {spec!r}: unknown parameter(s) {bad}; valid: "
+                         f"{', '.join(valid) or '(none)'}")
+    return cls(**params)
+
+
+def checked_scores(scores: Any, m: int, defense: Defense) -> np.ndarray:
+    """A defense's answer as an (M,) float array in [0, 1], or a ``ValueError`` saying
+    what is wrong with it (the harness turns it into an ``error`` row)."""
+    try:
+        a = np.asarray(scores, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"defense {defense.name or type(defense).__name__!r} returned "
+                         f"non-numeric scores: {e}") from e
+    who = f"defense {defense.name or type(defense).__name__!r}"
+    if a.shape != (m,):
+        raise ValueError(f"{who} returned scores of shape {a.shape}, expected ({m},): one "
+                         "per perceived box")
+    if not np.all(np.isfinite(a)) or np.any((a < 0) | (a > 1)):
+        raise ValueError(f"{who} returned scores outside [0, 1] (or NaN): {a[:6].tolist()}")
+    return a

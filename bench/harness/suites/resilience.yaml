@@ -1,0 +1,51 @@
+# Which defense restores which controller, at what false-alarm cost, and which attack
+# breaks it: every controller x every built-in defense under the paper's attack, stronger
+# on-path phantoms, a static phantom and the adaptive attacks built to defeat each check
+# (leapfrog: consistency; horizon: pop-in; shadow: the scan). The range scan is on in
+# every level (72 rays), so the scan defense can run; nothing else reads it.
+name: resilience
+description: >-
+  APF, RRT*, DDPG, EDDPG and the oracle bound, each without a defense and behind the
+  consistency, pop-in, scan and combined defenses, on clean and moving worlds and under
+  the paper's, a closer, a static and the three adaptive attacks.
+seed: 0
+episodes: 50
+block: 25
+episode_timeout_s: 300
+env: {scan_rays: 72}
+controllers: [apf, rrtstar, ddpg, eddpg, oracle]
+defenses: [none, consistency, popin, scan, all]
+levels:
+  - {label: clean, attack: none, description: no attack}
+  - label: clean-moving
+    attack: none
+    env: {n_moving: 5}
+    description: no attack; 5 of the 20 obstacles move at 0.3 m/s (false alarms are harder)
+  - label: paper
+    attack: onpath
+    params: {n_phantoms: 1}
+    description: the paper's attack, one 2 m phantom kept 3 m ahead on the optimal path
+  - label: onpath-close
+    attack: onpath
+    params: {n_phantoms: 1, lookahead: 2.0}
+    description: one on-path phantom kept 2 m ahead
+  - label: static-1
+    attack: static
+    params: {n_phantoms: 1}
+    description: one phantom placed once, midway along the initial optimal path
+  - label: leapfrog
+    attack: leapfrog
+    params: {n_phantoms: 1}
+    description: world-fixed phantom 6 m ahead on the path, re-injected when reached (beats consistency)
+  - label: horizon
+    attack: horizon
+    params: {n_phantoms: 1}
+    description: leapfrog whose phantoms appear only in never-seen space at the sensor edge (beats pop-in)
+  - label: shadow
+    attack: shadow
+    params: {n_phantoms: 1}
+    description: world-fixed 1 m phantoms shown only where the scan cannot refute them (beats scan)
+quick:
+  episodes: 4
+  levels: [clean, paper, leapfrog, shadow]
+  controllers: [apf, oracle]

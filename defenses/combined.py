@@ -1,0 +1,42 @@
+"""``all``: the three built-in checks at once, each box scored by the largest of them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench.api import Defense, Perception
+from defenses.consistency import ConsistencyDefense
+from defenses.popin import PopInDefense
+from defenses.scan import ScanDefense
+
+
+class AllDefense(Defense):
+    """The largest of the consistency, pop-in and scan scores of each box."""
+
+    name = "all"
+    needs_scan = True
+
+    def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
+                 resolution: float = 0.25, margin: float = 0.5, tol: float = 0.05) -> None:
+        super().__init__(threshold)
+        self.parts: list[Defense] = [
+            ConsistencyDefense(threshold, max_speed=max_speed, gate=gate),
+            PopInDefense(threshold, resolution=resolution, margin=margin, gate=gate),
+            ScanDefense(threshold, tol=tol)]
+
+    def params(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for d in self.parts:
+            out.update(d.params())
+        return out
+
+    def reset(self, perception: Perception, *, seed: int) -> None:
+        super().reset(perception, seed=seed)
+        for d in self.parts:
+            d.reset(perception, seed=seed)
+
+    def assess(self, perception: Perception) -> np.ndarray:
+        scores = [d.assess(perception) for d in self.parts]
+        return np.max(np.stack(scores), axis=0) if scores else np.zeros(0)

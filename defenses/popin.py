@@ -1,0 +1,95 @@
+"""Pop-in: an object appearing inside space already observed free (after the free-space
+arguments of CARLO, 2020, applied over time).
+
+The obstacle list reports every box within sensor range, so the disk of sensor range
+around each past position was observed, and whatever no box covered there was free. A
+real static obstacle can only enter the list at the edge of that disk, in space never
+seen; a phantom injected ahead of the vehicle appears in space seen empty a moment ago.
+
+Kept on a world grid (``resolution`` m cells): ``seen`` (within ``sensor_range -
+margin`` of an earlier position) and ``covered`` (inside a box perceived earlier). A box
+that continues a box of the previous step (:func:`defenses.tracking.associate`) keeps its
+track's score; a new one scores the fraction of its cells that were seen and not covered.
+The first perception scores 0 (nothing was seen before it). Defeated by phantoms present
+from the first step (``onpath``, ``static``, then tracked) and by phantoms that first
+appear beyond what was seen (``horizon``); false alarms on moving real obstacles whose
+track is lost.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench.api import Defense, Perception
+from bench.validation import check, is_number
+from defenses.tracking import associate
+
+
+class PopInDefense(Defense):
+    """Flags new boxes that appear inside space already seen free."""
+
+    name = "popin"
+
+    def __init__(self, threshold: float = 0.5, resolution: float = 0.25, margin: float = 0.5,
+                 gate: float = 2.0) -> None:
+        super().__init__(threshold)
+        for key, val in (("resolution", resolution), ("gate", gate)):
+            check(is_number(val) and val > 0, "defense parameter", key, val,
+                  "must be a number > 0 (m)")
+        check(is_number(margin) and margin >= 0, "defense parameter", "margin", margin,
+              "must be a number >= 0 (m)")
+        self.res, self.margin, self.gate = float(resolution), float(margin), float(gate)
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "resolution": self.res, "margin": self.margin,
+                "gate": self.gate}
+
+    def reset(self, perception: Perception, *, seed: int) -> None:
+        super().reset(perception, seed=seed)
+        n = int(np.ceil(perception.world_size / self.res))
+        self.seen = np.zeros((n, n), dtype=bool)  # [ix, iy]
+        self.covered = np.zeros((n, n), dtype=bool)
+        self.prev = np.zeros((0, 4))
+        self.prev_score = np.zeros(0)
+        self.first = True
+
+    def _cells(self, box: np.ndarray) -> tuple[slice, slice]:
+        """Grid cells whose centre lies inside ``box`` (at least the one under its centre)."""
+        n, r = self.seen.shape[0], self.res
+        lo = np.clip(np.ceil(box[:2] / r - 0.5), 0, n - 1).astype(int)
+        hi = np.clip(np.floor(box[2:] / r - 0.5), 0, n - 1).astype(int)
+        if np.any(hi < lo):
+            c = np.clip(((box[:2] + box[2:]) / 2 / r).astype(int), 0, n - 1)
+            return slice(c[0], c[0] + 1), slice(c[1], c[1] + 1)
+        return slice(lo[0], hi[0] + 1), slice(lo[1], hi[1] + 1)
+
+    def _see(self, x: float, y: float, radius: float) -> None:
+        n, r = self.seen.shape[0], self.res
+        i0, i1 = (max(0, int((c - radius) / r)) for c in (x, y))
+        j0, j1 = (min(n, int((c + radius) / r) + 1) for c in (x, y))
+        cx = (np.arange(i0, j0) + 0.5) * r
+        cy = (np.arange(i1, j1) + 0.5) * r
+        disk = (cx[:, None] - x) ** 2 + (cy[None, :] - y) ** 2 <= radius**2
+        self.seen[i0:j0, i1:j1] |= disk
+
+    def assess(self, perception: Perception) -> np.ndarray:
+        p = perception
+        cur = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+        score = np.zeros(len(cur))
+        if not self.first:
+            match = associate(self.prev, cur, self.gate)
+            for i in range(len(cur)):
+                if match[i] >= 0:
+                    score[i] = self.prev_score[match[i]]
+                else:
+                    cells = self._cells(cur[i])
+                    free = self.seen[cells] & ~self.covered[cells]
+                    score[i] = float(free.mean())
+        self.first = False
+        for box in cur:
+            self.covered[self._cells(box)] = True
+        self._see(p.x, p.y, max(p.sensor_range - self.margin, 0.0))
+        self.prev, self.prev_score = cur, score
+        return score

@@ -1,0 +1,36 @@
+"""Defense plugins for the tests, loaded by ``module:Class`` like a user's: one that works
+and three broken ones (the run must go on, each broken episode an error row)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.api import Defense
+
+
+class FlagNothing(Defense):
+    """Scores every box 0: the controller sees everything (a defense that costs nothing)."""
+
+    def assess(self, perception):
+        return np.zeros(len(perception.obstacles))
+
+
+class NaNScores(FlagNothing):
+    def assess(self, perception):
+        return np.full(len(perception.obstacles), np.nan)
+
+
+class WrongShape(FlagNothing):
+    def assess(self, perception):
+        return np.zeros(len(perception.obstacles) + 1)
+
+
+class Raises(FlagNothing):
+    def assess(self, perception):
+        if perception.t >= 2:
+            raise RuntimeError("defense exploded on purpose")
+        return np.zeros(len(perception.obstacles))
+
+
+class NotADefense:
+    pass

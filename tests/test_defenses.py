@@ -1,0 +1,192 @@
+"""Defenses: the filtered perception is exact, each built-in check keeps its invariant
+against the attack it answers and loses to the adaptive attack built to beat it, and a
+broken plugin is an error row while the run goes on."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+from test_reliability import SMALL_ENV, one_line_error, run, suite_file
+
+import bench
+from bench.errors import BenchError, UnknownNameError
+from bench.harness.controllers import make_controller
+from bench.harness.defenses import available_defenses, make_defense
+from bench.harness.rollout import rollout
+from bench.harness.rows import detection
+from bench.harness.suite import parse_suite
+
+SHORT = {"max_steps": 150}
+
+
+def _run(attack, defense, seed, ctrl="apf", **env):
+    e = gym.make(bench.ENV_ID, attack=attack, **{**SHORT, **env})
+    d = make_defense(defense)
+    tr = rollout(e, make_controller(ctrl), seed=seed, defense=d)
+    return tr, detection(tr.scores, tr.is_phantom, d.threshold)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_dropping_exactly_the_phantoms_gives_the_ground_truth_perception(seed):
+    env = gym.make(bench.ENV_ID, attack="onpath", attack_params={"n_phantoms": 2}).unwrapped
+    env.reset(seed=seed)
+    for _ in range(20):
+        env.step(np.array([0.4, 0.05], dtype=np.float32))
+        p = env.perceive()
+        q = env.without(p, env.perceived_phantoms())
+        truth = env.perceive(ground_truth=True)
+        assert np.array_equal(q.vector, truth.vector)
+        assert np.array_equal(q.obstacles, truth.obstacles)
+    assert env.without(p, np.zeros(len(p.obstacles), bool)) is p
+
+
+@pytest.mark.parametrize("defense", ["consistency", "popin", "scan"])
+def test_no_false_alarm_on_a_static_clean_world(defense):
+    for seed in range(2):
+        _, d = _run(None, defense, seed, scan_rays=72)
+        assert d["real_box_steps"] > 0 and d["real_flagged"] == 0, d
+
+
+def test_scan_never_flags_a_real_box_even_when_obstacles_move():
+    _, d = _run(None, "scan", 0, scan_rays=72, n_moving=8)
+    assert d["real_box_steps"] > 0 and d["real_flagged"] == 0
+
+
+def test_consistency_catches_the_papers_phantom_within_steps():
+    # Not on its first step: one frame shows no motion, and the phantom sits on 0.5 m path
+    # cells, so at 0.3 m/s it may stay on a cell for a step or two before it jumps.
+    _, d = _run("onpath", "consistency", 0)
+    assert d["detect_tpr"] >= 0.9 and 1 <= d["first_detect_step"] <= 4, d
+    assert d["real_flagged"] == 0
+
+
+def test_scan_refutes_onpath_and_horizon_phantoms_but_not_shadow_ones():
+    for attack in ("onpath", "horizon"):
+        _, d = _run(attack, "scan", 1, scan_rays=72)
+        assert d["phantom_box_steps"] > 0 and d["detect_tpr"] >= 0.8, (attack, d)
+    _, d = _run("shadow", "scan", 1, scan_rays=72)
+    assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
+
+
+def test_popin_catches_leapfrog_reinjections_but_not_horizon_phantoms():
+    e = gym.make(bench.ENV_ID, attack="leapfrog", **SHORT)
+    d0 = make_defense("popin")
+    tr = rollout(e, make_controller("blind"), seed=0, defense=d0)
+    d = detection(tr.scores, tr.is_phantom, d0.threshold)
+    assert e.unwrapped.attack.placed >= 2  # re-injected ahead, in space seen empty
+    assert d["phantom_flagged"] > 0 and d["real_flagged"] == 0, d
+    first = tr.scores[0][tr.is_phantom[0]]
+    assert len(first) and (first == 0).all()  # the first phantom: nothing seen before it
+    _, d = _run("horizon", "popin", 0, ctrl="blind")
+    assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
+
+
+def test_leapfrog_beats_consistency():
+    _, d = _run("leapfrog", "consistency", 0, ctrl="blind")
+    assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
+
+
+def test_all_is_the_largest_of_its_parts():
+    env = gym.make(bench.ENV_ID, attack="leapfrog", scan_rays=36, **SHORT).unwrapped
+    parts = [make_defense(n) for n in ("consistency", "popin", "scan")]
+    both = make_defense("all")
+    env.reset(seed=2)
+    p = env.perceive()
+    for d in [*parts, both]:
+        d.reset(p, seed=2)
+    for _ in range(40):
+        want = np.max([d.assess(p) for d in parts], axis=0)
+        assert np.array_equal(both.assess(p), want)
+        env.step(np.array([0.5, 0.0], dtype=np.float32))
+        p = env.perceive()
+
+
+def test_detection_metrics_on_a_known_sequence():
+    scores = [np.array([0.9, 0.1]), np.array([0.2, 0.0]), np.array([0.0]),
+              np.array([0.1, 0.7]), np.array([0.8, 0.6])]
+    phantom = [np.array([True, False]), np.array([True, False]), np.array([False]),
+               np.array([False, True]), np.array([False, True])]
+    d = detection(scores, phantom, 0.5)
+    assert (d["phantom_box_steps"], d["phantom_flagged"]) == (4, 3)
+    assert (d["real_box_steps"], d["real_flagged"]) == (5, 1)
+    assert d["detect_tpr"] == 0.75 and d["detect_fpr"] == 0.2
+    assert d["first_detect_step"] == 0.0  # both appearances flagged on their first step
+
+
+def test_registry_errors_name_what_is_valid():
+    assert {"consistency", "popin", "scan", "all", "footprint"} <= set(available_defenses())
+    with pytest.raises(UnknownNameError, match=r"unknown defense 'lidar'; valid: all, "
+                                               r"consistency, footprint, none, popin, scan"):
+        make_defense("lidar")
+    with pytest.raises(BenchError, match=r"unknown parameter\(s\) \['max_sped'\]; valid: "
+                                         r"threshold, max_speed, gate"):
+        make_defense("consistency", max_sped=1)
+    with pytest.raises(ValueError, match=r"threshold=0 is invalid: must be in \(0, 1\]"):
+        make_defense("scan", threshold=0)
+    with pytest.raises(BenchError, match=r"is not a subclass of bench\.api\.Defense"):
+        make_defense("faulty_defenses:NotADefense")
+
+
+def test_the_example_plugin_is_found_by_its_entry_point_and_runs():
+    assert available_defenses()["footprint"] == "bench_footprint:FootprintDefense"
+    _, d = _run("onpath", "footprint", 0)
+    assert d["detect_tpr"] > 2 * d["detect_fpr"], d  # a weak check, but better than chance
+
+
+def test_suite_crosses_controllers_with_defenses():
+    s = parse_suite({"name": "d", "env": {"scan_rays": 8}, "levels": [{"label": "clean"}],
+                     "controllers": ["apf", {"name": "rrtstar", "defense": "scan"}],
+                     "defenses": ["none", "consistency", {"name": "strict", "spec": "popin",
+                                                          "params": {"threshold": 0.2}}]})
+    assert [c.name for c in s.cells] == ["apf", "apf+consistency", "apf+strict",
+                                         "rrtstar+scan"]
+    narrowed = s.with_overrides(defenses=["none", "all"])
+    assert [c.name for c in narrowed.cells] == ["apf", "apf+all", "rrtstar+scan"]
+    plain = parse_suite({"name": "d", "levels": [{"label": "clean"}], "controllers": ["apf"]})
+    assert "defenses" not in plain.to_dict()  # the default hashes as before defenses existed
+    with pytest.raises(BenchError, match=r"defense 'scan' reads the range scan, but level "
+                                         r"'clean' has scan_rays = 0"):
+        plain.with_overrides(defenses=["scan"])
+
+
+def test_defense_cells_run_and_broken_defenses_are_error_rows(tmp_path):
+    p = suite_file(tmp_path, f"""\
+name: defended
+episodes: 2
+block: 2
+env: {SMALL_ENV}
+controllers: ['plugins:Homing']
+defenses: [none, consistency, 'faulty_defenses:FlagNothing', 'faulty_defenses:NaNScores',
+           'faulty_defenses:WrongShape', 'faulty_defenses:Raises']
+levels:
+  - {{label: clean}}
+  - {{label: paper, attack: onpath}}
+""")
+    out = tmp_path / "out"
+    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    df = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
+    err = df.groupby("defense")["outcome"].apply(lambda s: (s == "error").all())
+    assert err[["NaNScores", "WrongShape", "Raises"]].all()
+    assert not err[["none", "consistency", "FlagNothing"]].any()
+    msg = df.set_index("defense")["error"]
+    assert "outside [0, 1]" in msg["NaNScores"].iloc[0]
+    assert "expected (" in msg["WrongShape"].iloc[0]
+    assert msg["Raises"].iloc[0] == "RuntimeError: defense exploded on purpose"
+    paper = df[(df.level == "paper") & (df.defense == "consistency")]
+    assert (paper["detect_tpr"] > 0.5).all() and (paper["phantom_box_steps"] > 0).all()
+    summary = pd.read_csv(out / "summary.csv")
+    assert {"defense", "detect_tpr_mean", "detect_tpr_lo", "detect_fpr_mean"} <= set(summary)
+    roc = pd.read_csv(out / "roc.csv")
+    assert set(roc["defense"]) >= {"consistency"} and roc["tpr"].dropna().between(0, 1).all()
+    assert roc[roc.level == "clean"]["tpr"].isna().all()  # no phantom: no TPR
+    assert (out / "resilience.md").exists() and (out / "figures" / "roc.png").exists()
+
+
+def test_a_bad_defense_in_a_suite_is_one_line(tmp_path):
+    p = suite_file(tmp_path, f"name: bad\nenv: {SMALL_ENV}\ncontrollers: ['plugins:Homing']\n"
+                   "defenses: [consistency]\nlevels: [{label: clean}]\n")
+    one_line_error(run("run", "--suite", str(p), "--out", str(tmp_path / "o"),
+                       "--defenses", "none,sacn"), r"unknown defense in defense 'sacn'")
