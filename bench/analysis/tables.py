@@ -158,10 +158,14 @@ def _run_line(manifest: dict[str, Any], n: int) -> str:
 
 
 def _order(df: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str], list[str]]:
-    """Controllers and levels in the suite's order, those with rows only."""
+    """Controllers (cells: ``apf``, ``apf+scan``, ...) and levels in the suite's order,
+    those with rows only. The suite's controllers come first, in its order, each followed
+    by its defended cells; any other name (a merged reference's) after them."""
     suite = manifest.get("suite", {})
-    controllers = [c["name"] for c in suite.get("controllers", [])
-                   if (df["controller"] == c["name"]).any()]
+    names = list(dict.fromkeys(df["controller"]))
+    rank = {c["name"]: i for i, c in enumerate(suite.get("controllers", []))}
+    base = [rank.get(n, rank.get(n.split("+")[0], len(rank))) for n in names]
+    controllers = [n for _, _, n in sorted(zip(base, range(len(names)), names, strict=True))]
     levels = [lv["label"] for lv in suite.get("levels", []) if (df["level"] == lv["label"]).any()]
     return (controllers or list(dict.fromkeys(df["controller"])),
             levels or list(dict.fromkeys(df["level"])))
