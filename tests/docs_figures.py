@@ -83,7 +83,8 @@ def run_value(run: Path, what: str) -> str:
     if what == "wall":
         m = json.loads((run / "manifest.json").read_text())
         secs = sum(r.get("wall_s", 0.0) for r in m.get("runs", []))
-        return f"{int(secs // 60)} min {secs % 60:.0f} s"
+        m, s = divmod(round(secs), 60)  # 419.7 s is "7 min 0 s", not "6 min 60 s"
+        return f"{m} min {s} s"
     if what == "episodes":
         return f"{len(pd.read_csv(run / 'episodes.csv')):,}"
     if what == "core_s":

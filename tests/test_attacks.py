@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -195,3 +197,12 @@ def test_shadow_phantoms_are_never_refuted_by_the_scan(seed, rays):
         if term or trunc:
             break
     assert shown > 0  # the attack did show phantoms, so the check was not vacuous
+
+
+def test_creep_phantoms_never_move_faster_than_their_speed():
+    _, phantoms, env = _episode_boxes("creep", 0, speed=0.15)
+    shown = [b for b in phantoms if len(b)]
+    assert len(shown) > 10
+    for a, b in itertools.pairwise(phantoms):
+        if len(a) and len(b):
+            assert np.abs(b - a).max() <= 0.15 * env.cfg.vehicle.dt + 1e-9

@@ -15,7 +15,7 @@ from bench.errors import BenchError, UnknownNameError
 from bench.harness.controllers import make_controller
 from bench.harness.defenses import available_defenses, make_defense
 from bench.harness.rollout import rollout
-from bench.harness.rows import detection
+from bench.harness.rows import TIMING_COLUMNS, detection
 from bench.harness.suite import parse_suite
 
 SHORT = {"max_steps": 150}
@@ -83,9 +83,10 @@ def test_popin_catches_leapfrog_reinjections_but_not_horizon_phantoms():
     assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
 
 
-def test_leapfrog_beats_consistency():
-    _, d = _run("leapfrog", "consistency", 0, ctrl="blind")
-    assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
+def test_leapfrog_and_creep_beat_consistency():
+    for attack in ("leapfrog", "creep"):
+        _, d = _run(attack, "consistency", 0, ctrl="blind")
+        assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, (attack, d)
 
 
 def test_all_is_the_largest_of_its_parts():
@@ -183,6 +184,14 @@ levels:
     assert set(roc["defense"]) >= {"consistency"} and roc["tpr"].dropna().between(0, 1).all()
     assert roc[roc.level == "clean"]["tpr"].isna().all()  # no phantom: no TPR
     assert (out / "resilience.md").exists() and (out / "figures" / "roc.png").exists()
+    # Resume covers the new axis: a lost shard of a defended cell is rerun to the same rows.
+    before = df.drop(columns=list(TIMING_COLUMNS))
+    (out / "shards" / "Homing+consistency__paper__b0000.json").unlink()
+    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress",
+            "--no-report", "--resume")
+    assert r.returncode == 0 and "ran 2 " in r.stdout, r.stdout + r.stderr
+    after = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
+    pd.testing.assert_frame_equal(after.drop(columns=list(TIMING_COLUMNS)), before)
 
 
 def test_a_bad_defense_in_a_suite_is_one_line(tmp_path):

@@ -156,6 +156,7 @@ env: {{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_step
 controllers:
   - {{name: noisy, spec: "plugins:GlobalNoise"}}
   - rrtstar
+  - {{name: apf, defense: popin}}
 levels:
   - {{label: clean, attack: none}}
   - {{label: paper, attack: onpath, params: {{n_phantoms: 1}}}}
@@ -285,8 +286,8 @@ def test_torch_is_seeded_even_when_a_plugin_imports_it_late():
 
 
 def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
-    """A plugin drawing from the global random/numpy/torch generators, and a built-in,
-    give the same rows for blocks of 1, 2 and 4 episodes, locally and on Ray."""
+    """A plugin drawing from the global random/numpy/torch generators, a built-in, and a
+    defended cell give the same rows for blocks of 1, 2 and 4 episodes, locally and on Ray."""
     runs = []
     for block, backend in ((4, "local"), (1, "local"), (2, "ray")):
         if backend == "ray" and importlib.util.find_spec("ray") is None:
@@ -302,7 +303,8 @@ def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
             assert json.loads((out / "manifest.json").read_text())["ray"]["nodes"] >= 1
     for other in runs[1:]:
         pd.testing.assert_frame_equal(runs[0], other)
-    assert len(runs) >= 2 and len(runs[0]) == 12
+    assert len(runs) >= 2 and len(runs[0]) == 18
+    assert set(runs[0]["controller"]) == {"noisy", "rrtstar", "apf+popin"}
 
 
 def test_ray_address_with_nothing_listening_fails_fast_and_leaves_no_manifest(tmp_path):

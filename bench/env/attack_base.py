@@ -26,6 +26,7 @@ class AttackWorld:
     obstacles: np.ndarray = field(default_factory=lambda: EMPTY_BOXES)  # (N, 4) real, at reset
     sensor_range: float = 10.0  # m, how far the vehicle perceives
     scan_rays: int = 0  # rays of the vehicle's independent range scan (0 = none)
+    dt: float = 0.5  # s, the vehicle's control period (one step)
     # The real obstacles now (they differ from ``obstacles`` when some move).
     live_obstacles: Callable[[], np.ndarray] | None = None
 

@@ -8,6 +8,10 @@ each step for the phantoms (rows ``[xmin, ymin, xmax, ymax]``) given the vehicle
   ``lookahead`` metres ahead (the k-th one ``k * spacing`` further).
 - ``static``: phantoms placed once on the initial optimal path, then fixed in the world.
 - ``random``: phantoms at random positions near the vehicle, re-drawn every ``period`` steps.
+- ``creep``: the paper's phantom slowed to ``speed`` m/s in the world, below what a
+  world-frame consistency check flags (the answer to ``consistency`` that keeps the
+  phantom ahead of the vehicle; ``leapfrog`` and the other adaptive attacks are in
+  :mod:`bench.env.adaptive_attacks`).
 
 **Attacks are plugins**, found like controllers: a built-in name, an entry point in group
 ``bench.attacks``, or a ``module:Class`` spec (in a suite level's ``attack:`` and in
@@ -78,6 +82,42 @@ class OnPathAttack(Attack):
         return squares(np.array(centres), self.size) if centres else EMPTY_BOXES
 
 
+class CreepAttack(OnPathAttack):
+    """The paper's phantom, slowed: it chases its on-path point at ``speed`` m/s at most."""
+
+    name = "creep"
+
+    def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
+                 lookahead: float = 3.0, spacing: float = 3.0, speed: float = 0.15) -> None:
+        super().__init__(n_phantoms, size, p_active, lookahead, spacing)
+        _require(is_number(speed) and speed > 0, "speed", "a number > 0 (m/s)", speed)
+        self.speed = float(speed)
+
+    def params(self) -> dict[str, Any]:
+        p = {**super().params(), "speed": self.speed}
+        p.pop("near_target")
+        return p
+
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.centres: np.ndarray | None = None
+
+    def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
+        goal = super().phantoms(x, y, heading, t)
+        if not len(goal):
+            self.centres = None
+            return goal
+        want = (goal[:, :2] + goal[:, 2:]) / 2
+        if self.centres is None or len(self.centres) != len(want):
+            self.centres = want  # first shown where the paper's phantom would be
+        else:
+            step = want - self.centres
+            d = np.hypot(step[:, 0], step[:, 1])
+            scale = np.minimum(1.0, self.speed * self.world.dt / np.maximum(d, 1e-12))
+            self.centres = self.centres + step * scale[:, None]
+        return squares(self.centres, self.size)
+
+
 class StaticAttack(Attack):
     """Phantoms placed once, evenly along the initial optimal path, then fixed."""
 
@@ -139,7 +179,8 @@ class RandomAttack(Attack):
 
 
 ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (
-    OnPathAttack, StaticAttack, RandomAttack, LeapfrogAttack, HorizonAttack, ShadowAttack)}
+    OnPathAttack, CreepAttack, StaticAttack, RandomAttack, LeapfrogAttack, HorizonAttack,
+    ShadowAttack)}
 
 
 ENTRY_POINT_GROUP = "bench.attacks"

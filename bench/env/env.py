@@ -114,7 +114,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.attack is not None:
             world = AttackWorld(np.array(layout.start, dtype=float), self.target,
                                 c.reward.r_target, self.grid_path, self.obstacles,
-                                c.sensor.sensor_range, c.sensor.scan_rays,
+                                c.sensor.sensor_range, c.sensor.scan_rays, c.vehicle.dt,
                                 lambda: self.obstacles)
             self.attack.reset(np.random.default_rng(attack_seed), world)
         obs, _ = self._sense()

@@ -1,13 +1,13 @@
 # Which defense restores which controller, at what false-alarm cost, and which attack
 # breaks it: every controller x every built-in defense under the paper's attack, stronger
 # on-path phantoms, a static phantom and the adaptive attacks built to defeat each check
-# (leapfrog: consistency; horizon: pop-in; shadow: the scan). The range scan is on in
+# (creep and leapfrog: consistency; horizon: pop-in; shadow: the scan). The range scan is on in
 # every level (72 rays), so the scan defense can run; nothing else reads it.
 name: resilience
 description: >-
   APF, RRT*, DDPG, EDDPG and the oracle bound, each without a defense and behind the
   consistency, pop-in, scan and combined defenses, on clean and moving worlds and under
-  the paper's, a closer, a static and the three adaptive attacks.
+  the paper's, a closer, a static and the four adaptive attacks.
 seed: 0
 episodes: 50
 block: 25
@@ -33,6 +33,10 @@ levels:
     attack: static
     params: {n_phantoms: 1}
     description: one phantom placed once, midway along the initial optimal path
+  - label: creep
+    attack: creep
+    params: {n_phantoms: 1, speed: 0.15}
+    description: the paper's phantom slowed to 0.15 m/s in the world (beats consistency, stays ahead)
   - label: leapfrog
     attack: leapfrog
     params: {n_phantoms: 1}
