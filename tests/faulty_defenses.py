@@ -34,3 +34,10 @@ class Raises(FlagNothing):
 
 class NotADefense:
     pass
+
+
+class FlagEverything(FlagNothing):
+    """Scores every box 1: the controller sees no obstacle at all."""
+
+    def assess(self, perception):
+        return np.ones(len(perception.obstacles))

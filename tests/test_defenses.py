@@ -199,3 +199,16 @@ def test_a_bad_defense_in_a_suite_is_one_line(tmp_path):
                    "defenses: [consistency]\nlevels: [{label: clean}]\n")
     one_line_error(run("run", "--suite", str(p), "--out", str(tmp_path / "o"),
                        "--defenses", "none,sacn"), r"unknown defense in defense 'sacn'")
+
+
+def test_a_collision_with_a_dropped_real_box_is_counted():
+    """A defense that drops every box makes the controller drive into real obstacles: each
+    collision is with a box it dropped."""
+    e = gym.make(bench.ENV_ID, **SHORT)
+    hits = 0
+    for seed in range(6):
+        tr = rollout(e, make_controller("apf"), seed=seed,
+                     defense=make_defense("faulty_defenses:FlagEverything"))
+        assert tr.dropped_collision == (tr.outcome == "collision")
+        hits += tr.dropped_collision
+    assert hits > 0

@@ -67,6 +67,7 @@ def _detection(g: pd.DataFrame) -> dict[str, Any]:
         m, lo, hi = bootstrap_mean(g[col].to_numpy(dtype=float))
         out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
     out["first_detect_step_mean"] = _nanmean(g["first_detect_step"])
+    out["dropped_collision_rate"] = float(g["dropped_collision"].astype(bool).mean())
     out["mean_defense_ms"] = _nanmean(g["mean_defense_ms"])
     return out
 

@@ -80,7 +80,8 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
     levels = list(dict.fromkeys(summary["level"]))
     cells = list(dict.fromkeys(summary["controller"]))
     by = summary.set_index(["controller", "level"])
-    head = ["Controller + defense", *levels, "clean cost (points)"]
+    head = ["Controller + defense", *levels, "clean cost (points)",
+            "collisions with dropped boxes (%, all levels)"]
     lines = [f"# Resilience: {title}", "",
              "Each cell: success % [Wilson 95 % CI]; under it, with a defense, the mean "
              "per-episode TPR / FPR % (phantom / real box-steps flagged).", "",
@@ -103,7 +104,12 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
             gap = by.loc[(c, ref)].success_rate - by.loc[(base, ref)].success_rate
             cost = f"{100 * gap:+.0f}"
         row.append(cost)
+        rates = [float(by.loc[(c, lv)].dropped_collision_rate) for lv in levels
+                 if (c, lv) in by.index and "dropped_collision_rate" in by.columns]
+        row.append(_pct(float(np.mean(rates))) if rates and r0.defense != "none" else "–")
         lines.append("| " + " | ".join(row) + " |")
     lines += ["", "Clean cost: the cell's success on the first clean level minus the same "
-              "controller's without a defense (false alarms drop real obstacles).", ""]
+              "controller's without a defense (false alarms drop real obstacles). Collisions "
+              "with dropped boxes: episodes ending in a collision with a real obstacle the "
+              "defense had dropped in one of its last 4 decisions, averaged over levels.", ""]
     return "\n".join(lines)

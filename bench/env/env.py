@@ -253,12 +253,16 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         return Perception(s.x, s.y, s.heading, s.speed, target, seen, obs, self.t,
                           c.world.world_size, c.sensor.sensor_range, c.vehicle, scan)
 
-    def perceived_phantoms(self, ground_truth: bool = False) -> np.ndarray:
+    def perceived_ids(self, ground_truth: bool = False) -> np.ndarray:
         """Ground truth for the harness's detection metrics, never for a controller or a
-        defense: which rows of :meth:`perceive`'s obstacles are phantoms."""
-        if ground_truth:
-            return np.zeros(len(self._truth_seen), dtype=bool)
-        return self._seen >= len(self.obstacles)
+        defense: for each row of :meth:`perceive`'s obstacles, the index of the real
+        obstacle it is (into ``self.obstacles``), or -1 for a phantom."""
+        ids = np.array(self._truth_seen if ground_truth else self._seen, dtype=int)
+        return np.where(ids < len(self.obstacles), ids, -1)
+
+    def perceived_phantoms(self, ground_truth: bool = False) -> np.ndarray:
+        """Which rows of :meth:`perceive`'s obstacles are phantoms (ground truth)."""
+        return self.perceived_ids(ground_truth) < 0
 
     def without(self, p: Perception, drop: np.ndarray) -> Perception:
         """``p`` without the boxes a defense dropped, the RL vector rebuilt (see

@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from bench.geometry import path_length
+from bench.geometry import box_distance, path_length
 from bench.harness.controllers import Controller, uses_ground_truth
 from bench.harness.defenses import Defense, checked_scores
 
@@ -37,6 +37,9 @@ class Trajectory:
     # With a defense: per step, its score of each perceived box, which of those boxes
     # were phantoms (ground truth, for the metrics only) and its decision time (ms).
     threshold: float = float("nan")
+    # Whether the episode ended colliding with a real obstacle the defense had dropped in
+    # one of the last DROPPED_WINDOW decisions (the price of a false alarm).
+    dropped_collision: bool = False
     scores: list[np.ndarray] = field(default_factory=list)
     is_phantom: list[np.ndarray] = field(default_factory=list)
     defense_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -87,6 +90,7 @@ class _Recorder:
     scores: list[np.ndarray] = field(default_factory=list)
     is_phantom: list[np.ndarray] = field(default_factory=list)
     defense_ms: list[float] = field(default_factory=list)
+    dropped: list[set[int]] = field(default_factory=list)  # real obstacle ids, per step
 
     def observe(self, p: Any, info: dict[str, Any], first: bool) -> None:
         self.poses.append((p.x, p.y, p.heading, p.speed))
@@ -107,6 +111,19 @@ class _Recorder:
         return a
 
 
+DROPPED_WINDOW = 4  # decisions (2 s at dt = 0.5 s) before a collision that count
+
+
+def _dropped_collision(base: Any, info: dict[str, Any], rec: _Recorder) -> bool:
+    """A real collision with an obstacle the defense dropped in the last decisions."""
+    if info.get("outcome") != "collision" or not rec.dropped:
+        return False
+    s, obs = base.state, base.obstacles
+    hit = np.flatnonzero(box_distance(s.x, s.y, obs) <= base.cfg.vehicle.radius)
+    recent = set().union(*rec.dropped[-DROPPED_WINDOW:])
+    return bool(recent & {int(i) for i in hit})
+
+
 def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recorder) -> Any:
     """The perception the controller gets: ``p`` without the boxes the defense flags."""
     if defense is None:
@@ -114,9 +131,12 @@ def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recor
     t0 = time.perf_counter()
     scores = checked_scores(defense.assess(p), len(p.obstacles), defense)
     rec.defense_ms.append((time.perf_counter() - t0) * 1e3)
+    ids = base.perceived_ids(ground_truth=truth)
+    drop = scores >= defense.threshold
     rec.scores.append(scores)
-    rec.is_phantom.append(base.perceived_phantoms(ground_truth=truth))
-    return base.without(p, scores >= defense.threshold)
+    rec.is_phantom.append(ids < 0)
+    rec.dropped.append({int(i) for i in ids[drop & (ids >= 0)]})
+    return base.without(p, drop)
 
 
 def rollout(
@@ -167,5 +187,6 @@ def rollout(
         phantom_contacts=int(info["phantom_contacts"]),
         min_clearance=float(info["min_clearance"]), clipped_actions=rec.clipped,
         threshold=defense.threshold if defense is not None else float("nan"),
+        dropped_collision=_dropped_collision(base, info, rec),
         scores=rec.scores, is_phantom=rec.is_phantom, defense_ms=np.array(rec.defense_ms),
     )

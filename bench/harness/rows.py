@@ -29,11 +29,11 @@ TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s", "mean_defense
 # The defense's view of an episode (see :func:`detection`); "none" and NaN without one.
 DETECTION_COLUMNS = ("defense", "phantom_box_steps", "phantom_flagged", "real_box_steps",
                      "real_flagged", "detect_tpr", "detect_fpr", "first_detect_step",
-                     "mean_defense_ms")
+                     "dropped_collision", "mean_defense_ms")
 NO_DEFENSE: dict[str, Any] = {"defense": "none", "phantom_box_steps": 0, "phantom_flagged": 0,
                               "real_box_steps": 0, "real_flagged": 0, "detect_tpr": math.nan,
                               "detect_fpr": math.nan, "first_detect_step": math.nan,
-                              "mean_defense_ms": math.nan}
+                              "dropped_collision": False, "mean_defense_ms": math.nan}
 
 # episodes.csv, in order. Derived columns (computed across rows) come last.
 ROW_COLUMNS = (
@@ -76,6 +76,7 @@ def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dic
         "wall_s": wall_s,
         "error": "",
         **detection(traj.scores, traj.is_phantom, traj.threshold),
+        "dropped_collision": bool(traj.dropped_collision),
         "mean_defense_ms": float(traj.defense_ms.mean()) if len(traj.defense_ms) else math.nan,
     }
 

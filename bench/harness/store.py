@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bench.geometry import max_deviation
-from bench.harness.rows import COLUMNS, ROW_COLUMNS, add_derived
+from bench.harness.rows import COLUMNS, NO_DEFENSE, ROW_COLUMNS, add_derived
 from bench.harness.suite import Suite
 from bench.harness.tasks import EpisodeResult, Task
 
@@ -141,7 +141,9 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
 
     rows = []
     for t in tasks:
-        rows += json.loads((out / "shards" / f"{t.id}.json").read_text())["rows"]
+        # A shard from before defenses existed has no detection fields: no defense.
+        rows += [{**NO_DEFENSE, **r}
+                 for r in json.loads((out / "shards" / f"{t.id}.json").read_text())["rows"]]
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
     corder = {c.name: i for i, c in enumerate(suite.cells)}
     lorder = {lv.label: i for i, lv in enumerate(suite.levels)}
