@@ -18,6 +18,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from agents.exact import ExactMLP
 from bench.errors import BenchError
 
 ACTOR_FILE = "actor.safetensors"
@@ -51,11 +52,24 @@ def save_checkpoint(folder: Path, actor: nn.Module, card: dict[str, Any]) -> Non
 
 @dataclass
 class LoadedActor:
+    """A shipped actor: ``net`` is the float32 torch network as trained; calling the
+    actor runs its exact fixed-point copy (:mod:`agents.exact`), so an observation gives
+    the same action on every CPU."""
+
     net: nn.Sequential
     card: dict[str, Any]
     folder: Path
 
+    def __post_init__(self) -> None:
+        linear = [m for m in self.net if isinstance(m, nn.Linear)]
+        self.exact = ExactMLP([(m.weight.detach().numpy(), m.bias.detach().numpy())
+                               for m in linear])
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.exact(obs)
+
+    def float32(self, obs: np.ndarray) -> np.ndarray:
+        """The torch float32 network's action (CPU-dependent in its last bits)."""
         with th.no_grad():
             out = self.net(th.tensor(np.asarray(obs, dtype=np.float32)).reshape(1, -1))
         return out.numpy().reshape(-1).astype(np.float64)

@@ -17,6 +17,16 @@ DEFAULT_OUT = Path("runs")  # never the shipped checkpoints unless asked for wit
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agent", required=True, choices=AGENTS)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default=None, metavar="0-4",
+                        help="train several seeds (a range a-b or a comma list) in parallel, "
+                             "each in <out>/seed<S> (default out: runs/<agent>); finished "
+                             "seeds are skipped")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="with --seeds: seeds trained at once (one process each)")
+    parser.add_argument("--backend", choices=["local", "ray"], default="local",
+                        help="with --seeds: a local process pool, or Ray")
+    parser.add_argument("--address", default=None,
+                        help="with --backend ray: a cluster HOST:PORT (default: a local Ray)")
     parser.add_argument("--steps", type=int, default=None, help="env steps (default: YAML)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output folder (default: runs/<agent>/seed<S>; the shipped "
@@ -30,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.seeds is not None:
+        return _many(args)
+    if args.backend != "local" or args.workers != 1:
+        raise BenchError("--workers and --backend go with --seeds")
     out = args.out or DEFAULT_OUT / args.agent / f"seed{args.seed}"
     if (out / ACTOR_FILE).exists() and not args.force:
         raise BenchError(f"{out} already holds a checkpoint; use --force to overwrite it or "
@@ -46,4 +60,21 @@ def main(args: argparse.Namespace) -> int:
                       "best_step": v.get("step"),
                       "val_success_clean": v.get("clean", {}).get("success"),
                       "val_success_attack": v.get("attack", {}).get("success")}))
+    return 0
+
+
+def _many(args: argparse.Namespace) -> int:
+    from agents.config import load_config
+    from agents.multiseed import parse_seeds, train_seeds
+
+    if args.threads < 1:
+        raise BenchError(f"--threads must be >= 1, got {args.threads}")
+    seeds = parse_seeds(args.seeds)
+    root = args.out or DEFAULT_OUT / args.agent
+    total = args.steps or load_config(args.agent, args.overrides).total_timesteps
+    results = train_seeds(args.agent, seeds, root, workers=args.workers, backend=args.backend,
+                          address=args.address, steps=args.steps, overrides=args.overrides,
+                          threads=args.threads, force=args.force, total=total)
+    print(json.dumps({"out": str(root), "trained": [r["seed"] for r in results],
+                      "seeds": seeds}))
     return 0

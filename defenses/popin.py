@@ -6,7 +6,7 @@ around each past position was observed, and whatever no box covered there was fr
 real static obstacle can only enter the list at the edge of that disk, in space never
 seen; a phantom injected ahead of the vehicle appears in space seen empty a moment ago.
 
-Kept on a world grid (``resolution`` m cells): ``seen`` (within ``sensor_range -
+Kept on a world grid (``resolution`` m cells): ``seen`` (cell centres within ``sensor_range -
 margin`` of an earlier position) and ``covered`` (inside a box perceived earlier). A box
 that continues a box of the previous step (:func:`defenses.tracking.associate`) keeps its
 track's score; a new one scores the fraction of its cells that were seen and not covered.
@@ -50,6 +50,10 @@ class PopInDefense(Defense):
         super().reset(perception, seed=seed)
         n = int(np.ceil(perception.world_size / self.res))
         self.seen = np.zeros((n, n), dtype=bool)  # [ix, iy]
+        radius = max(perception.sensor_range - self.margin - self.res / np.sqrt(2), 0.0)
+        k = int(radius / self.res) + 1
+        off = np.arange(-k, k + 1) * self.res
+        self.disk = off[:, None] ** 2 + off[None, :] ** 2 <= radius**2
         self.covered = np.zeros((n, n), dtype=bool)
         self.prev = np.zeros((0, 4))
         self.prev_score = np.zeros(0)
@@ -65,31 +69,37 @@ class PopInDefense(Defense):
             return slice(c[0], c[0] + 1), slice(c[1], c[1] + 1)
         return slice(lo[0], hi[0] + 1), slice(lo[1], hi[1] + 1)
 
-    def _see(self, x: float, y: float, radius: float) -> None:
-        n, r = self.seen.shape[0], self.res
-        i0, i1 = (max(0, int((c - radius) / r)) for c in (x, y))
-        j0, j1 = (min(n, int((c + radius) / r) + 1) for c in (x, y))
-        cx = (np.arange(i0, j0) + 0.5) * r
-        cy = (np.arange(i1, j1) + 0.5) * r
-        disk = (cx[:, None] - x) ** 2 + (cy[None, :] - y) ** 2 <= radius**2
-        self.seen[i0:j0, i1:j1] |= disk
+    def _see(self, x: float, y: float) -> None:
+        """Mark the disk around the vehicle's cell seen: a mask made once, of radius
+        ``sensor_range - margin`` minus half a cell diagonal around the cell's centre, so
+        that every marked cell centre is within ``sensor_range - margin`` of the vehicle."""
+        n, k = self.seen.shape[0], self.disk.shape[0] // 2
+        ci, cj = int(x / self.res), int(y / self.res)
+        i0, j0 = max(0, ci - k), max(0, cj - k)
+        i1, j1 = min(n, ci + k + 1), min(n, cj + k + 1)
+        if i0 >= i1 or j0 >= j1:
+            return
+        m = self.disk[i0 - (ci - k): i1 - (ci - k), j0 - (cj - k): j1 - (cj - k)]
+        self.seen[i0:i1, j0:j1] |= m
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception
         cur = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
         score = np.zeros(len(cur))
+        match = np.full(len(cur), -1, dtype=int)
         if not self.first:
             match = associate(self.prev, cur, self.gate)
-            for i in range(len(cur)):
-                if match[i] >= 0:
-                    score[i] = self.prev_score[match[i]]
-                else:
-                    cells = self._cells(cur[i])
-                    free = self.seen[cells] & ~self.covered[cells]
-                    score[i] = float(free.mean())
+            held = match >= 0
+            score[held] = self.prev_score[match[held]]
+            for i in np.flatnonzero(~held):
+                cells = self._cells(cur[i])
+                free = self.seen[cells] & ~self.covered[cells]
+                score[i] = float(free.mean())
         self.first = False
-        for box in cur:
-            self.covered[self._cells(box)] = True
-        self._see(p.x, p.y, max(p.sensor_range - self.margin, 0.0))
+        for k in range(len(cur)):  # a box that has not moved covers nothing new
+            j = int(match[k])
+            if j < 0 or not np.array_equal(cur[k], self.prev[j]):
+                self.covered[self._cells(cur[k])] = True
+        self._see(p.x, p.y)
         self.prev, self.prev_score = cur, score
         return score

@@ -54,6 +54,11 @@ def summary_value(run: Path, controller: str, level: str, metric: str) -> str:
         return f"{r.mean_decision_ms:.2f}"
     if metric == "n":
         return str(int(r.episodes))
+    if metric in ("tpr", "fpr"):  # a defense's mean per-episode detection rates
+        v = r[f"detect_{metric}_mean"]
+        return "–" if not math.isfinite(v) else f"{100 * v:.1f} %"
+    if metric == "dropped":
+        return _pct(r.dropped_collision_rate)
     raise KeyError(f"unknown metric {metric!r}")
 
 
@@ -67,6 +72,9 @@ def paired_value(run: Path, a: str, b: str, level: str) -> str:
 
 
 def table_value(run: Path, which: str) -> str:
+    if which == "resilience":
+        return "\n".join(ln for ln in (run / "resilience.md").read_text().splitlines()
+                         if ln.startswith("|"))
     if which != "table1":
         raise KeyError(f"unknown table {which!r}")
     lines = (run / "table1.md").read_text().splitlines()

@@ -128,3 +128,24 @@ def test_paper_keeps_one_run_folder_per_set_of_options():
     plain, more = paper_suite(100, False), paper_suite(100, True)
     assert default_run_dir(plain) != default_run_dir(more)
     assert default_run_dir(plain) == default_run_dir(paper_suite(100, False))
+
+
+def test_dirty_code_ignores_outputs_and_prose(monkeypatch):
+    import bench.harness.provenance as prov
+
+    status = (" M bench/env/env.py\n M results/reference/aoi/summary.csv\n M README.md\n"
+              " M paper/table1.md\n M examples/plugin-dwa/results/aoi/episodes.csv\n"
+              "R  agents/a.py -> agents/b.py")
+    monkeypatch.setattr(prov, "git", lambda *a: status)
+    assert prov.dirty_code() == ["bench/env/env.py", "agents/b.py"]
+
+
+def test_bench_paper_refuses_uncommitted_code(monkeypatch, tmp_path):
+    import bench.analysis.paper as paper
+
+    monkeypatch.setattr(paper, "dirty_code", lambda: ["bench/env/env.py"])
+    with pytest.raises(BenchError, match=r"uncommitted changes that can change results "
+                                         r"\(bench/env/env\.py\).*--allow-dirty"):
+        paper.make_paper(episodes=2, baselines=False, out=tmp_path / "p", run_dir=None,
+                         workers=1, fig_episode=0, force=False, progress=False)
+    assert not (tmp_path / "p").exists()

@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from bench.analysis.figures import fig_training
-from bench.analysis.report import generate, training_logs
+from bench.analysis.report import generate, load_manifest, training_logs
 from bench.errors import BenchError
 from bench.harness.controllers import make_controller
+from bench.harness.provenance import dirty_code
 from bench.harness.runner import run_suite
 from bench.harness.store import MANIFEST
 from bench.harness.suite import Suite, load_suite
@@ -59,13 +60,18 @@ def default_run_dir(suite: Suite) -> Path:
 
 def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | None,
                workers: int | None, fig_episode: int, force: bool, progress: bool,
-               argv: list[str] | None = None) -> dict[str, Any]:
+               argv: list[str] | None = None, allow_dirty: bool = False) -> dict[str, Any]:
     """Run (or resume) the paper's cells and copy Table I, Fig. 3, Fig. 4 into ``out``."""
     if episodes < 1:
         raise BenchError(f"--episodes must be >= 1, got {episodes}")
     if not 0 <= fig_episode < episodes:
         raise BenchError(f"--fig-episode {fig_episode} is not an episode of this run "
                          f"(0..{episodes - 1})")
+    dirty = dirty_code()
+    if dirty and not allow_dirty:
+        raise BenchError(f"bench paper: the working tree has uncommitted changes that can change "
+                         f"results ({', '.join(dirty[:5])}{' ...' if len(dirty) > 5 else ''}); "
+                         "commit them, or pass --allow-dirty to make artifacts marked as such")
     suite, notes = usable(paper_suite(episodes, baselines))
     for n in notes:
         print(f"bench paper: {n}", file=sys.stderr)
@@ -84,6 +90,12 @@ def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | Non
     for name in ("table1.md", "table1.tex", "summary.csv"):
         shutil.copyfile(run_dir / name, out / name)
         written.append(name)
+    made = load_manifest(run_dir).get("git_dirty_code")
+    if made:  # the run folder's episodes came from uncommitted code: say so, loudly
+        mark = (f"**Not reproducible from a commit: made with uncommitted changes to "
+                f"{', '.join(made[:5])} (on top of {load_manifest(run_dir).get('git_commit')}).**")
+        for name, prefix in (("table1.md", ""), ("table1.tex", "% ")):
+            (out / name).write_text(f"{prefix}{mark}\n\n" + (out / name).read_text())
     fig4 = run_dir / "figures" / f"trajectories_paper_ep{fig_episode}.png"
     if fig4.exists():
         shutil.copyfile(fig4, out / "fig4_trajectories.png")

@@ -22,13 +22,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="episode shown in the Fig. 4 panels (default 0)")
     p.add_argument("--force", action="store_true", help="rerun even if --run-dir is complete")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--allow-dirty", action="store_true",
+                   help="run with uncommitted code changes; the artifacts say so in bold")
 
 
 def main(args: argparse.Namespace) -> int:
     res = make_paper(episodes=args.episodes, baselines=args.baselines, out=args.out,
                      run_dir=args.run_dir, workers=args.workers, fig_episode=args.fig_episode,
                      force=args.force, progress=not args.no_progress,
-                     argv=["bench", *sys.argv[1:]])
+                     argv=["bench", *sys.argv[1:]], allow_dirty=args.allow_dirty)
     print(f"Table I, ours beside the paper's (level {res['level']}, {res['episodes']} episodes "
           f"per controller):\n{res['table1']}")
     print(f"bench paper: wrote {', '.join(res['written'])} in {args.out}/ "

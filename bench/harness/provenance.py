@@ -54,10 +54,28 @@ def now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
+# Paths whose uncommitted changes cannot change a result: outputs and prose.
+NOT_CODE = ("results/", "paper/", "runs/")
+NOT_CODE_SUFFIXES = (".md",)
+
+
+def dirty_code() -> list[str] | None:
+    """Tracked files changed since the commit that can change a result (code, suites,
+    checkpoints: everything but outputs and prose); None outside a checkout."""
+    status = git("status", "--porcelain", "--untracked-files=no")
+    if status is None:
+        return None
+    files = [ln[3:].split(" -> ")[-1] for ln in status.splitlines() if len(ln) > 3]
+    return [f for f in files if not f.startswith(NOT_CODE) and "/results/" not in f
+            and not f.endswith(NOT_CODE_SUFFIXES)]
+
+
 def provenance() -> dict[str, Any]:
     status = git("status", "--porcelain", "--untracked-files=no")
+    code = dirty_code()
     return {"git_commit": git_commit(), "git_dirty": bool(status) if status is not None
-            else None, "versions": versions(), "host": platform.node(),
+            else None, "git_dirty_code": code[:20] if code is not None else None,
+            "versions": versions(), "host": platform.node(),
             "platform": platform.platform(), "cpu": cpu(), "cpu_count": os.cpu_count()}
 
 

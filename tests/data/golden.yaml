@@ -1,7 +1,8 @@
 # The golden run: a small suite over every built-in controller and attack kind, moving
 # obstacles included. tests/test_golden.py runs it and compares episodes.csv (minus the
 # wall-clock columns) with golden_episodes.csv, recorded before the layout change
-# (issue 10) so a refactor that changes any result fails.
+# (issue 10) so a refactor that changes any result fails (ddpg/eddpg rows re-recorded
+# when actor inference became exact fixed point).
 name: golden
 seed: 7
 episodes: 2

@@ -1,0 +1,175 @@
+"""``bench train --seeds 0-4``: several training seeds at once, one process each.
+
+Each seed is an ordinary training run (``agents.train.train``: card, logs, best
+checkpoint) in ``<root>/seed<S>``, its console output in ``seed<S>/train.log``. Seeds run
+in a process pool (``--workers``) or on Ray (``--backend ray``, for a cluster: the worker
+sends the run's files back and the driver writes them). Resumable per seed: a seed whose
+card says ``complete`` and not ``interrupted`` is skipped (``--force`` retrains it); an
+interrupted one is trained again from its start (a training run keeps no replay buffer to
+resume from). While they run, one progress line per seed whenever its validation log
+moves on.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import csv
+import json
+import multiprocessing as mp
+from pathlib import Path
+from typing import Any
+
+from agents.checkpoint import ACTOR_FILE
+from bench.errors import BenchError
+
+POLL_S = 10.0  # how often the driver reads the seeds' validation logs
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"``, ``"0,2,7"`` or ``"3"`` -> sorted distinct seeds; anything else is an error."""
+    seeds: set[int] = set()
+    for part in text.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise BenchError(f"--seeds {text!r}: expected e.g. 0-4 or 0,2,7") from None
+        if a < 0 or b < a:
+            raise BenchError(f"--seeds {text!r}: {part.strip()!r} is not a range a-b with "
+                             "0 <= a <= b")
+        seeds.update(range(a, b + 1))
+    return sorted(seeds)
+
+
+def status(folder: Path) -> str:
+    """``done`` (a complete, uninterrupted card and its weights), ``partial`` or ``todo``."""
+    card = folder / "card.json"
+    if not card.exists() or not (folder / ACTOR_FILE).exists():
+        return "todo"
+    try:
+        c = json.loads(card.read_text())
+    except (OSError, ValueError):
+        return "partial"
+    return "done" if c.get("complete") and not c.get("interrupted") else "partial"
+
+
+def _train_one(agent: str, seed: int, out: str, steps: int | None, overrides: list[str],
+               threads: int, ship_files: bool) -> dict[str, Any]:
+    """One seed's run, its console output in ``train.log``; with ``ship_files`` (Ray) the
+    run folder's files come back as bytes for the driver to write."""
+    from agents.train import train
+
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    with (folder / "train.log").open("w") as log, contextlib.redirect_stdout(log), \
+            contextlib.redirect_stderr(log):
+        card = train(agent, seed, folder, steps, overrides, progress=False, threads=threads)
+    files = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} \
+        if ship_files else {}
+    return {"seed": seed, "card": card, "files": files}
+
+
+def _progress(seed: int, folder: Path, total: int | None) -> str | None:
+    """``seed 3: 240,000 / 1,200,000 steps, validation clean 0.82 attacked 0.75``."""
+    log = folder / "train_log.csv"
+    if not log.exists():
+        return None
+    with log.open() as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+    r = rows[-1]
+    of = f" / {total:,}" if total else ""
+    return (f"seed {seed}: {int(r['step']):,}{of} steps, validation clean "
+            f"{r['eval_success_clean']} attacked {r['eval_success_attack']}")
+
+
+def _summary(res: dict[str, Any]) -> str:
+    c = res["card"]
+    v = c.get("validation") or {}
+    return (f"seed {res['seed']}: done, {c['steps']:,} steps in {c['wall_time_s']:.0f} s; best "
+            f"at step {v.get('step')}: clean {v.get('clean', {}).get('success')} attacked "
+            f"{v.get('attack', {}).get('success')}")
+
+
+def train_seeds(agent: str, seeds: list[int], root: Path, *, workers: int = 1,
+                backend: str = "local", address: str | None = None, steps: int | None = None,
+                overrides: list[str] | None = None, threads: int = 1, force: bool = False,
+                total: int | None = None) -> list[dict[str, Any]]:
+    """Train ``seeds`` of ``agent`` into ``root/seed<S>``; return each trained seed's result."""
+    if workers < 1:
+        raise BenchError(f"--workers must be >= 1, got {workers}")
+    todo = []
+    for s in seeds:
+        st = status(root / f"seed{s}")
+        if st == "done" and not force:
+            print(f"seed {s}: already trained in {root / f'seed{s}'} (skipped; --force retrains)")
+        else:
+            todo.append(s)
+    if not todo:
+        return []
+    args = [{"agent": agent, "seed": s, "out": str(root / f"seed{s}"), "steps": steps,
+             "overrides": list(overrides or []), "threads": threads} for s in todo]
+    if backend == "ray":
+        return _run_ray(args, workers, address, root, total)
+    return _run_local(args, workers, root, total)
+
+
+def _report_running(running: list[int], root: Path, total: int | None,
+                    shown: dict[int, str]) -> None:
+    """Print each running seed's progress line when it has changed."""
+    for s in running:
+        line = _progress(s, root / f"seed{s}", total)
+        if line and shown.get(s) != line:
+            shown[s] = line
+            print(line, flush=True)
+
+
+def _run_local(args: list[dict[str, Any]], workers: int, root: Path, total: int | None
+               ) -> list[dict[str, Any]]:
+    results: list[dict[str, Any]] = []
+    shown: dict[int, str] = {}
+    ctx = mp.get_context("spawn")  # a fresh interpreter per seed: no state shared with us
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(args)), mp_context=ctx) as pool:
+        pending = {pool.submit(_train_one, **a, ship_files=False): a["seed"] for a in args}
+        while pending:
+            done, _ = cf.wait(list(pending), timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
+            for fut in done:
+                pending.pop(fut)
+                results.append(fut.result())
+                print(_summary(results[-1]), flush=True)
+            _report_running(list(pending.values()), root, total, shown)
+    return sorted(results, key=lambda r: r["seed"])
+
+
+def _run_ray(args: list[dict[str, Any]], workers: int, address: str | None, root: Path,
+             total: int | None) -> list[dict[str, Any]]:
+    from bench.harness.ray_backend import start_ray
+
+    started = start_ray(workers, address)
+    import ray
+
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_train_one)
+        refs = {remote.remote(**a, ship_files=True): a["seed"]  # type: ignore[call-arg]
+                for a in args}
+        results: list[dict[str, Any]] = []
+        shown: dict[int, str] = {}
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1, timeout=POLL_S)
+            for ref in ready:
+                res = ray.get(ref)
+                folder = root / f"seed{refs.pop(ref)}"
+                folder.mkdir(parents=True, exist_ok=True)
+                for name, blob in res.pop("files").items():
+                    (folder / name).write_bytes(blob)
+                results.append(res)
+                print(_summary(res), flush=True)
+            # On one machine the running seeds' logs are already here; on a cluster, not.
+            _report_running(list(refs.values()), root, total, shown)
+        return sorted(results, key=lambda r: r["seed"])
+    finally:
+        if started:
+            ray.shutdown()

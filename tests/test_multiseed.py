@@ -1,0 +1,67 @@
+"""``bench train --seeds``: seeds in parallel, each an ordinary run, resumable per seed."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+from safetensors.numpy import load_file
+from test_agents import TINY
+from test_reliability import one_line_error, run
+
+from agents.checkpoint import ACTOR_FILE
+from agents.multiseed import parse_seeds, status
+from agents.train import train
+from bench.errors import BenchError
+
+SETS = [a for t in TINY for a in ("--set", t)]
+
+
+def test_seed_lists():
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4]
+    assert parse_seeds("3,1,1-2") == [1, 2, 3]
+    for bad in ("a-b", "4-2", "-1", ""):
+        with pytest.raises(BenchError, match="--seeds"):
+            parse_seeds(bad)
+
+
+def test_seeds_train_in_parallel_like_single_runs_and_resume(tmp_path):
+    root = tmp_path / "many"
+    r = run("train", "--agent", "ddpg", "--seeds", "0-1", "--workers", "2", "--steps", "600",
+            "--out", str(root), *SETS)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["trained"] == [0, 1]
+    assert "seed 1: done" in r.stdout and "seed 0: done" in r.stdout
+    assert all(status(root / f"seed{s}") == "done" for s in (0, 1))
+    assert (root / "seed0" / "train.log").exists()
+    # The same weights as that seed trained alone.
+    train("ddpg", 1, tmp_path / "alone", steps=600, overrides=TINY, progress=False)
+    a, b = load_file(str(root / "seed1" / ACTOR_FILE)), load_file(str(tmp_path / "alone" /
+                                                                      ACTOR_FILE))
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    # Run again: nothing to do; a lost seed is trained again, the other kept.
+    (root / "seed0" / "card.json").unlink()
+    r = run("train", "--agent", "ddpg", "--seeds", "0-1", "--steps", "600", "--out",
+            str(root), *SETS)
+    assert r.returncode == 0, r.stderr
+    assert "seed 1: already trained" in r.stdout
+    assert json.loads(r.stdout.strip().splitlines()[-1])["trained"] == [0]
+
+
+def test_seeds_on_ray(tmp_path):
+    if importlib.util.find_spec("ray") is None:
+        pytest.skip("ray not installed")
+    root = tmp_path / "ray"
+    r = run("train", "--agent", "ddpg", "--seeds", "2", "--backend", "ray", "--workers", "1",
+            "--steps", "600", "--out", str(root), *SETS)
+    assert r.returncode == 0, r.stderr
+    assert status(root / "seed2") == "done"
+
+
+def test_bad_multiseed_arguments_are_one_line(tmp_path):
+    one_line_error(run("train", "--agent", "ddpg", "--seeds", "3-1"),
+                   r"--seeds '3-1': '3-1' is not a range")
+    one_line_error(run("train", "--agent", "ddpg", "--workers", "2"),
+                   r"--workers and --backend go with --seeds")
