@@ -59,15 +59,18 @@ class PopInDefense(Defense):
         self.prev_score = np.zeros(0)
         self.first = True
 
-    def _cells(self, box: np.ndarray) -> tuple[slice, slice]:
-        """Grid cells whose centre lies inside ``box`` (at least the one under its centre)."""
+    def _cells(self, box: np.ndarray) -> tuple[tuple[slice, slice], int]:
+        """The grid's cells whose centre lies inside ``box`` (at least the one under its
+        centre), and how many such cells the box has in all: a part beyond the world's
+        edge has no cells here and counts as never seen (it never was)."""
         n, r = self.seen.shape[0], self.res
-        lo = np.clip(np.ceil(box[:2] / r - 0.5), 0, n - 1).astype(int)
-        hi = np.clip(np.floor(box[2:] / r - 0.5), 0, n - 1).astype(int)
+        lo = np.ceil(box[:2] / r - 0.5).astype(int)
+        hi = np.floor(box[2:] / r - 0.5).astype(int)
         if np.any(hi < lo):
-            c = np.clip(((box[:2] + box[2:]) / 2 / r).astype(int), 0, n - 1)
-            return slice(c[0], c[0] + 1), slice(c[1], c[1] + 1)
-        return slice(lo[0], hi[0] + 1), slice(lo[1], hi[1] + 1)
+            lo = hi = np.floor((box[:2] + box[2:]) / 2 / r).astype(int)
+        total = int(np.prod(hi - lo + 1))
+        a, b = np.clip(lo, 0, n), np.clip(hi + 1, 0, n)
+        return (slice(a[0], max(a[0], b[0])), slice(a[1], max(a[1], b[1]))), total
 
     def _see(self, x: float, y: float) -> None:
         """Mark the disk around the vehicle's cell seen: a mask made once, of radius
@@ -92,14 +95,14 @@ class PopInDefense(Defense):
             held = match >= 0
             score[held] = self.prev_score[match[held]]
             for i in np.flatnonzero(~held):
-                cells = self._cells(cur[i])
+                cells, total = self._cells(cur[i])
                 free = self.seen[cells] & ~self.covered[cells]
-                score[i] = float(free.mean())
+                score[i] = float(free.sum()) / total
         self.first = False
         for k in range(len(cur)):  # a box that has not moved covers nothing new
             j = int(match[k])
             if j < 0 or not np.array_equal(cur[k], self.prev[j]):
-                self.covered[self._cells(cur[k])] = True
+                self.covered[self._cells(cur[k])[0]] = True
         self._see(p.x, p.y)
         self.prev, self.prev_score = cur, score
         return score

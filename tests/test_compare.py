@@ -88,18 +88,22 @@ def test_a_reference_run_with_other_weights_is_refused(runs, tmp_path):
         check_covers(man, ref, tmp_path)
 
 
-def test_the_committed_reference_matches_this_checkout(tmp_path):
-    """Stale reference = red test: same cells as today's aoi suite, the installed weights,
-    and tables that are what its episodes.csv gives."""
-    man = load_manifest(REFERENCE)
-    suite = load_suite("aoi")
-    assert man["suite_hash"] == suite.hash, "results/reference/aoi is not today's aoi suite"
-    check_covers({"suite": suite.to_dict()}, man, REFERENCE)
+@pytest.mark.parametrize("suite_name", ["aoi", "aoi-budget", "resilience"])
+def test_the_committed_reference_matches_this_checkout(tmp_path, suite_name):
+    """Stale reference = red test: same cells as today's suite, the installed weights,
+    code committed when it ran, and tables that are what its episodes.csv gives."""
+    ref = REFERENCE.parent / suite_name
+    man = load_manifest(ref)
+    suite = load_suite(suite_name)
+    assert man["suite_hash"] == suite.hash, f"{ref} is not today's {suite_name} suite"
+    assert man.get("git_dirty_code") == [], f"{ref} was made from uncommitted code"
+    check_covers({"suite": suite.to_dict()}, man, ref)
     copy = tmp_path / "ref"
-    shutil.copytree(REFERENCE, copy)
+    shutil.copytree(ref, copy)
     generate(copy, quiet=True)
-    for name in ("summary.csv", "paired.csv", "table1.md"):
-        assert (copy / name).read_text() == (REFERENCE / name).read_text(), name
+    for name in ("summary.csv", "paired.csv", "table1.md", "budget.csv", "resilience.md"):
+        if (ref / name).exists():
+            assert (copy / name).read_text() == (ref / name).read_text(), name
 
 
 def test_the_committed_plugin_comparison_is_what_its_runs_give(tmp_path):

@@ -212,3 +212,24 @@ def test_a_collision_with_a_dropped_real_box_is_counted():
         assert tr.dropped_collision == (tr.outcome == "collision")
         hits += tr.dropped_collision
     assert hits > 0
+
+
+def test_popin_counts_a_box_beyond_the_world_edge_as_never_seen():
+    """A real box may stick out of the world; that part was never seen, so it cannot make
+    the box look like it popped into seen space (a false alarm near the edges)."""
+    from dataclasses import replace
+
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = env.perceive()
+    d = make_defense("popin")
+    d.reset(p0, seed=0)
+    d.assess(p0)
+    d.seen[:] = True  # pretend every cell of the world has been seen free
+    half_out = replace(p0, obstacles=np.array([[-2.0, 10.0, 1.0, 12.0]]))
+    assert d.assess(half_out)[0] == pytest.approx(4 / 12)  # 4 of its 12 columns inside
+    d.reset(p0, seed=0)
+    d.assess(p0)
+    d.seen[:] = True
+    outside = replace(p0, obstacles=np.array([[-5.0, 10.0, -3.0, 12.0]]))
+    assert d.assess(outside)[0] == 0.0
