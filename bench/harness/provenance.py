@@ -65,7 +65,9 @@ def dirty_code() -> list[str] | None:
     status = git("status", "--porcelain", "--untracked-files=no")
     if status is None:
         return None
-    files = [ln[3:].split(" -> ")[-1] for ln in status.splitlines() if len(ln) > 3]
+    # "XY path" (or "XY a -> b"); git() strips the output, so the first line may have lost
+    # the blank X of " M path": take what follows the two status letters, whatever space.
+    files = [ln[2:].lstrip().split(" -> ")[-1] for ln in status.splitlines() if len(ln) > 3]
     return [f for f in files if not f.startswith(NOT_CODE) and "/results/" not in f
             and not f.endswith(NOT_CODE_SUFFIXES)]
 
