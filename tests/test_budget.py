@@ -25,3 +25,22 @@ def test_aoi_budget_suite_has_the_issue_grid():
     assert got[("onpath", "lookahead")] == [1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0]
     assert got[("onpath", "n_phantoms")] == [0.0, 1.0, 2.0, 4.0, 8.0]
     assert s.episodes == 100 and len(s.controllers) == 6
+
+
+def test_the_report_writes_the_budget_curve(tmp_path):
+    """`bench report` of an aoi-budget run: one row per (axis, value, controller), the
+    figure beside it."""
+    import pandas as pd
+    from test_reliability import run
+
+    out = tmp_path / "b"
+    r = run("run", "--suite", "aoi-budget", "--quick", "--out", str(out), "--workers", "2",
+            "--no-progress")
+    assert r.returncode == 0, r.stderr
+    b = pd.read_csv(out / "budget.csv")
+    look = b[(b.axis == "lookahead") & (b.controller == "oracle")]
+    assert look["value"].tolist() == [1.0, 3.0, 8.0]
+    assert look["level"].tolist() == ["la-1", "la-3", "la-8"]
+    count = b[(b.axis == "n_phantoms") & (b.controller == "apf")]
+    assert count["value"].tolist() == [0.0, 1.0, 4.0] and (count["episodes"] == 5).all()
+    assert (out / "figures" / "budget.png").stat().st_size > 0
