@@ -56,6 +56,18 @@ class _ActorController:
         self.frames: deque[np.ndarray] = deque(maxlen=1)
 
     @classmethod
+    def training_seed_names(cls, checkpoint_seed: int | str = "all",
+                            checkpoint_dir: str | None = None, **_: object) -> list[str]:
+        """The training seeds this controller loads, in order: an episode with env seed s
+        uses ``names[s % len(names)]`` (the report's robustness-over-seeds hook)."""
+        root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(cls.agent)
+        if checkpoint_seed != "all":
+            return [f"seed{int(checkpoint_seed)}"]
+        return [p.name for p in sorted(
+            (p for p in root.glob("seed*") if p.is_dir()),
+            key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)]
+
+    @classmethod
     def training_runs(cls, checkpoint_dir: str | None = None, **_: object) -> list[Path]:
         """The run folders whose training logs this controller's weights came from (the
         report's training-curve hook; the other parameters do not matter here)."""

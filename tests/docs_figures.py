@@ -72,6 +72,10 @@ def paired_value(run: Path, a: str, b: str, level: str) -> str:
 
 
 def table_value(run: Path, which: str) -> str:
+    if which == "robustness":  # table1.md's robustness-over-seeds tables
+        text = (run / "table1.md").read_text()
+        sec = text[text.index("## Robustness over training seeds"):].splitlines()
+        return "\n".join(ln for ln in sec if ln.startswith(("|", "###")))
     if which == "resilience":
         return "\n".join(ln for ln in (run / "resilience.md").read_text().splitlines()
                          if ln.startswith("|"))

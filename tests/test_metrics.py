@@ -121,3 +121,21 @@ def test_max_deviation():
     path[50, 1] = 3.0
     assert max_deviation(path, ref) == pytest.approx(3.0)
     assert max_deviation(ref, ref) == 0.0
+
+
+def test_robustness_over_training_seeds_splits_episodes_by_agent():
+    from bench.analysis.robustness import agent_names, robustness_md
+
+    ctrls = [{"name": "ddpg", "spec": "ddpg", "params": {}}, {"name": "apf", "spec": "apf"}]
+    assert agent_names(ctrls) == {"ddpg": ["seed0", "seed1", "seed2"]}  # apf: no hook
+    # Episode seed s runs agent s % 3: agent seed0 always succeeds, seed1 never, seed2 half.
+    outcomes = ["success", "collision", "success", "success", "collision", "collision"] * 2
+    rows = [{"controller": "ddpg", "level": lv, "seed": s, "outcome": o}
+            for lv in ("clean", "paper") for s, o in enumerate(outcomes)]
+    md = robustness_md(pd.DataFrame(rows), ctrls, ["clean", "paper"], ["paper"])
+    lines = {ln.split(" | ")[0].strip("| "): ln for ln in md.splitlines() if ln.startswith("|")}
+    assert lines["seed0"] == "| seed0 | 100 | 100 | paper 100 | 100 |"
+    assert lines["seed1"] == "| seed1 | 0 | 0 | paper 0 | 0 |"
+    assert lines["seed2"] == "| seed2 | 50 | 50 | paper 50 | 50 |"
+    assert lines["IQM [95 % CI]"].startswith("| IQM [95 % CI] | 50 [")  # 3 agents: their mean
+    assert "median agent `seed2`" in md

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from bench.analysis.metrics import paired_differences, summarize
+from bench.analysis.robustness import robustness_md
 from bench.errors import BenchError
 
 if TYPE_CHECKING:
@@ -200,6 +201,11 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
           "Paper column: " + ((ref or {}).get("source", "no reference file found")
                               if same else f"none, this run has no level `{want}`") + ".", "",
           "## All levels", "", _md_table(h2, r2), "", notes, "", f"{run_line}.", ""]
+    suite_levels = manifest.get("suite", {}).get("levels", [])
+    attacked = [lv["label"] for lv in suite_levels if lv.get("attack", "none") != "none"]
+    rob = robustness_md(df, manifest.get("suite", {}).get("controllers", []), levels, attacked)
+    if rob:
+        md += [rob]
     (out / "table1.md").write_text("\n".join(md))
     tex = []
     if r1:
