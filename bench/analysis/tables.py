@@ -147,13 +147,22 @@ PRIVILEGED_NOTE = ("†: privileged, given the real obstacles (ground truth) ins
                    "attacked perception: a bound, not a competitor.")
 
 
+def _dirty(manifest: dict[str, Any]) -> str:
+    """`` (uncommitted code: a.py, b.py)`` when the run's code was not the commit's; a
+    manifest from before ``git_dirty_code`` existed says ``(dirty)`` for any change."""
+    if "git_dirty_code" in manifest:
+        code = manifest["git_dirty_code"] or []
+        return f" (uncommitted code: {', '.join(code[:3])})" if code else ""
+    return " (dirty)" if manifest.get("git_dirty") else ""
+
+
 def _run_line(manifest: dict[str, Any], n: int) -> str:
     suite = manifest.get("suite", {})
     shash = str(manifest.get("suite_hash", ""))[:12]
     cmd = " ".join(manifest.get("argv", [])) or "?"
     return (f"Made by `{cmd}`; suite `{suite.get('name', '?')}` (hash `{shash}`), "
             f"commit `{str(manifest.get('git_commit') or '?')[:10]}`"
-            f"{' (dirty)' if manifest.get('git_dirty') else ''}, "
+            f"{_dirty(manifest)}, "
             f"{manifest.get('episodes', n)} episodes, seed {suite.get('seed', '?')}, "
             f"backend {manifest.get('backend', '?')}")
 
