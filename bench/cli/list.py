@@ -4,27 +4,27 @@ from __future__ import annotations
 
 import argparse
 
-from bench.env.attacks import attack_parameters, available_attacks, resolve_attack
+from bench.env.attacks import available_attacks, resolve_attack
 from bench.harness.controllers import available
-from bench.harness.defenses import available_defenses, defense_parameters, resolve_defense
+from bench.harness.defenses import available_defenses, resolve_defense
 from bench.harness.suite import builtin_names
+from bench.plugins import keyword_parameters
+
+
+def _line(name: str, cls: type, note: str = "") -> str:
+    """``name  first doc line`` and the class's parameters with their defaults."""
+    doc = (cls.__doc__ or "").strip().splitlines()
+    params = ", ".join(f"{k}={v!r}" for k, v in keyword_parameters(cls).items())
+    return f"{name:12s} {doc[0] if doc else ''}{note}\n{'':14s} params: {params}"
 
 
 def _attack_line(name: str) -> str:
-    """``name  first doc line`` and its parameters with their defaults."""
-    cls = resolve_attack(name)
-    doc = (cls.__doc__ or "").strip().splitlines()
-    params = ", ".join(f"{k}={v!r}" for k, v in attack_parameters(cls).items())
-    return f"{name:12s} {doc[0] if doc else ''}\n{'':14s} params: {params}"
+    return _line(name, resolve_attack(name))
 
 
 def _defense_line(name: str) -> str:
     cls = resolve_defense(name)
-    doc = (cls.__doc__ or "").strip()
-    first = doc.splitlines()[0] if doc else ""
-    params = ", ".join(f"{k}={v!r}" for k, v in defense_parameters(cls).items())
-    scan = " (needs scan_rays > 0)" if cls.needs_scan else ""
-    return f"{name:12s} {first}{scan}\n{'':14s} params: {params}"
+    return _line(name, cls, " (needs scan_rays > 0)" if cls.needs_scan else "")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

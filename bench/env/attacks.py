@@ -21,7 +21,6 @@ docstring for the contract and for what an attacker knows.
 
 from __future__ import annotations
 
-import inspect
 import math
 from typing import Any
 
@@ -29,9 +28,9 @@ import numpy as np
 
 from bench.env.adaptive_attacks import HorizonAttack, LeapfrogAttack, ShadowAttack
 from bench.env.attack_base import Attack, AttackWorld, _require
-from bench.errors import BenchError, UnknownNameError
+from bench.errors import BenchError
 from bench.geometry import EMPTY_BOXES, squares
-from bench.plugins import load_entry_point, load_object, plugin_entry_points
+from bench.plugins import keyword_parameters, load_named, with_entry_points
 from bench.validation import is_number
 
 __all__ = ["ATTACKS", "Attack", "AttackWorld", "HorizonAttack", "LeapfrogAttack", "ShadowAttack",
@@ -188,22 +187,14 @@ ENTRY_POINT_GROUP = "bench.attacks"
 
 def available_attacks() -> dict[str, str]:
     """Every attack name -> where it comes from (built-ins and installed plugins)."""
-    names = {n: f"{c.__module__}:{c.__name__}" for n, c in ATTACKS.items()}
-    for name, ep in plugin_entry_points(ENTRY_POINT_GROUP).items():
-        names.setdefault(name, ep.value)
-    return names
+    return with_entry_points({n: f"{c.__module__}:{c.__name__}" for n, c in ATTACKS.items()},
+                             ENTRY_POINT_GROUP)
 
 
 def resolve_attack(spec: str) -> type[Attack]:
     """The attack class for a built-in name, an entry-point name or a ``module:Class``."""
-    cls: Any = ATTACKS.get(spec)
-    if cls is None and ":" not in spec:
-        ep = plugin_entry_points(ENTRY_POINT_GROUP).get(spec)
-        if ep is None:
-            raise UnknownNameError("attack", spec, ["none", *available_attacks()])
-        cls = load_entry_point(ep, "attack")
-    elif cls is None:
-        cls = load_object(spec, "attack")
+    cls = load_named(spec, ATTACKS.get(spec), ENTRY_POINT_GROUP, "attack",
+                     lambda: ["none", *available_attacks()])
     if not (isinstance(cls, type) and issubclass(cls, Attack)):
         raise BenchError(f"attack {spec!r} is not an attack class (subclass "
                          "bench.env.attacks.Attack)")
@@ -212,9 +203,7 @@ def resolve_attack(spec: str) -> type[Attack]:
 
 def attack_parameters(cls: type[Attack]) -> dict[str, Any]:
     """The keyword parameters of an attack class and their defaults."""
-    sig = inspect.signature(cls)
-    return {p.name: p.default for p in sig.parameters.values()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    return keyword_parameters(cls)
 
 
 def make_attack(name: str | None, **params: Any) -> Attack | None:

@@ -17,8 +17,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from bench.env.perception import Perception
-from bench.errors import BenchError, UnknownNameError
-from bench.plugins import load_entry_point, load_object, plugin_entry_points
+from bench.errors import BenchError
+from bench.plugins import load_named, with_entry_points
 
 ENTRY_POINT_GROUP = "bench.controllers"
 
@@ -40,16 +40,9 @@ class Controller(Protocol):
     def act(self, perception: Perception) -> np.ndarray: ...
 
 
-def _plugins() -> dict[str, Any]:
-    return plugin_entry_points(ENTRY_POINT_GROUP)
-
-
 def available() -> dict[str, str]:
     """Every controller name -> where it comes from (built-ins and installed plugins)."""
-    names = dict(BUILTINS)
-    for name, ep in _plugins().items():
-        names.setdefault(name, ep.value)
-    return names
+    return with_entry_points(BUILTINS, ENTRY_POINT_GROUP)
 
 
 def resolve(spec: str) -> type:
@@ -57,13 +50,8 @@ def resolve(spec: str) -> type:
 
     A plugin module is imported only here, when the user names it.
     """
-    target = BUILTINS.get(spec)
-    if target is None and ":" not in spec:
-        ep = _plugins().get(spec)
-        if ep is None:
-            raise UnknownNameError("controller", spec, available())
-        return _check_class(spec, load_entry_point(ep, "controller"))
-    return _check_class(spec, load_object(target or spec, "controller"))
+    return _check_class(spec, load_named(spec, BUILTINS.get(spec), ENTRY_POINT_GROUP,
+                                         "controller", available))
 
 
 def _check_class(spec: str, cls: Any) -> type:

@@ -12,14 +12,13 @@ Defenses are found like controllers and attacks: a built-in name (``BUILTINS``, 
 
 from __future__ import annotations
 
-import inspect
 from typing import Any, ClassVar
 
 import numpy as np
 
 from bench.env.perception import Perception
-from bench.errors import BenchError, UnknownNameError
-from bench.plugins import load_entry_point, load_object, plugin_entry_points
+from bench.errors import BenchError
+from bench.plugins import keyword_parameters, load_named, with_entry_points
 from bench.validation import check, is_number
 
 ENTRY_POINT_GROUP = "bench.defenses"
@@ -71,28 +70,15 @@ class Defense:
         raise NotImplementedError
 
 
-def _plugins() -> dict[str, Any]:
-    return plugin_entry_points(ENTRY_POINT_GROUP)
-
-
 def available_defenses() -> dict[str, str]:
     """Every defense name -> where it comes from (built-ins and installed plugins)."""
-    names = dict(BUILTINS)
-    for name, ep in _plugins().items():
-        names.setdefault(name, ep.value)
-    return names
+    return with_entry_points(BUILTINS, ENTRY_POINT_GROUP)
 
 
 def resolve_defense(spec: str) -> type[Defense]:
     """The defense class for a name or a ``module:Class`` spec."""
-    target = BUILTINS.get(spec)
-    if target is None and ":" not in spec:
-        ep = _plugins().get(spec)
-        if ep is None:
-            raise UnknownNameError("defense", spec, ["none", *available_defenses()])
-        cls = load_entry_point(ep, "defense")
-    else:
-        cls = load_object(target or spec, "defense")
+    cls = load_named(spec, BUILTINS.get(spec), ENTRY_POINT_GROUP, "defense",
+                     lambda: ["none", *available_defenses()])
     if not (isinstance(cls, type) and issubclass(cls, Defense)):
         raise BenchError(f"defense {spec!r} is not a subclass of bench.api.Defense")
     return cls
@@ -100,9 +86,7 @@ def resolve_defense(spec: str) -> type[Defense]:
 
 def defense_parameters(cls: type[Defense]) -> dict[str, Any]:
     """Parameter name -> default of a defense class (from its ``__init__``)."""
-    sig = inspect.signature(cls)
-    return {p.name: p.default for p in sig.parameters.values()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    return keyword_parameters(cls)
 
 
 def make_defense(spec: str | None, **params: Any) -> Defense | None:
