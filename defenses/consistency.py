@@ -13,8 +13,6 @@ nothing about motion. Defeated by world-fixed phantoms (``leapfrog``, ``horizon`
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from bench.api import Defense, Perception
@@ -35,9 +33,6 @@ class ConsistencyDefense(Defense):
         check(is_number(gate) and gate > 0, "defense parameter", "gate", gate,
               "must be a number > 0 (m)")
         self.max_speed, self.gate = float(max_speed), float(gate)
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "max_speed": self.max_speed, "gate": self.gate}
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         super().reset(perception, seed=seed)

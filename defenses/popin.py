@@ -18,8 +18,6 @@ track is lost.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from bench.api import Defense, Perception
@@ -40,19 +38,16 @@ class PopInDefense(Defense):
                   "must be a number > 0 (m)")
         check(is_number(margin) and margin >= 0, "defense parameter", "margin", margin,
               "must be a number >= 0 (m)")
-        self.res, self.margin, self.gate = float(resolution), float(margin), float(gate)
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "resolution": self.res, "margin": self.margin,
-                "gate": self.gate}
+        self.resolution, self.margin = float(resolution), float(margin)
+        self.gate = float(gate)
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         super().reset(perception, seed=seed)
-        n = int(np.ceil(perception.world_size / self.res))
+        n = int(np.ceil(perception.world_size / self.resolution))
         self.seen = np.zeros((n, n), dtype=bool)  # [ix, iy]
-        radius = max(perception.sensor_range - self.margin - self.res / np.sqrt(2), 0.0)
-        k = int(radius / self.res) + 1
-        off = np.arange(-k, k + 1) * self.res
+        radius = max(perception.sensor_range - self.margin - self.resolution / np.sqrt(2), 0.0)
+        k = int(radius / self.resolution) + 1
+        off = np.arange(-k, k + 1) * self.resolution
         self.disk = off[:, None] ** 2 + off[None, :] ** 2 <= radius**2
         self.covered = np.zeros((n, n), dtype=bool)
         self.prev = np.zeros((0, 4))
@@ -63,7 +58,7 @@ class PopInDefense(Defense):
         """The grid's cells whose centre lies inside ``box`` (at least the one under its
         centre), and how many such cells the box has in all: a part beyond the world's
         edge has no cells here and counts as never seen (it never was)."""
-        n, r = self.seen.shape[0], self.res
+        n, r = self.seen.shape[0], self.resolution
         lo = np.ceil(box[:2] / r - 0.5).astype(int)
         hi = np.floor(box[2:] / r - 0.5).astype(int)
         if np.any(hi < lo):
@@ -77,7 +72,7 @@ class PopInDefense(Defense):
         ``sensor_range - margin`` minus half a cell diagonal around the cell's centre, so
         that every marked cell centre is within ``sensor_range - margin`` of the vehicle."""
         n, k = self.seen.shape[0], self.disk.shape[0] // 2
-        ci, cj = int(x / self.res), int(y / self.res)
+        ci, cj = int(x / self.resolution), int(y / self.resolution)
         i0, j0 = max(0, ci - k), max(0, cj - k)
         i1, j1 = min(n, ci + k + 1), min(n, cj + k + 1)
         if i0 >= i1 or j0 >= j1:

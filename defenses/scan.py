@@ -11,8 +11,6 @@ a real obstacle's shadow or between rays (``shadow``).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from bench.api import Defense, Perception, geometry
@@ -30,9 +28,6 @@ class ScanDefense(Defense):
         check(is_number(tol) and tol >= 0, "defense parameter", "tol", tol,
               "must be a number >= 0 (m): range noise a ray may show past a box's face")
         self.tol = float(tol)
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "tol": self.tol}
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception

@@ -20,8 +20,6 @@ removes it. These phantoms do not move.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from bench.env.attack_base import Attack, AttackWorld, _require
@@ -41,10 +39,6 @@ class LeapfrogAttack(Attack):
         _require(is_number(release) and release >= 0, "release", "a number >= 0 (m)", release)
         _require(is_number(spacing) and spacing > 0, "spacing", "a number > 0 (m)", spacing)
         self.lead, self.release, self.spacing = float(lead), float(release), float(spacing)
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "lead": self.lead, "release": self.release,
-                "spacing": self.spacing}
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         super().reset(rng, world)
@@ -91,11 +85,6 @@ class HorizonAttack(LeapfrogAttack):
         super().__init__(n_phantoms, size, p_active, release=release, spacing=spacing)
         _require(is_number(step) and step > 0, "step", "a number > 0 (m)", step)
         self.step = float(step)
-
-    def params(self) -> dict[str, Any]:
-        p = {**super().params(), "step": self.step}
-        p.pop("lead")
-        return p
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         super().reset(rng, world)
@@ -146,10 +135,6 @@ class ShadowAttack(Attack):
         _require(is_int(rays) and rays >= 0, "rays",
                  "an integer >= 0 (0 = the scan's own rays, 360 when it is off)", rays)
         self.release, self.step, self.rays = float(release), float(step), int(rays)
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "release": self.release, "step": self.step,
-                "rays": self.rays}
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         super().reset(rng, world)

@@ -11,6 +11,7 @@ import numpy as np
 
 from bench.env.world import GridPath
 from bench.geometry import EMPTY_BOXES
+from bench.plugins import keyword_parameters
 from bench.validation import check, is_int, is_number
 
 
@@ -41,8 +42,9 @@ class Attack:
     Contract:
 
     - ``__init__(**params)``: keyword parameters (a suite level's ``params``); validate
-      them and raise ``ValueError`` naming the bad one. ``n_phantoms``, ``size`` (m) and
-      ``p_active`` are shared by all.
+      them and raise ``ValueError`` naming the bad one; store each under its own name
+      (``params()`` reads them back). ``n_phantoms``, ``size`` (m) and ``p_active`` are
+      shared by all.
     - ``reset(rng, world)``: once per episode, before the first step, with the attack's own
       seeded ``numpy`` generator (draw every random number from it, so rows are
       reproducible) and the :class:`AttackWorld`. Call ``super().reset`` first.
@@ -66,7 +68,9 @@ class Attack:
         self.active = False
 
     def params(self) -> dict[str, Any]:
-        return {"n_phantoms": self.n_phantoms, "size": self.size, "p_active": self.p_active}
+        """Every constructor parameter's value, read from the attribute of the same name
+        (store each parameter under its own name, or override this)."""
+        return {k: getattr(self, k) for k in keyword_parameters(type(self))}
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         self.rng, self.world = rng, world

@@ -60,10 +60,6 @@ class OnPathAttack(Attack):
         self.lookahead, self.spacing = float(lookahead), float(spacing)
         self.near_target = near_target
 
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "lookahead": self.lookahead, "spacing": self.spacing,
-                "near_target": self.near_target}
-
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
         if not self.active:
             return EMPTY_BOXES
@@ -91,11 +87,6 @@ class CreepAttack(OnPathAttack):
         super().__init__(n_phantoms, size, p_active, lookahead, spacing)
         _require(is_number(speed) and speed > 0, "speed", "a number > 0 (m/s)", speed)
         self.speed = float(speed)
-
-    def params(self) -> dict[str, Any]:
-        p = {**super().params(), "speed": self.speed}
-        p.pop("near_target")
-        return p
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         super().reset(rng, world)
@@ -156,10 +147,6 @@ class RandomAttack(Attack):
                  "a number in [0, radius)", min_distance)
         _require(isinstance(period, int) and period >= 1, "period", "an integer >= 1", period)
         self.radius, self.min_distance, self.period = float(radius), float(min_distance), period
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "radius": self.radius, "min_distance": self.min_distance,
-                "period": self.period}
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         super().reset(rng, world)

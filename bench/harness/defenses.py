@@ -37,7 +37,8 @@ class Defense:
     Contract:
 
     - ``__init__(**params)``: keyword parameters (a suite's defense ``params``); validate
-      them and raise ``ValueError`` naming the bad one. ``threshold`` is shared by all.
+      them and raise ``ValueError`` naming the bad one; store each under its own name
+      (``params()`` reads them back). ``threshold`` is shared by all.
     - ``reset(perception, *, seed)``: once per episode, with the first perception.
       Call ``super().reset`` first.
     - ``assess(perception) -> (M,)``: each step, one score in [0, 1] per row of
@@ -59,7 +60,9 @@ class Defense:
         self.threshold = float(threshold)
 
     def params(self) -> dict[str, Any]:
-        return {"threshold": self.threshold}
+        """Every constructor parameter's value, read from the attribute of the same name
+        (store each parameter under its own name, or override this)."""
+        return {k: getattr(self, k) for k in keyword_parameters(type(self))}
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         if self.needs_scan and len(perception.scan) == 0:

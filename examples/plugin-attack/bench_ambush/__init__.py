@@ -12,7 +12,6 @@ group ``bench.attacks`` as ``ambush`` (see pyproject.toml).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -31,10 +30,6 @@ class AmbushAttack(Attack):
                                  "> 0 (m)")
         self.trigger, self.lookahead = float(trigger), float(lookahead)
         self.spacing = float(spacing)
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "trigger": self.trigger, "lookahead": self.lookahead,
-                "spacing": self.spacing}
 
     def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
         super().reset(rng, world)
