@@ -7,6 +7,7 @@ Each parser takes one YAML entry and returns a frozen dataclass or raises a one-
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,15 +88,10 @@ def _controller(c: Any, where: str) -> ControllerEntry:
     _keys(c, CONTROLLER_KEYS, where)
     if "name" not in c and "spec" not in c:
         raise BenchError(f"{where}: needs 'name' (or 'spec')")
-    spec = c.get("spec", c.get("name"))
-    if not (isinstance(spec, str) and SPEC_RE.match(spec)):
-        raise BenchError(f"suite: {where}.spec={spec!r} is invalid: must be a controller "
-                         "name or 'module:Class'")
+    spec = _spec(c.get("spec", c.get("name")), where, "spec", "a controller")
     if ":" not in spec and spec not in available():
         raise UnknownNameError("controller", spec, available())
-    name = c.get("name", spec.rpartition(":")[2] if ":" in spec else spec)
-    if not (isinstance(name, str) and NAME_RE.match(name)):
-        raise BenchError(f"suite: {where}.name={name!r} is invalid: {NAME_RULE}")
+    name = _entry_name(c, spec, where)
     params = c.get("params") or {}
     _check(isinstance(params, dict) and all(isinstance(k, str) for k in params),
            f"{where}.params", "must be a mapping of parameter names to values", params)
@@ -115,17 +111,9 @@ def _defense(d: Any, where: str) -> DefenseEntry | None:
         raise BenchError(f"{where}: must be a defense name or a mapping with keys "
                          f"{', '.join(DEFENSE_KEYS)}")
     _keys(d, DEFENSE_KEYS, where)
-    spec = d.get("spec", d.get("name"))
-    if not (isinstance(spec, str) and SPEC_RE.match(spec)):
-        raise BenchError(f"suite: {where}.spec={spec!r} is invalid: must be a defense name "
-                         "or 'module:Class'")
-    try:
-        resolve_defense(spec)
-    except UnknownNameError as e:
-        raise UnknownNameError(f"defense in {where}", spec, e.valid) from e
-    name = d.get("name", spec.rpartition(":")[2] if ":" in spec else spec)
-    if not (isinstance(name, str) and NAME_RE.match(name)):
-        raise BenchError(f"suite: {where}.name={name!r} is invalid: {NAME_RULE}")
+    spec = _spec(d.get("spec", d.get("name")), where, "spec", "a defense")
+    _resolves(spec, "defense", where, resolve_defense)
+    name = _entry_name(d, spec, where)
     params = d.get("params") or {}
     _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
     try:
@@ -146,13 +134,7 @@ def _level(lv: Any, where: str) -> Level:
     attack = lv.get("attack", "none")
     attack = "none" if attack is None else attack
     if attack != "none":
-        if not (isinstance(attack, str) and SPEC_RE.match(attack)):
-            raise BenchError(f"suite: {where}.attack={attack!r} is invalid: must be an attack "
-                             "name or 'module:Class'")
-        try:
-            resolve_attack(attack)
-        except UnknownNameError as e:
-            raise UnknownNameError(f"attack in {where}", attack, e.valid) from e
+        _resolves(_spec(attack, where, "attack", "an attack"), "attack", where, resolve_attack)
     params = lv.get("params") or {}
     _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
     try:
@@ -169,6 +151,30 @@ def _level(lv: Any, where: str) -> Level:
     _check(isinstance(env, dict), f"{where}.env", "must be a mapping of env parameters", env)
     return Level(label=label, attack=attack, params=dict(params), intensity=float(intensity),
                  description=desc, env=dict(env))
+
+
+def _spec(spec: Any, where: str, key: str, kind: str) -> str:
+    """``spec`` if it is a well-formed name or ``module:Class``, else a one-line error."""
+    if not (isinstance(spec, str) and SPEC_RE.match(spec)):
+        raise BenchError(f"suite: {where}.{key}={spec!r} is invalid: must be {kind} name or "
+                         "'module:Class'")
+    return spec
+
+
+def _resolves(spec: str, kind: str, where: str, resolve: Callable[[str], Any]) -> None:
+    """Load the class ``spec`` names, an unknown name reported with where it was met."""
+    try:
+        resolve(spec)
+    except UnknownNameError as e:
+        raise UnknownNameError(f"{kind} in {where}", spec, e.valid) from e
+
+
+def _entry_name(entry: dict[str, Any], spec: str, where: str) -> str:
+    """An entry's label: its ``name``, else the spec's class (or plain) name."""
+    name = entry.get("name", spec.rpartition(":")[2])
+    if not (isinstance(name, str) and NAME_RE.match(name)):
+        raise BenchError(f"suite: {where}.name={name!r} is invalid: {NAME_RULE}")
+    return name
 
 
 def _keys(d: dict, valid: tuple[str, ...], where: str) -> None:
