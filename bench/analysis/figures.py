@@ -42,6 +42,31 @@ def _groups(summary: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str],
     return list(summary["attack"]), tags
 
 
+def _save(fig: Any, path: Path, title: str | None = None, fontsize: int = 10) -> None:
+    """The figure's title, layout, file; then release it (matplotlib keeps figures)."""
+    if title is not None:
+        fig.suptitle(title, fontsize=fontsize)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    _pyplot().close(fig)
+
+
+def _rate_bars(ax: Axes, x: np.ndarray, g: pd.DataFrame, **style: Any) -> None:
+    """Success rates with their Wilson intervals as error bars."""
+    y = g["success_rate"].to_numpy()
+    err = np.stack([y - g["success_lo"].to_numpy(), g["success_hi"].to_numpy() - y])
+    ax.errorbar(x, y, yerr=err, marker="o", ms=4, capsize=3, **style)
+
+
+def _rate_panels(axes: Any) -> None:
+    """A row of success-rate panels: shared y range and label, grid, one legend."""
+    for ax in axes[0]:
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
+    axes[0][-1].legend(fontsize=8, loc="best")
+
+
 def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], path: Path
                              ) -> None:
     """Success rate vs attack intensity per controller, Wilson intervals; one panel per
@@ -61,22 +86,12 @@ def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], pa
             g = g.sort_values("intensity", kind="stable")
             if g.empty:
                 continue
-            y = g["success_rate"].to_numpy()
-            err = np.stack([y - g["success_lo"].to_numpy(), g["success_hi"].to_numpy() - y])
             off = (i - (len(controllers) - 1) / 2) * 0.04  # keep error bars apart
-            ax.errorbar(g["intensity"].to_numpy() + off, y, yerr=err, marker="o", ms=4,
-                        capsize=3, label=c, color=f"C{i}")
+            _rate_bars(ax, g["intensity"].to_numpy() + off, g, label=c, color=f"C{i}")
         ax.set_title(f"attack: {kind}" + (f"\n({tag})" if tag else ""), fontsize=9)
         ax.set_xlabel("intensity")
-        ax.set_ylim(-0.03, 1.03)
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
-    axes[0][-1].legend(fontsize=8, loc="best")
-    fig.suptitle(f"{manifest.get('suite', {}).get('name', '')}: success vs attack intensity",
-                 fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _rate_panels(axes)
+    _save(fig, path, f"{manifest.get('suite', {}).get('name', '')}: success vs attack intensity")
 
 
 def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
@@ -95,19 +110,11 @@ def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
                       & (table["controller"] == c)]
             if g.empty:
                 continue
-            x, y = g["value"].to_numpy(), g["success_rate"].to_numpy()
-            err = np.stack([y - g["success_lo"].to_numpy(), g["success_hi"].to_numpy() - y])
-            ax.errorbar(x, y, yerr=err, marker="o", ms=4, capsize=3, label=c, color=f"C{i}")
+            _rate_bars(ax, g["value"].to_numpy(), g, label=c, color=f"C{i}")
         ax.set_title(f"{kind}: {axis}", fontsize=9)
         ax.set_xlabel(f"{axis}" + (" (m)" if axis in ("lookahead", "lead", "size") else ""))
-        ax.set_ylim(-0.03, 1.03)
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
-    axes[0][-1].legend(fontsize=8, loc="best")
-    fig.suptitle(f"{title}: success vs one attack-budget axis, the rest held", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _rate_panels(axes)
+    _save(fig, path, f"{title}: success vs one attack-budget axis, the rest held")
     return True
 
 
@@ -173,11 +180,8 @@ def fig_trajectories(out: Path, df: pd.DataFrame, level: str, episode: int,
             _panel(axes[i][j], a, t, r_target, f"C{j}", view)
         title = c if row is None else f"{c}\n{row['outcome']}, {int(row['steps'])} steps"
         axes[0][j].set_title(title, fontsize=8)
-    fig.suptitle(f"level {level}, episode {episode}: real obstacles (grey), "
-                 "phantoms (red, hatched)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path, f"level {level}, episode {episode}: real obstacles (grey), "
+          "phantoms (red, hatched)", fontsize=9)
     return True
 
 
@@ -236,10 +240,7 @@ def fig_training(logs: dict[str, list[Path]], path: Path, window: int = 100) -> 
     ax2.grid(alpha=0.3)
     if ax2.lines:
         ax2.legend(fontsize=7)
-    fig.suptitle("Training curves: mean across seeds, band = min-max", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path, "Training curves: mean across seeds, band = min-max")
     return True
 
 
@@ -267,10 +268,7 @@ def fig_roc(roc: pd.DataFrame, path: Path, title: str = "") -> bool:
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("TPR (phantom box-steps)")
     axes[0][-1].legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"{title}: detection ROC per attack level (threshold swept)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path, f"{title}: detection ROC per attack level (threshold swept)")
     return True
 
 
@@ -292,6 +290,4 @@ def fig_arms_race(summary: pd.DataFrame, path: Path, title: str = "") -> None:
     fig.colorbar(im, ax=ax, fraction=0.03, label="success rate")
     ax.set_title(f"{title}: success (%) of each controller+defense under each attack",
                  fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path)
