@@ -34,19 +34,13 @@ class _ActorController:
 
     def __init__(self, checkpoint_seed: int | str = "all", checkpoint_dir: str | None = None,
                  obs_dim: int = obs_size(SensorConfig().n_closest)) -> None:
-        root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(self.agent)
-        if checkpoint_seed == "all":
-            folders = sorted((p for p in root.glob("seed*") if p.is_dir()),
-                             key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
-            if not folders and (root / ACTOR_FILE).exists():
-                folders = [root]
-            if not folders:
-                raise BenchError(
-                    f"no {self.agent} checkpoints under {root}; make one with: "
-                    f"bench train --agent {self.agent} --seed 0"
-                )
-        else:
-            folders = [root / f"seed{int(checkpoint_seed)}"]
+        folders = self._folders(checkpoint_seed, checkpoint_dir)
+        if not folders:
+            root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(self.agent)
+            raise BenchError(
+                f"no {self.agent} checkpoints under {root}; make one with: "
+                f"bench train --agent {self.agent} --seed 0"
+            )
         self.obs_dim, self.folders = obs_dim, folders
         self.actors: list[LoadedActor] = [
             _load(str(f), (f / ACTOR_FILE).stat().st_mtime_ns
@@ -56,16 +50,22 @@ class _ActorController:
         self.frames: deque[np.ndarray] = deque(maxlen=1)
 
     @classmethod
+    def _folders(cls, checkpoint_seed: int | str, checkpoint_dir: str | None) -> list[Path]:
+        """The checkpoint folders loaded, in order: ``seed<k>`` folders by k (or the root
+        itself if it holds one checkpoint), or the one seed asked for."""
+        root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(cls.agent)
+        if checkpoint_seed != "all":
+            return [root / f"seed{int(checkpoint_seed)}"]
+        folders = sorted((p for p in root.glob("seed*") if p.is_dir()),
+                         key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
+        return folders or ([root] if (root / ACTOR_FILE).exists() else [])
+
+    @classmethod
     def training_seed_names(cls, checkpoint_seed: int | str = "all",
                             checkpoint_dir: str | None = None, **_: object) -> list[str]:
         """The training seeds this controller loads, in order: an episode with env seed s
         uses ``names[s % len(names)]`` (the report's robustness-over-seeds hook)."""
-        root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(cls.agent)
-        if checkpoint_seed != "all":
-            return [f"seed{int(checkpoint_seed)}"]
-        return [p.name for p in sorted(
-            (p for p in root.glob("seed*") if p.is_dir()),
-            key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)]
+        return [f.name for f in cls._folders(checkpoint_seed, checkpoint_dir)]
 
     @classmethod
     def training_runs(cls, checkpoint_dir: str | None = None, **_: object) -> list[Path]:

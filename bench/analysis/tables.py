@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from bench.analysis.metrics import paired_differences, summarize
+from bench.analysis.resilience import base_controller
 from bench.analysis.robustness import robustness_md
 from bench.errors import BenchError
 
@@ -172,9 +173,10 @@ def _order(df: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str], list[
     those with rows only. The suite's controllers come first, in its order, each followed
     by its defended cells; any other name (a merged reference's) after them."""
     suite = manifest.get("suite", {})
-    names = list(dict.fromkeys(df["controller"]))
+    defense = dict(zip(df["controller"], df["defense"].astype(str), strict=True))
+    names = list(defense)
     rank = {c["name"]: i for i, c in enumerate(suite.get("controllers", []))}
-    base = [rank.get(n, rank.get(n.split("+")[0], len(rank))) for n in names]
+    base = [rank.get(n, rank.get(base_controller(n, defense[n]), len(rank))) for n in names]
     controllers = [n for _, _, n in sorted(zip(base, range(len(names)), names, strict=True))]
     levels = [lv["label"] for lv in suite.get("levels", []) if (df["level"] == lv["label"]).any()]
     return (controllers or list(dict.fromkeys(df["controller"])),
