@@ -131,10 +131,9 @@ def test_paper_keeps_one_run_folder_per_set_of_options():
 
 
 def test_dirty_code_ignores_outputs_and_prose(monkeypatch):
-    # The first line as git() returns it: stripped, so " M bench/..." lost its blank.
     import bench.harness.provenance as prov
 
-    status = ("M bench/env/env.py\n M results/reference/aoi/summary.csv\n M README.md\n"
+    status = (" M bench/env/env.py\n M results/reference/aoi/summary.csv\n M README.md\n"
               " M paper/table1.md\n M examples/plugin-dwa/results/aoi/episodes.csv\n"
               "R  agents/a.py -> agents/b.py")
     monkeypatch.setattr(prov, "git", lambda *a: status)

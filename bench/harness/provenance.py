@@ -26,7 +26,8 @@ def git(*args: str) -> str | None:
         r = subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
         return None
-    return r.stdout.strip() if r.returncode == 0 else None
+    # Only the trailing newline goes: "git status --porcelain" lines start with a blank.
+    return r.stdout.rstrip("\n") if r.returncode == 0 else None
 
 
 def git_commit() -> str | None:
@@ -59,22 +60,27 @@ NOT_CODE = ("results/", "paper/", "runs/")
 NOT_CODE_SUFFIXES = (".md",)
 
 
-def dirty_code() -> list[str] | None:
-    """Tracked files changed since the commit that can change a result (code, suites,
-    checkpoints: everything but outputs and prose); None outside a checkout."""
-    status = git("status", "--porcelain", "--untracked-files=no")
-    if status is None:
-        return None
-    # "XY path" (or "XY a -> b"); git() strips the output, so the first line may have lost
-    # the blank X of " M path": take what follows the two status letters, whatever space.
-    files = [ln[2:].lstrip().split(" -> ")[-1] for ln in status.splitlines() if len(ln) > 3]
+def _status() -> str | None:
+    return git("status", "--porcelain", "--untracked-files=no")
+
+
+def _code_files(status: str) -> list[str]:
+    """The files of a porcelain status ("XY path", "XY a -> b") that can change a result."""
+    files = [ln[3:].split(" -> ")[-1] for ln in status.splitlines() if len(ln) > 3]
     return [f for f in files if not f.startswith(NOT_CODE) and "/results/" not in f
             and not f.endswith(NOT_CODE_SUFFIXES)]
 
 
+def dirty_code() -> list[str] | None:
+    """Tracked files changed since the commit that can change a result (code, suites,
+    checkpoints: everything but outputs and prose); None outside a checkout."""
+    status = _status()
+    return None if status is None else _code_files(status)
+
+
 def provenance() -> dict[str, Any]:
-    status = git("status", "--porcelain", "--untracked-files=no")
-    code = dirty_code()
+    status = _status()
+    code = None if status is None else _code_files(status)
     return {"git_commit": git_commit(), "git_dirty": bool(status) if status is not None
             else None, "git_dirty_code": code[:20] if code is not None else None,
             "versions": versions(), "host": platform.node(),
