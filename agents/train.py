@@ -34,8 +34,9 @@ from tqdm import tqdm
 import bench
 from agents.checkpoint import build_actor, save_checkpoint
 from agents.config import NoiseConfig, TrainConfig, load_config
-from agents.eddpg import EDDPG
+from agents.eddpg import EDDPG, LeanDDPG
 from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
+from agents.exact import ExactMLP
 from agents.wrappers import AdversarialMixture, stack_observations
 from bench.errors import BenchError
 from bench.harness.provenance import git_commit, versions
@@ -116,7 +117,7 @@ def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | No
         model: DDPG = EDDPG("MlpPolicy", venv, per=hp.per, per_kwargs=asdict(hp.per_kwargs),
                             **kwargs)
     else:
-        model = DDPG("MlpPolicy", venv, **kwargs)
+        model = LeanDDPG("MlpPolicy", venv, **kwargs)
     np.random.seed(seed)  # noqa: NPY002 (the noise stream, after SB3's own seeding)
     return model
 
@@ -169,12 +170,11 @@ class TrainMonitor(BaseCallback):
         return True
 
     def policy_fn(self) -> Any:
-        actor = self.model.actor  # type: ignore[attr-defined]
-
-        def act(obs: np.ndarray) -> np.ndarray:
-            with th.no_grad():
-                return actor(th.as_tensor(obs).reshape(1, -1)).numpy().reshape(-1)
-        return act
+        """The actor as the harness runs it: its exact fixed-point copy, so the checkpoint
+        is chosen by the actions it will give (:mod:`agents.exact`)."""
+        mu = self.model.actor.mu  # type: ignore[attr-defined]
+        return ExactMLP([(m.weight.detach().numpy(), m.bias.detach().numpy())
+                         for m in mu if isinstance(m, th.nn.Linear)])
 
     def _evaluate(self) -> bool:
         self.model.policy.set_training_mode(False)
