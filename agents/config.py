@@ -21,7 +21,8 @@ from bench.env.config import make_config
 from bench.errors import BenchError
 from bench.validation import is_int, is_number
 
-AGENTS = ("ddpg", "eddpg")
+AGENTS = ("ddpg", "eddpg", "eddpg-motion")  # agents/<name>.yaml
+ALGOS = ("ddpg", "eddpg")
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,7 @@ class TrainConfig:
     optimizer_kwargs: dict[str, Any] = field(default_factory=dict)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     frame_stack: int = 1  # RL vectors per state (1 = the paper's single frame)
+    obs_motion: bool = False  # append each closest obstacle's displacement (agents.motion)
     per: bool = False  # prioritized replay (eddpg only)
     per_kwargs: PERConfig = field(default_factory=PERConfig)
     adversarial: AdversarialConfig | None = None  # None: clean training
@@ -183,7 +185,7 @@ def load_config(agent: str, overrides: list[str] | None = None) -> TrainConfig:
 def validate(cfg: TrainConfig) -> None:
     """Ranges and cross-field rules the types alone do not catch."""
     checks = [
-        (cfg.algo in AGENTS, "algo", cfg.algo, f"valid: {', '.join(AGENTS)}"),
+        (cfg.algo in ALGOS, "algo", cfg.algo, f"valid: {', '.join(ALGOS)}"),
         (cfg.total_timesteps > 0, "total_timesteps", cfg.total_timesteps, "must be > 0"),
         (cfg.n_envs >= 1, "n_envs", cfg.n_envs, "must be >= 1"),
         (cfg.learning_rate > 0, "learning_rate", cfg.learning_rate, "must be > 0"),

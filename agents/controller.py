@@ -1,4 +1,5 @@
-"""``ddpg`` and ``eddpg`` as controllers: shipped actor weights, deterministic actions.
+"""``ddpg``, ``eddpg`` and ``eddpg-motion`` as controllers: shipped actor weights,
+deterministic actions.
 
 With ``checkpoint_seed="all"`` (default) every shipped training seed is loaded and an
 episode uses seed ``episode_seed % n_seeds``, so a suite's success rate averages over the
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
+from agents.motion import box_motion
 from bench.env.config import SensorConfig
 from bench.env.perception import Perception, obs_size
 from bench.errors import BenchError
@@ -31,6 +33,7 @@ def _load(folder: str, mtime_ns: int, agent: str, obs_dim: int) -> LoadedActor:
 
 class _ActorController:
     agent = ""
+    motion = False  # the checkpoints observe obstacle motion (agents.motion)
 
     def __init__(self, checkpoint_seed: int | str = "all", checkpoint_dir: str | None = None,
                  obs_dim: int = obs_size(SensorConfig().n_closest)) -> None:
@@ -42,10 +45,13 @@ class _ActorController:
                 f"bench train --agent {self.agent} --seed 0"
             )
         self.obs_dim, self.folders = obs_dim, folders
+        self.n_closest = (obs_dim - obs_size(0)) // 2
+        frame = obs_dim + (2 * self.n_closest if self.motion else 0)
         self.actors: list[LoadedActor] = [
             _load(str(f), (f / ACTOR_FILE).stat().st_mtime_ns
-                  if (f / ACTOR_FILE).exists() else 0, self.agent, obs_dim)
+                  if (f / ACTOR_FILE).exists() else 0, self.agent, frame)
             for f in folders]
+        self.previous = np.zeros((0, 4))
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
 
@@ -90,11 +96,20 @@ class _ActorController:
         # Same stacking as training (agents.wrappers.stack_observations): oldest first,
         # the reset vector repeated to fill the stack.
         k = int(self.actor.card["architecture"].get("frame_stack", 1))
-        self.frames = deque([perception.vector] * k, maxlen=k)
+        self.previous = perception.obstacles
+        self.frames = deque([self._frame(perception)] * k, maxlen=k)
+
+    def _frame(self, p: Perception) -> np.ndarray:
+        """One step's input, as in training (agents.wrappers.observation_pipeline)."""
+        if not self.motion:
+            return p.vector
+        motion = box_motion(p.obstacles, self.previous, self.n_closest)
+        self.previous = p.obstacles
+        return np.concatenate([p.vector, motion])
 
     def act(self, perception: Perception) -> np.ndarray:
         if perception.t > 0:
-            self.frames.append(perception.vector)
+            self.frames.append(self._frame(perception))
         return self.actor(np.concatenate(self.frames))
 
 
@@ -108,3 +123,10 @@ class EDDPGController(_ActorController):
     """EDDPG: OU noise, prioritized replay, adversarial training (the paper's method)."""
 
     agent = "eddpg"
+
+
+class EDDPGMotionController(_ActorController):
+    """EDDPG that also sees each closest obstacle's displacement since the last step."""
+
+    agent = "eddpg-motion"
+    motion = True

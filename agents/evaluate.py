@@ -32,11 +32,13 @@ class EvalResult:
 
 
 def evaluate(policy: Callable[[np.ndarray], np.ndarray], seeds: list[int],
-             env_kwargs: dict[str, Any] | None = None, frame_stack: int = 1) -> EvalResult:
+             env_kwargs: dict[str, Any] | None = None, frame_stack: int = 1,
+             motion: bool = False) -> EvalResult:
     """Run one episode per seed with ``policy(obs) -> action``."""
-    from agents.wrappers import stack_observations
+    from agents.wrappers import observation_pipeline
 
-    env = stack_observations(gym.make(bench.ENV_ID, **(env_kwargs or {})), frame_stack)
+    env = observation_pipeline(gym.make(bench.ENV_ID, **(env_kwargs or {})), frame_stack,
+                               motion)
     returns, steps_ok = [], []
     outcomes: dict[str, int] = {}
     for s in seeds:

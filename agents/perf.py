@@ -1,15 +1,18 @@
 """The training loop's speed (``bench perf --train``), named by :mod:`bench.cli.perf`.
 
-Env steps/s and updates/s of our loop (``agents/eddpg.yaml``) against plain SB3 DDPG
-defaults, in the same process, one torch thread; and the time to the competence target
-recorded in each shipped checkpoint's card.
+Each lever is one short training run in this process (one torch thread unless the lever
+says otherwise), timed in CPU seconds after ``learning_starts``, so the ratios are
+measured side by side on the same machine. The baseline is the recipe the checkpoints
+of issue 14 started from (``previous``: 4 envs, SB3's own DDPG update); ``shipped`` is
+``agents/<agent>.yaml``; ``sb3_defaults`` is plain SB3 DDPG. A lever changes one thing
+and names it. A throughput ratio is not the whole story for a lever that changes the
+updates per transition: competence at the budget is in the checkpoint cards.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -19,35 +22,69 @@ from stable_baselines3 import DDPG
 from stable_baselines3.common.noise import NormalActionNoise
 
 import bench
+from agents import train as T
 from agents.checkpoint import shipped_dir
 from agents.config import load_config
-from agents.train import make_model, make_vec_env
+
+PREVIOUS = ["n_envs=4", "buffer_size=200000"]  # the recipe before issue 14 (same updates)
+# name -> (agent, --set overrides, SB3's own update?, torch threads, updates on?)
+LEVERS: dict[str, tuple[str, list[str], bool, int, bool]] = {
+    "previous": ("ddpg", PREVIOUS, True, 1, True),
+    "lean_update": ("ddpg", PREVIOUS, False, 1, True),
+    "shipped": ("ddpg", [], False, 1, True),
+    "gradient_steps_1": ("ddpg", [*PREVIOUS, "gradient_steps=1"], False, 1, True),
+    "batch_512_gradient_steps_1": ("ddpg", [*PREVIOUS, "gradient_steps=1", "batch_size=512"],
+                                   False, 1, True),
+    "shipped_2_threads": ("ddpg", [], False, 2, True),
+    "rollout_only": ("ddpg", [], False, 1, False),
+    "eddpg_previous": ("eddpg", PREVIOUS, False, 1, True),
+    "eddpg_shipped": ("eddpg", [], False, 1, True),
+}
+
+
+def lever_speed(agent: str, overrides: list[str], sb3_update: bool, threads: int,
+                updates: bool, steps: int) -> dict[str, Any]:
+    """Env steps/s and updates/s of ``steps`` training steps after a short warm-up."""
+    th.set_num_threads(threads)
+    warm = max(steps // 8, 500)
+    hp = load_config(agent, [f"learning_starts={warm}", *overrides])
+    model = T.make_model(hp, T.make_vec_env(hp, seed=0), seed=0, log_dir=None,
+                         sb3_update=sb3_update)
+    model.learn(total_timesteps=warm)
+    if not updates:
+        model.gradient_steps = 0
+    n0, t0 = model._n_updates, time.process_time()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    dt = time.process_time() - t0
+    th.set_num_threads(1)
+    return {"env_steps_per_s": round(steps / dt), "updates_per_s": round(
+        (model._n_updates - n0) / dt), "updates_per_transition": round(
+        (model._n_updates - n0) / steps, 3)}
 
 
 def train_report(steps: int) -> dict[str, Any]:
-    """Env steps/s and updates/s of our training loop vs plain SB3 DDPG defaults."""
+    """Every lever's speed and its ratio to ``previous``, plus plain SB3 DDPG defaults."""
+    out: dict[str, Any] = {"steps": steps, "cpu": "process time, after learning_starts"}
+    levers: dict[str, Any] = {}
+    for name, (agent, overrides, sb3, threads, updates) in LEVERS.items():
+        levers[name] = {"agent": agent, "set": overrides, "sb3_update": sb3,
+                        "torch_threads": threads,
+                        **lever_speed(agent, overrides, sb3, threads, updates, steps)}
+    base = levers["previous"]["env_steps_per_s"]
+    for r in levers.values():
+        r["speedup"] = round(r["env_steps_per_s"] / base, 2)
+    out["levers"] = levers
     th.set_num_threads(1)
-    out: dict[str, Any] = {"torch_threads": 1, "steps": steps}
-    hp = load_config("eddpg")
-    hp = replace(hp, learning_starts=min(hp.learning_starts, steps // 4))
-    venv = make_vec_env(hp, seed=0)
-    model = make_model(hp, venv, seed=0, log_dir=None)
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=steps)
-    dt = time.perf_counter() - t0
-    out["ours"] = {"config": "agents/eddpg.yaml", "env_steps_per_s": round(steps / dt),
-                   "updates_per_s": round(model._n_updates / dt)}
     env = gym.make(bench.ENV_ID)
-    base = DDPG("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
-                seed=0, device="cpu", learning_starts=steps // 4)
-    t0 = time.perf_counter()
-    base.learn(total_timesteps=steps)
-    dt = time.perf_counter() - t0
+    sb3 = DDPG("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
+               seed=0, device="cpu", learning_starts=steps // 8)
+    sb3.learn(total_timesteps=steps // 8)
+    t0 = time.process_time()
+    sb3.learn(total_timesteps=steps, reset_num_timesteps=False)
+    dt = time.process_time() - t0
     out["sb3_defaults"] = {"config": "SB3 DDPG defaults: 1 env, [400, 300], 1 update/step",
                            "env_steps_per_s": round(steps / dt),
-                           "updates_per_s": round(base._n_updates / dt)}
-    out["speedup_env_steps"] = round(out["ours"]["env_steps_per_s"]
-                                     / out["sb3_defaults"]["env_steps_per_s"], 2)
+                           "speedup": round(steps / dt / base, 2)}
     out["time_to_target_s"] = shipped_times_to_target()
     return out
 
@@ -56,15 +93,17 @@ def shipped_times_to_target() -> dict[str, list[Any]]:
     """Time to the competence target recorded in each shipped checkpoint card.
 
     CPU time is the one-core figure (the shipped runs trained several seeds side by side,
-    so their wall time includes waiting for a core); null = target not reached.
+    so their wall time includes waiting for a core); null = target not reached. Cards of
+    different machines are not comparable in seconds: compare steps, or the levers above.
     """
     res: dict[str, list[Any]] = {}
-    for agent in ("ddpg", "eddpg"):
+    for agent in ("ddpg", "eddpg", "eddpg-motion"):
         for card in sorted(shipped_dir(agent).glob("seed*/card.json")):
             c = json.loads(card.read_text())
             res.setdefault(agent, []).append(
                 {"seed": c["seed"], "steps_to_target": c.get("steps_to_target"),
                  "cpu_time_to_target_s": c.get("cpu_time_to_target_s"),
                  "wall_time_to_target_s": c.get("time_to_target_s"),
-                 "cpu_time_s": c.get("cpu_time_s"), "steps": c.get("steps")})
+                 "cpu_time_s": c.get("cpu_time_s"), "steps": c.get("steps"),
+                 "n_envs": c.get("hyperparameters", {}).get("n_envs")})
     return res

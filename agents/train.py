@@ -37,7 +37,7 @@ from agents.config import NoiseConfig, TrainConfig, load_config
 from agents.eddpg import EDDPG, LeanDDPG
 from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
 from agents.exact import ExactMLP
-from agents.wrappers import AdversarialMixture, stack_observations
+from agents.wrappers import AdversarialMixture, observation_pipeline
 from bench.errors import BenchError
 from bench.harness.provenance import git_commit, versions
 
@@ -70,7 +70,7 @@ def make_vec_env(hp: TrainConfig, seed: int) -> DummyVecEnv:
             if adv_cfg is not None:
                 env = AdversarialMixture(env, adv_cfg, seed=seed * MIXTURE_SEED_STRIDE + i,
                                          step_scale=hp.n_envs)
-            env = stack_observations(env, hp.frame_stack)
+            env = observation_pipeline(env, hp.frame_stack, hp.obs_motion)
             return Monitor(env, info_keywords=("outcome",))
         return make
 
@@ -89,7 +89,10 @@ def learning_rate(hp: TrainConfig) -> Any:
     return LinearSchedule(lr, final, end_fraction=1.0)  # SB3's: 1 -> 0 progress left
 
 
-def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | None) -> DDPG:
+def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | None,
+               sb3_update: bool = False) -> DDPG:
+    """The model; ``sb3_update`` runs a ddpg recipe on SB3's own DDPG class (the same
+    weights as :class:`LeanDDPG`, slower: the baseline of ``bench perf --train``)."""
     if hp.tensorboard:
         import importlib.util
 
@@ -113,11 +116,13 @@ def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | No
         verbose=0,
         tensorboard_log=str(log_dir) if log_dir and hp.tensorboard else None,
     )
+    if sb3_update and hp.algo != "ddpg":
+        raise BenchError("sb3_update is for the ddpg recipe (EDDPG's PER update is ours)")
     if hp.algo == "eddpg":
         model: DDPG = EDDPG("MlpPolicy", venv, per=hp.per, per_kwargs=asdict(hp.per_kwargs),
                             **kwargs)
     else:
-        model = LeanDDPG("MlpPolicy", venv, **kwargs)
+        model = (DDPG if sb3_update else LeanDDPG)("MlpPolicy", venv, **kwargs)
     np.random.seed(seed)  # noqa: NPY002 (the noise stream, after SB3's own seeding)
     return model
 
@@ -133,7 +138,7 @@ class TrainMonitor(BaseCallback):
         self.target = {k: v for k, v in asdict(hp.target).items() if v is not None}
         self.stop_on_target = hp.stop_on_target
         self.env_kwargs = dict(hp.env)
-        self.frame_stack = hp.frame_stack
+        self.frame_stack, self.motion = hp.frame_stack, hp.obs_motion
         self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
         self.t0, self.cpu0 = time.perf_counter(), time.process_time()
         self.cpu_to_target: float | None = None
@@ -179,8 +184,9 @@ class TrainMonitor(BaseCallback):
     def _evaluate(self) -> bool:
         self.model.policy.set_training_mode(False)
         pol = self.policy_fn()
-        clean = evaluate(pol, self.seeds, self.env_kwargs, self.frame_stack)
-        attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK}, self.frame_stack)
+        clean = evaluate(pol, self.seeds, self.env_kwargs, self.frame_stack, self.motion)
+        attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK},
+                          self.frame_stack, self.motion)
         self.model.policy.set_training_mode(True)
         wall = time.perf_counter() - self.t0
         cpu = time.process_time() - self.cpu0
@@ -231,7 +237,8 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     obs_dim = int(venv.observation_space.shape[0])  # type: ignore[index]
     net_arch = list(hp.net_arch)
     arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
-            "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack}
+            "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack,
+            "obs_motion": hp.obs_motion}
 
     def write(m: TrainMonitor, final: bool = False, interrupted: bool = False) -> dict[str, Any]:
         actor = build_actor(obs_dim, 2, net_arch)

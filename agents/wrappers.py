@@ -86,6 +86,17 @@ class AdversarialMixture(gym.Wrapper):
         return obs, r, term, trunc, info
 
 
+def observation_pipeline(env: gym.Env, frame_stack: int, motion: bool = False) -> gym.Env:
+    """What an agent observes: the RL vector, plus obstacle motion when ``motion``
+    (:mod:`agents.motion`), stacked over ``frame_stack`` steps."""
+    if motion:
+        from agents.motion import MotionObservation
+
+        n = env.unwrapped.cfg.sensor.n_closest  # type: ignore[attr-defined]
+        env = MotionObservation(env, n)
+    return stack_observations(env, frame_stack)
+
+
 def stack_observations(env: gym.Env, k: int) -> gym.Env:
     """Concatenate the last ``k`` RL vectors, oldest first; the reset vector pads the start.
 

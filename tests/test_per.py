@@ -116,3 +116,25 @@ def test_eddpg_train_uses_weights_and_updates_priorities():
 def test_memory_optimized_storage_is_refused_clearly():
     with pytest.raises(ValueError, match="optimize_memory_usage"):
         PrioritizedReplayBuffer(64, OBS, ACT, device="cpu", optimize_memory_usage=True)
+
+
+def test_lean_update_gives_sb3_ddpg_weights_bit_for_bit():
+    """LeanDDPG skips only work whose result SB3 throws away (agents/eddpg.py)."""
+    import torch as th
+
+    from agents.config import load_config
+    from agents.train import make_model, make_vec_env
+
+    hp = load_config("ddpg", ["learning_starts=200", "n_envs=2", "buffer_size=2000",
+                              "batch_size=32", "net_arch=[16,16]"])
+    nets = []
+    for sb3 in (True, False):
+        model = make_model(hp, make_vec_env(hp, seed=1), seed=1, log_dir=None, sb3_update=sb3)
+        assert type(model).__name__ == ("DDPG" if sb3 else "LeanDDPG")
+        model.learn(800)
+        nets.append([p.detach().clone() for m in (model.actor, model.critic,
+                                                   model.actor_target, model.critic_target)
+                     for p in m.parameters()])
+    assert len(nets[0]) == len(nets[1]) > 0
+    for a, b in zip(*nets, strict=True):
+        assert th.equal(a, b)

@@ -30,6 +30,7 @@ BUILTINS: dict[str, str] = {
     "blind": "planners.pure_pursuit:BlindController",
     "ddpg": "agents.controller:DDPGController",
     "eddpg": "agents.controller:EDDPGController",
+    "eddpg-motion": "agents.controller:EDDPGMotionController",
 }
 
 
