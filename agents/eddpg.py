@@ -74,9 +74,10 @@ class LeanDDPG(DDPG):
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         q, q_target = self.critic.q_networks[0], self.critic_target.q_networks[0]
         mu, mu_target = self.actor.mu, self.actor_target.mu  # SB3: Flatten features = obs
-        critic_params, actor_params = list(self.critic.parameters()), list(self.actor.parameters())
-        critic_targets = list(self.critic_target.parameters())
-        actor_targets = list(self.actor_target.parameters())
+        critic_params: list[th.Tensor] = list(self.critic.parameters())
+        actor_params: list[th.Tensor] = list(self.actor.parameters())
+        critic_targets: list[th.Tensor] = list(self.critic_target.parameters())
+        actor_targets: list[th.Tensor] = list(self.actor_target.parameters())
         actor_losses, critic_losses = [], []
         for _ in range(gradient_steps):
             self._n_updates += 1

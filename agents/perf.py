@@ -76,11 +76,11 @@ def train_report(steps: int) -> dict[str, Any]:
     out["levers"] = levers
     th.set_num_threads(1)
     env = gym.make(bench.ENV_ID)
-    sb3 = DDPG("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
+    plain = DDPG("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
                seed=0, device="cpu", learning_starts=steps // 8)
-    sb3.learn(total_timesteps=steps // 8)
+    plain.learn(total_timesteps=steps // 8)
     t0 = time.process_time()
-    sb3.learn(total_timesteps=steps, reset_num_timesteps=False)
+    plain.learn(total_timesteps=steps, reset_num_timesteps=False)
     dt = time.process_time() - t0
     out["sb3_defaults"] = {"config": "SB3 DDPG defaults: 1 env, [400, 300], 1 update/step",
                            "env_steps_per_s": round(steps / dt),
