@@ -71,7 +71,7 @@ def _train_one(agent: str, seed: int, out: str, steps: int | None, overrides: li
     return {"seed": seed, "card": card, "files": files}
 
 
-def _progress(seed: int, folder: Path, total: int | None) -> str | None:
+def _progress(label: str, folder: Path, total: int | None) -> str | None:
     """``seed 3: 240,000 / 1,200,000 steps, validation clean 0.82 attacked 0.75``."""
     log = folder / "train_log.csv"
     if not log.exists():
@@ -82,14 +82,14 @@ def _progress(seed: int, folder: Path, total: int | None) -> str | None:
         return None
     r = rows[-1]
     of = f" / {total:,}" if total else ""
-    return (f"seed {seed}: {int(r['step']):,}{of} steps, validation clean "
+    return (f"{label}: {int(r['step']):,}{of} steps, validation clean "
             f"{r['eval_success_clean']} attacked {r['eval_success_attack']}")
 
 
-def _summary(res: dict[str, Any]) -> str:
+def _summary(label: str, res: dict[str, Any]) -> str:
     c = res["card"]
     v = c.get("validation") or {}
-    return (f"seed {res['seed']}: done, {c['steps']:,} steps in {c['wall_time_s']:.0f} s; best "
+    return (f"{label}: done, {c['steps']:,} steps in {c['wall_time_s']:.0f} s; best "
             f"at step {v.get('step')}: clean {v.get('clean', {}).get('success')} attacked "
             f"{v.get('attack', {}).get('success')}")
 
@@ -99,52 +99,67 @@ def train_seeds(agent: str, seeds: list[int], root: Path, *, workers: int = 1,
                 overrides: list[str] | None = None, threads: int = 1, force: bool = False,
                 total: int | None = None) -> list[dict[str, Any]]:
     """Train ``seeds`` of ``agent`` into ``root/seed<S>``; return each trained seed's result."""
+    jobs = [{"label": f"seed {s}", "agent": agent, "seed": s, "out": str(root / f"seed{s}"),
+             "steps": steps, "overrides": list(overrides or []), "threads": threads}
+            for s in seeds]
+    return train_jobs(jobs, workers=workers, backend=backend, address=address, force=force,
+                      total=total)
+
+
+def train_jobs(jobs: list[dict[str, Any]], *, workers: int = 1, backend: str = "local",
+               address: str | None = None, force: bool = False, total: int | None = None
+               ) -> list[dict[str, Any]]:
+    """Train each job (``label``, ``agent``, ``seed``, ``out``, ``steps``, ``overrides``,
+    ``threads``) in its ``out`` folder, ``workers`` at once; skip finished ones."""
     if workers < 1:
         raise BenchError(f"--workers must be >= 1, got {workers}")
     todo = []
-    for s in seeds:
-        st = status(root / f"seed{s}")
-        if st == "done" and not force:
-            print(f"seed {s}: already trained in {root / f'seed{s}'} (skipped; --force retrains)")
+    for job in jobs:
+        if status(Path(job["out"])) == "done" and not force:
+            print(f"{job['label']}: already trained in {job['out']} (skipped; --force "
+                  "retrains)")
         else:
-            todo.append(s)
+            todo.append(job)
     if not todo:
         return []
-    args = [{"agent": agent, "seed": s, "out": str(root / f"seed{s}"), "steps": steps,
-             "overrides": list(overrides or []), "threads": threads} for s in todo]
     if backend == "ray":
-        return _run_ray(args, workers, address, root, total)
-    return _run_local(args, workers, root, total)
+        return _run_ray(todo, workers, address, total)
+    return _run_local(todo, workers, total)
 
 
-def _report_running(running: list[int], root: Path, total: int | None,
-                    shown: dict[int, str]) -> None:
-    """Print each running seed's progress line when it has changed."""
-    for s in running:
-        line = _progress(s, root / f"seed{s}", total)
-        if line and shown.get(s) != line:
-            shown[s] = line
+def _report_running(running: list[dict[str, Any]], total: int | None,
+                    shown: dict[str, str]) -> None:
+    """Print each running job's progress line when it has changed."""
+    for job in running:
+        line = _progress(job["label"], Path(job["out"]), total)
+        if line and shown.get(job["out"]) != line:
+            shown[job["out"]] = line
             print(line, flush=True)
 
 
-def _run_local(args: list[dict[str, Any]], workers: int, root: Path, total: int | None
+def _call(job: dict[str, Any], ship_files: bool) -> dict[str, Any]:
+    kw = {k: v for k, v in job.items() if k != "label"}
+    return _train_one(**kw, ship_files=ship_files)
+
+
+def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None
                ) -> list[dict[str, Any]]:
     results: list[dict[str, Any]] = []
-    shown: dict[int, str] = {}
+    shown: dict[str, str] = {}
     ctx = mp.get_context("spawn")  # a fresh interpreter per seed: no state shared with us
-    with cf.ProcessPoolExecutor(max_workers=min(workers, len(args)), mp_context=ctx) as pool:
-        pending = {pool.submit(_train_one, **a, ship_files=False): a["seed"] for a in args}
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+        pending = {pool.submit(_call, job, False): job for job in jobs}
         while pending:
             done, _ = cf.wait(list(pending), timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
             for fut in done:
-                pending.pop(fut)
-                results.append(fut.result())
-                print(_summary(results[-1]), flush=True)
-            _report_running(list(pending.values()), root, total, shown)
-    return sorted(results, key=lambda r: r["seed"])
+                job = pending.pop(fut)
+                results.append({**fut.result(), "out": job["out"]})
+                print(_summary(job["label"], results[-1]), flush=True)
+            _report_running(list(pending.values()), total, shown)
+    return sorted(results, key=lambda r: (r["out"], r["seed"]))
 
 
-def _run_ray(args: list[dict[str, Any]], workers: int, address: str | None, root: Path,
+def _run_ray(jobs: list[dict[str, Any]], workers: int, address: str | None,
              total: int | None) -> list[dict[str, Any]]:
     from bench.harness.ray_backend import start_ray
 
@@ -152,24 +167,24 @@ def _run_ray(args: list[dict[str, Any]], workers: int, address: str | None, root
     import ray
 
     try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(_train_one)
-        refs = {remote.remote(**a, ship_files=True): a["seed"]  # type: ignore[call-arg]
-                for a in args}
+        remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        refs = {remote.remote(job, True): job for job in jobs}  # type: ignore[call-arg]
         results: list[dict[str, Any]] = []
-        shown: dict[int, str] = {}
+        shown: dict[str, str] = {}
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1, timeout=POLL_S)
             for ref in ready:
                 res = ray.get(ref)
-                folder = root / f"seed{refs.pop(ref)}"
+                job = refs.pop(ref)
+                folder = Path(job["out"])
                 folder.mkdir(parents=True, exist_ok=True)
                 for name, blob in res.pop("files").items():
                     (folder / name).write_bytes(blob)
-                results.append(res)
-                print(_summary(res), flush=True)
+                results.append({**res, "out": job["out"]})
+                print(_summary(job["label"], res), flush=True)
             # On one machine the running seeds' logs are already here; on a cluster, not.
-            _report_running(list(refs.values()), root, total, shown)
-        return sorted(results, key=lambda r: r["seed"])
+            _report_running(list(refs.values()), total, shown)
+        return sorted(results, key=lambda r: (r["out"], r["seed"]))
     finally:
         if started:
             ray.shutdown()
