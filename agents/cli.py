@@ -15,8 +15,14 @@ DEFAULT_OUT = Path("runs")  # never the shipped checkpoints unless asked for wit
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--agent", required=True, choices=AGENTS)
+    parser.add_argument("--agent", choices=AGENTS, help="the recipe agents/<agent>.yaml")
+    parser.add_argument("--study", default=None, metavar="NAME",
+                        help="train every variant of a study of agents/studies.yaml (with "
+                             "--seeds; into <out>/<study>/<variant>/seed<S>, default out "
+                             "runs/studies); report it with bench paper --study NAME")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--variants", default=None, metavar="A,B",
+                        help="with --study: train only these variants (default all)")
     parser.add_argument("--seeds", default=None, metavar="0-4",
                         help="train several seeds (a range a-b or a comma list) in parallel, "
                              "each in <out>/seed<S> (default out: runs/<agent>); finished "
@@ -40,6 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if (args.agent is None) == (args.study is None):
+        raise BenchError("bench train needs --agent A or --study NAME (one of them)")
+    if args.study is not None:
+        return _study(args)
     if args.seeds is not None:
         return _many(args)
     if args.backend != "local" or args.workers != 1:
@@ -77,4 +87,29 @@ def _many(args: argparse.Namespace) -> int:
                           threads=args.threads, force=args.force, total=total)
     print(json.dumps({"out": str(root), "trained": [r["seed"] for r in results],
                       "seeds": seeds}))
+    return 0
+
+
+def _study(args: argparse.Namespace) -> int:
+    from agents.multiseed import parse_seeds, train_jobs
+    from agents.studies import DEFAULT_ROOT, study_jobs, write_manifest
+
+    if args.seeds is None:
+        raise BenchError("--study needs --seeds (e.g. --seeds 0-2)")
+    if args.overrides:
+        raise BenchError("--set does not go with --study: a study's variants carry their own")
+    if args.threads < 1:
+        raise BenchError(f"--threads must be >= 1, got {args.threads}")
+    if args.steps is not None and args.steps <= 0:
+        raise BenchError(f"--steps must be > 0, got {args.steps}")
+    seeds = parse_seeds(args.seeds)
+    root = args.out or DEFAULT_ROOT
+    picked = args.variants.split(",") if args.variants else None
+    jobs = study_jobs(args.study, seeds, root, args.steps, args.threads, variants=picked)
+    manifest = write_manifest(args.study, seeds, root, args.steps)
+    print(f"bench train --study {args.study}: {len(jobs)} runs ({len(jobs) // len(seeds)} "
+          f"variants x {len(seeds)} seeds) into {manifest.parent}", flush=True)
+    results = train_jobs(jobs, workers=args.workers, backend=args.backend,
+                         address=args.address, force=args.force)
+    print(json.dumps({"out": str(manifest.parent), "trained": [r["out"] for r in results]}))
     return 0

@@ -168,7 +168,7 @@ def _run_ray(jobs: list[dict[str, Any]], workers: int, address: str | None,
 
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)
-        refs = {remote.remote(job, True): job for job in jobs}  # type: ignore[call-arg]
+        refs = {remote.remote(job, True): job for job in jobs}
         results: list[dict[str, Any]] = []
         shown: dict[str, str] = {}
         while refs:

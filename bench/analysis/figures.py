@@ -274,20 +274,28 @@ def fig_roc(roc: pd.DataFrame, path: Path, title: str = "") -> bool:
 
 def fig_arms_race(summary: pd.DataFrame, path: Path, title: str = "") -> None:
     """Success rate of every controller+defense (rows) under every level (columns)."""
+    fig_heatmap(summary.rename(columns={"success_rate": "value"}), path,
+                f"{title}: success (%) of each controller+defense under each attack")
+
+
+def fig_heatmap(cells: pd.DataFrame, path: Path, title: str) -> bool:
+    """A success-rate grid: ``controller`` rows, ``level`` columns, ``value`` in [0, 1]."""
+    if cells.empty:
+        return False
     plt = _pyplot()
-    cells = list(dict.fromkeys(summary["controller"]))
-    levels = list(dict.fromkeys(summary["level"]))
-    by = summary.set_index(["controller", "level"])["success_rate"]
-    grid = np.array([[by.get((c, lv), np.nan) for lv in levels] for c in cells], dtype=float)
-    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(levels), 1.0 + 0.28 * len(cells)))
+    rows = list(dict.fromkeys(cells["controller"]))
+    levels = list(dict.fromkeys(cells["level"]))
+    by = cells.set_index(["controller", "level"])["value"]
+    grid = np.array([[by.get((c, lv), np.nan) for lv in levels] for c in rows], dtype=float)
+    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(levels), 1.0 + 0.28 * len(rows)))
     im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
-    for i in range(len(cells)):
+    for i in range(len(rows)):
         for j in range(len(levels)):
             if np.isfinite(grid[i, j]):
                 ax.text(j, i, f"{100 * grid[i, j]:.0f}", ha="center", va="center", fontsize=6)
     ax.set_xticks(range(len(levels)), levels, rotation=40, ha="right", fontsize=7)
-    ax.set_yticks(range(len(cells)), cells, fontsize=7)
+    ax.set_yticks(range(len(rows)), rows, fontsize=7)
     fig.colorbar(im, ax=ax, fraction=0.03, label="success rate")
-    ax.set_title(f"{title}: success (%) of each controller+defense under each attack",
-                 fontsize=9)
+    ax.set_title(title, fontsize=9)
     _save(fig, path)
+    return True

@@ -10,7 +10,8 @@ from bench.analysis.paper import make_paper
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=int, default=100, help="episodes per cell (default 100)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes per cell (default 100; with --study 300)")
     p.add_argument("--out", type=Path, default=Path("paper"),
                    help="where the artifacts go (default: ./paper)")
     p.add_argument("--run-dir", type=Path, default=None,
@@ -22,12 +23,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="episode shown in the Fig. 4 panels (default 0)")
     p.add_argument("--force", action="store_true", help="rerun even if --run-dir is complete")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--study", default=None, metavar="NAME",
+                   help="report a training study instead (ablation, transfer; trained with "
+                        "bench train --study NAME): NAME.csv, NAME.md, NAME.png in --out; "
+                        "--episodes is then per variant and level (default 300)")
+    p.add_argument("--runs", type=Path, default=Path("runs") / "studies",
+                   help="with --study: where bench train --study put it (default runs/studies)")
     p.add_argument("--allow-dirty", action="store_true",
                    help="run with uncommitted code changes; the artifacts say so in bold")
 
 
 def main(args: argparse.Namespace) -> int:
-    res = make_paper(episodes=args.episodes, baselines=args.baselines, out=args.out,
+    if args.study is not None:
+        return _study(args)
+    res = make_paper(episodes=args.episodes or 100, baselines=args.baselines, out=args.out,
                      run_dir=args.run_dir, workers=args.workers, fig_episode=args.fig_episode,
                      force=args.force, progress=not args.no_progress,
                      argv=["bench", *sys.argv[1:]], allow_dirty=args.allow_dirty)
@@ -35,4 +44,21 @@ def main(args: argparse.Namespace) -> int:
           f"per controller):\n{res['table1']}")
     print(f"bench paper: wrote {', '.join(res['written'])} in {args.out}/ "
           f"(run folder {res['run_dir']}/)")
+    return 0
+
+
+def _study(args: argparse.Namespace) -> int:
+    from bench.analysis.studies import make_study
+    from bench.errors import BenchError
+    from bench.harness.provenance import dirty_code
+
+    dirty = dirty_code()
+    if dirty and not args.allow_dirty:
+        raise BenchError(f"bench paper: the working tree has uncommitted changes ("
+                         f"{', '.join(dirty[:5])}); commit them, or pass --allow-dirty")
+    res = make_study(args.study, runs=args.runs, episodes=args.episodes or 300, out=args.out,
+                     run_dir=args.run_dir, workers=args.workers, force=args.force,
+                     progress=not args.no_progress, argv=["bench", *sys.argv[1:]])
+    print(f"bench paper --study {args.study}: wrote {', '.join(res['written'])} in "
+          f"{args.out}/ ({res['rows']} rows; run folder {res['run_dir']}/)")
     return 0

@@ -1,0 +1,78 @@
+"""Training studies: ``bench train --study NAME`` trains every variant of a study.
+
+A study (``agents/studies.yaml``) names variants, each an agent recipe plus ``--set``
+overrides, the suite levels it is judged on and the variant the others are compared
+with. Every variant's seeds go to ``<root>/<study>/<variant>/seed<S>`` as ordinary
+training runs (card, logs, best checkpoint; resumable), all of them in one pool, and
+``<root>/<study>/study.json`` records what was asked for, so ``bench paper --study``
+(:mod:`bench.analysis.studies`) reports it without importing this package.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from agents.config import AGENTS, load_config
+from bench.errors import BenchError
+
+STUDY_FILE = "study.json"
+DEFAULT_ROOT = Path("runs") / "studies"
+
+
+def studies() -> dict[str, Any]:
+    return yaml.safe_load((resources.files("agents") / "studies.yaml").read_text()) or {}
+
+
+def load_study(name: str) -> dict[str, Any]:
+    """The study's checked definition: every variant's recipe loads."""
+    known = studies()
+    if name not in known:
+        raise BenchError(f"unknown study {name!r}; valid: {', '.join(sorted(known))}")
+    study = known[name]
+    variants = study.get("variants") or {}
+    if study.get("baseline") not in variants:
+        raise BenchError(f"study {name}: baseline {study.get('baseline')!r} is not a variant")
+    for v, spec in variants.items():
+        if spec.get("agent") not in AGENTS:
+            raise BenchError(f"study {name} variant {v}: agent {spec.get('agent')!r}; valid: "
+                             f"{', '.join(AGENTS)}")
+        load_config(spec["agent"], list(spec.get("set") or []))  # a bad override fails here
+    return {"study": name, **study}
+
+
+def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None,
+               threads: int = 1, variants: list[str] | None = None,
+               extra: list[str] | None = None) -> list[dict[str, Any]]:
+    """One training job per (variant, seed), for :func:`agents.multiseed.train_jobs`;
+    ``variants`` picks some (default all), ``extra`` overrides go after each variant's."""
+    study = load_study(name)
+    unknown = sorted(set(variants or []) - set(study["variants"]))
+    if unknown:
+        raise BenchError(f"study {name}: unknown variant(s) {unknown}; valid: "
+                         f"{', '.join(study['variants'])}")
+    jobs = []
+    for v, spec in study["variants"].items():
+        if variants is not None and v not in variants:
+            continue
+        for s in seeds:
+            jobs.append({"label": f"{v} seed {s}", "agent": spec["agent"], "seed": s,
+                         "out": str(root / name / v / f"seed{s}"), "steps": steps,
+                         "overrides": [*(spec.get("set") or []), *(extra or [])],
+                         "threads": threads})
+    return jobs
+
+
+def write_manifest(name: str, seeds: list[int], root: Path, steps: int | None) -> Path:
+    """``<root>/<study>/study.json``: the study as trained (seeds merged with earlier runs)."""
+    study = load_study(name)
+    path = root / name / STUDY_FILE
+    old = json.loads(path.read_text()) if path.exists() else {}
+    merged = sorted(set(old.get("seeds", [])) | set(seeds))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({**study, "seeds": merged, "steps": steps}, indent=2) + "\n")
+    return path

@@ -1,0 +1,222 @@
+"""Training studies reported (``bench paper --study NAME``): the ablation and the
+train-attack x test-attack matrix of issue 14.
+
+``bench train --study NAME`` leaves ``<runs>/<study>/study.json`` and one folder of
+checkpoints per variant. Here every variant becomes one controller of a suite (its
+agent by name, ``checkpoint_dir`` its folder; episode ``s`` runs training seed
+``s mod n``, so the same episodes meet every variant), run on the study's levels with
+the ``aoi`` suite's seeds; each checkpoint's card adds its validation figures. Out come
+one tidy row per (variant, training seed, split, level) in ``<study>.csv``, and
+``<study>.md``: across training seeds, the interquartile mean (IQM) with a bootstrap
+95 % interval over seeds (``scipy.stats.bootstrap``, percentile) and the probability
+that a variant's seed beats the baseline's (rliable's probability of improvement,
+with its bootstrap interval). With 3 seeds an interval over seeds is wide: that is the
+point of reporting it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.stats import bootstrap, trim_mean
+
+from bench.analysis.figures import fig_heatmap
+from bench.analysis.report import load_episodes, load_manifest
+from bench.errors import BenchError
+from bench.harness.provenance import git_commit
+from bench.harness.runner import run_suite
+from bench.harness.store import MANIFEST
+from bench.harness.suite import ControllerEntry, Suite, load_suite
+
+STUDY_FILE = "study.json"
+RESAMPLES = 2000
+SEED = 12345
+COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "success",
+           "collision", "mean_steps", "train_steps", "best_step"]
+
+
+def load_study(folder: Path, name: str) -> dict[str, Any]:
+    path = folder / name / STUDY_FILE
+    if not path.exists():
+        raise BenchError(f"no {STUDY_FILE} in {path.parent}; train the study first: "
+                         f"bench train --study {name} --seeds 0-2")
+    return dict(json.loads(path.read_text()))
+
+
+def _seed_folders(folder: Path) -> list[Path]:
+    found = [p for p in folder.glob("seed*") if (p / "card.json").exists()]
+    return sorted(found, key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
+
+
+def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
+    """The study's variants as controllers on its levels (from ``aoi``, then ``resilience``)."""
+    aoi = load_suite("aoi")
+    pool = {lv.label: lv for lv in (*load_suite("resilience").levels, *aoi.levels)}
+    missing = [lb for lb in study["levels"] if lb not in pool]
+    if missing:
+        raise BenchError(f"study {study['study']}: unknown level(s) {missing}; valid: "
+                         f"{', '.join(sorted(pool))}")
+    ctrls, empty = [], []
+    for v, spec in study["variants"].items():
+        vdir = (folder / study["study"] / v).resolve()
+        if not _seed_folders(vdir):
+            empty.append(v)
+            continue
+        ctrls.append(ControllerEntry(v, spec["agent"], {"checkpoint_dir": str(vdir)}))
+    if empty:
+        print(f"bench paper --study: no checkpoints yet for {', '.join(empty)} (skipped; "
+              f"bench train --study {study['study']} --seeds 0-2 trains them)", file=sys.stderr)
+    if not ctrls:
+        raise BenchError(f"study {study['study']}: no variant has checkpoints in {folder}")
+    return replace(aoi, name=f"study-{study['study']}", controllers=tuple(ctrls),
+                   levels=tuple(pool[lb] for lb in study["levels"]), episodes=episodes,
+                   quick={})
+
+
+def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[dict[str, Any]]:
+    """Per (variant, training seed, level) on the suite's episodes."""
+    rows = []
+    for v, spec in study["variants"].items():
+        seeds = _seed_folders(folder / study["study"] / v)
+        g = df[df["controller"] == v]
+        if g.empty or not seeds:
+            continue
+        which = g["seed"].astype(int).to_numpy() % len(seeds)
+        for k, sf in enumerate(seeds):
+            card = json.loads((sf / "card.json").read_text())
+            for lv, e in g[which == k].groupby("level", sort=False):
+                ok = e["outcome"] == "success"
+                rows.append(_row(study, v, spec, sf, card, "suite", str(lv), len(e), ok.mean(),
+                                 (e["outcome"] == "collision").mean(),
+                                 e.loc[ok, "steps"].mean() if ok.any() else np.nan))
+    return rows
+
+
+def validation_rows(study: dict[str, Any], folder: Path) -> list[dict[str, Any]]:
+    """Per (variant, training seed) from its card: the validation of the kept checkpoint."""
+    rows = []
+    for v, spec in study["variants"].items():
+        for sf in _seed_folders(folder / study["study"] / v):
+            card = json.loads((sf / "card.json").read_text())
+            for key, lv in (("clean", "clean"), ("attack", "paper")):
+                val = card.get("validation", {}).get(key)
+                if not val:
+                    continue
+                n = sum(val["outcomes"].values())
+                rows.append(_row(study, v, spec, sf, card, "validation", lv, n, val["success"],
+                                 val["outcomes"].get("collision", 0) / n, val["mean_steps"]))
+    return rows
+
+
+def _row(study: dict[str, Any], v: str, spec: dict[str, Any], sf: Path, card: dict[str, Any],
+         split: str, level: str, n: int, success: float, collision: float,
+         steps: float) -> dict[str, Any]:
+    return {"study": study["study"], "variant": v, "agent": spec["agent"],
+            "seed": int(card.get("seed", -1)), "split": split, "level": level, "episodes": n,
+            "success": float(success), "collision": float(collision), "mean_steps": steps,
+            "train_steps": card.get("steps"), "best_step": card.get("validation", {}).get("step"),
+            "folder": sf.name}
+
+
+def iqm_ci(x: np.ndarray) -> tuple[float, float, float]:
+    """IQM over seeds and its bootstrap 95 % interval (one seed: no interval)."""
+    x = np.asarray(x, dtype=float)
+    m = float(trim_mean(x, 0.25))
+    if len(x) < 2 or np.all(x == x[0]):
+        return m, m, m
+    r = bootstrap((x,), lambda a, axis: trim_mean(a, 0.25, axis=axis), n_resamples=RESAMPLES,
+                  method="percentile", random_state=np.random.default_rng(SEED))
+    return m, float(r.confidence_interval.low), float(r.confidence_interval.high)
+
+
+def poi(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """P(a seed of x beats a seed of y), ties half, with a bootstrap 95 % interval."""
+    def stat(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+        gt = (a[..., :, None] > b[..., None, :]).mean(axis=(-2, -1))
+        eq = (a[..., :, None] == b[..., None, :]).mean(axis=(-2, -1))
+        return np.asarray(gt + 0.5 * eq)
+
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    p = float(stat(x, y))
+    if min(len(x), len(y)) < 2 or np.all(np.concatenate([x, y]) == x[0]):
+        return p, p, p
+    r = bootstrap((x, y), stat, n_resamples=RESAMPLES, method="percentile", vectorized=True,
+                  random_state=np.random.default_rng(SEED))
+    return p, float(r.confidence_interval.low), float(r.confidence_interval.high)
+
+
+def _pct(t: tuple[float, float, float]) -> str:
+    m, lo, hi = t
+    return f"{100 * m:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def study_md(table: pd.DataFrame, study: dict[str, Any], header: str) -> str:
+    """IQM [95 % CI] per variant and level, and P(improvement) over the baseline."""
+    base = study["baseline"]
+    blocks = [header]
+    for split, g in table.groupby("split", sort=False):
+        levels = list(dict.fromkeys(g["level"]))
+        head = ["variant", "seeds", *[f"{lv} success" for lv in levels],
+                *[f"{lv} collision" for lv in levels], *[f"P({lv} > {base})" for lv in levels]]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for v, gv in g.groupby("variant", sort=False):
+            cells = [str(v), str(gv["seed"].nunique())]
+            for metric in ("success", "collision"):
+                cells += [_pct(iqm_ci(gv[gv["level"] == lv][metric].to_numpy()))
+                          if (gv["level"] == lv).any() else "–" for lv in levels]
+            for lv in levels:
+                x = gv[gv["level"] == lv]["success"].to_numpy()
+                y = g[(g["variant"] == base) & (g["level"] == lv)]["success"].to_numpy()
+                cells.append("–" if v == base or not len(x) or not len(y)
+                             else f"{poi(x, y)[0]:.2f} [{poi(x, y)[1]:.2f}, {poi(x, y)[2]:.2f}]")
+            lines.append("| " + " | ".join(cells) + " |")
+        blocks.append(f"### {split} seeds\n\n" + "\n".join(lines))
+    return "\n\n".join(blocks) + "\n"
+
+
+def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path | None,
+               workers: int | None, force: bool, progress: bool,
+               argv: list[str] | None = None) -> dict[str, Any]:
+    """Run (or resume) the study's suite; write ``<study>.csv``, ``.md`` and its figure."""
+    if episodes < 1:
+        raise BenchError(f"--episodes must be >= 1, got {episodes}")
+    study = load_study(runs, name)
+    suite = study_suite(study, runs, episodes)
+    if run_dir is None:
+        run_dir = Path("results") / f"{suite.name}-{suite.hash[:12]}"
+    resume = (run_dir / MANIFEST).exists() and not force
+    run_suite(suite, run_dir, workers=workers, resume=resume, force=force, progress=progress,
+              argv=argv)
+    table = pd.DataFrame(suite_rows(load_episodes(run_dir), study, runs)
+                         + validation_rows(study, runs), columns=[*COLUMNS, "folder"])
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / f"{name}.csv", index=False, float_format="%.4f")
+    cmd = " ".join(argv or ["bench", "paper", "--study", name])
+    commit = (git_commit() or "unknown")[:10]
+    header = (f"## Study `{name}`: {study.get('description', '')}\n\n`{cmd}` at commit "
+              f"{commit}; {episodes} suite episodes per variant and level (the "
+              f"`aoi` suite's seeds, episode `s` on training seed `s mod n`), and each "
+              "checkpoint's own validation (100 seeds of its card). Success and collision "
+              "in %, IQM over training seeds [bootstrap 95 % CI over seeds]; P(level > "
+              f"{study['baseline']}): probability that a seed of the variant beats a seed "
+              "of the baseline [95 % CI].")
+    made = load_manifest(run_dir).get("git_dirty_code")
+    if made:  # episodes from uncommitted code: say so, loudly
+        header = (f"**Not reproducible from a commit: made with uncommitted changes to "
+                  f"{', '.join(made[:5])}.**\n\n" + header)
+    (out / f"{name}.md").write_text(study_md(table, study, header))
+    written = [f"{name}.csv", f"{name}.md"]
+    suite_part = table[table["split"] == "suite"]
+    cells = (suite_part.groupby(["variant", "level"], sort=False)["success"]
+             .agg(lambda x: trim_mean(x, 0.25)).reset_index()
+             .rename(columns={"variant": "controller", "success": "value"}))
+    if fig_heatmap(cells, out / f"{name}.png", f"Study {name}: suite success (%), IQM over "
+                   "training seeds; rows: variant, columns: test level"):
+        written.append(f"{name}.png")
+    return {"written": written, "run_dir": run_dir, "rows": len(table)}

@@ -1,0 +1,73 @@
+"""Training studies: variants trained into one tree, reported with IQM and P(improvement)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from agents.multiseed import train_jobs
+from agents.studies import load_study, study_jobs, write_manifest
+from bench.analysis.studies import iqm_ci, make_study, poi
+from bench.cli import main
+from bench.errors import BenchError
+
+TINY = ["learning_starts=100", "eval.freq=200", "eval.episodes=2", "buffer_size=1000",
+        "n_envs=2", "batch_size=16", "net_arch=[16]"]
+
+
+def test_every_shipped_study_loads_and_names_its_baseline():
+    for name in ("ablation", "transfer"):
+        s = load_study(name)
+        assert s["baseline"] in s["variants"] and s["levels"]
+    with pytest.raises(BenchError, match="unknown study 'nope'; valid: ablation, transfer"):
+        load_study("nope")
+    with pytest.raises(BenchError, match="unknown variant"):
+        study_jobs("ablation", [0], __import__("pathlib").Path("x"), variants=["nope"])
+
+
+@pytest.mark.parametrize("argv, pattern", [
+    (["train", "--study", "ablation"], "--study needs --seeds"),
+    (["train", "--study", "ablation", "--seeds", "0", "--set", "per=false"], "--set does not"),
+    (["train", "--agent", "ddpg", "--study", "ablation"], "--agent A or --study NAME"),
+    (["train", "--study", "ablation", "--seeds", "0", "--steps", "0"], "--steps must be > 0"),
+])
+def test_study_command_line_errors(argv, pattern, capsys):
+    assert main(argv) == 2
+    assert pattern in capsys.readouterr().err
+
+
+def test_iqm_and_probability_of_improvement():
+    m, lo, hi = iqm_ci(np.array([0.2, 0.5, 0.9, 1.0]))
+    assert m == pytest.approx(0.7) and lo <= m <= hi
+    assert iqm_ci(np.array([0.4, 0.4])) == (0.4, 0.4, 0.4)
+    assert poi(np.array([0.9, 0.8, 0.95]), np.array([0.1, 0.2, 0.3]))[0] == 1.0
+    p, lo, hi = poi(np.array([0.1, 0.5, 0.9]), np.array([0.1, 0.5, 0.9]))
+    assert p == 0.5 and lo < 0.5 < hi
+
+
+def test_study_trains_variants_and_reports_every_seed(tmp_path):
+    root = tmp_path / "runs"
+    jobs = study_jobs("ablation", [0, 1], root, steps=300, variants=["eddpg", "no-per"],
+                      extra=TINY)
+    assert [j["label"] for j in jobs] == ["eddpg seed 0", "eddpg seed 1", "no-per seed 0",
+                                          "no-per seed 1"]
+    assert jobs[2]["overrides"][0] == "per=false"
+    train_jobs(jobs, workers=1)
+    write_manifest("ablation", [0, 1], root, 300)
+    res = make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper",
+                     run_dir=tmp_path / "run", workers=1, force=False, progress=False)
+    table = pd.read_csv(tmp_path / "paper" / "ablation.csv")
+    assert res["rows"] == len(table) == 2 * 2 * 2 * 2  # variants x seeds x splits x levels
+    assert set(table["variant"]) == {"eddpg", "no-per"}
+    suite = table[table["split"] == "suite"]
+    assert (suite.groupby(["variant", "level"])["episodes"].sum() == 4).all()
+    for (v, s), g in table[table["split"] == "validation"].groupby(["variant", "seed"]):
+        card = json.loads((root / "ablation" / v / f"seed{s}" / "card.json").read_text())
+        clean = g[g["level"] == "clean"]["success"].iloc[0]
+        assert clean == pytest.approx(card["validation"]["clean"]["success"])
+    md = (tmp_path / "paper" / "ablation.md").read_text()
+    assert "### suite seeds" in md and "### validation seeds" in md and "P(clean > eddpg)" in md
+    assert (tmp_path / "paper" / "ablation.png").exists()
