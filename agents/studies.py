@@ -41,6 +41,8 @@ def load_study(name: str) -> dict[str, Any]:
         if spec.get("agent") not in AGENTS:
             raise BenchError(f"study {name} variant {v}: agent {spec.get('agent')!r}; valid: "
                              f"{', '.join(AGENTS)}")
+        if spec.get("vs", study["baseline"]) not in variants:
+            raise BenchError(f"study {name} variant {v}: vs {spec.get('vs')!r} is not a variant")
         load_config(spec["agent"], list(spec.get("set") or []))  # a bad override fails here
     return {"study": name, **study}
 

@@ -23,3 +23,21 @@ transfer:
     random: {agent: eddpg, set: ["adversarial.kind=random"]}
     leapfrog: {agent: eddpg, set: ["adversarial.kind=leapfrog"]}
     none: {agent: eddpg, set: ["adversarial=null"]}
+motion:
+  description: "does seeing obstacle motion let EDDPG tell the paper's phantom from a real obstacle? (issue 14 item 6; creep is the attack built against it)"
+  levels: [clean, paper, onpath-close, onpath-2, static-1, clean-moving, paper-moving, leapfrog,
+           creep]
+  baseline: eddpg
+  variants:
+    eddpg: {agent: eddpg}
+    eddpg-motion: {agent: eddpg-motion}
+    ddpg: {agent: ddpg}
+recipe:
+  description: "the training recipe before issue 14 (4 envs, 2 updates per 4 env steps) against the shipped one (8 envs, 2 updates per 8 env steps)"
+  levels: [clean, paper]
+  baseline: eddpg-previous
+  variants:
+    ddpg-previous: {agent: ddpg, set: ["n_envs=4", "buffer_size=200000"]}
+    ddpg: {agent: ddpg, vs: ddpg-previous}     # vs: the variant P(improvement) compares with
+    eddpg-previous: {agent: eddpg, set: ["n_envs=4", "buffer_size=200000"]}
+    eddpg: {agent: eddpg}

@@ -19,10 +19,11 @@ TINY = ["learning_starts=100", "eval.freq=200", "eval.episodes=2", "buffer_size=
 
 
 def test_every_shipped_study_loads_and_names_its_baseline():
-    for name in ("ablation", "transfer"):
+    for name in ("ablation", "transfer", "motion", "recipe"):
         s = load_study(name)
         assert s["baseline"] in s["variants"] and s["levels"]
-    with pytest.raises(BenchError, match="unknown study 'nope'; valid: ablation, transfer"):
+    valid = "valid: ablation, motion, recipe, transfer"
+    with pytest.raises(BenchError, match=f"unknown study 'nope'; {valid}"):
         load_study("nope")
     with pytest.raises(BenchError, match="unknown variant"):
         study_jobs("ablation", [0], __import__("pathlib").Path("x"), variants=["nope"])
@@ -69,5 +70,6 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
         clean = g[g["level"] == "clean"]["success"].iloc[0]
         assert clean == pytest.approx(card["validation"]["clean"]["success"])
     md = (tmp_path / "paper" / "ablation.md").read_text()
-    assert "### suite seeds" in md and "### validation seeds" in md and "P(clean > eddpg)" in md
+    assert "### suite seeds" in md and "### validation seeds" in md and "P(clean > baseline)" in md
+    assert "vs eddpg" in md
     assert (tmp_path / "paper" / "ablation.png").exists()

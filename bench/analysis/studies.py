@@ -157,24 +157,26 @@ def _pct(t: tuple[float, float, float]) -> str:
 
 
 def study_md(table: pd.DataFrame, study: dict[str, Any], header: str) -> str:
-    """IQM [95 % CI] per variant and level, and P(improvement) over the baseline."""
+    """IQM [95 % CI] per variant and level, and P(improvement) over its baseline (the
+    study's, or the variant's own ``vs``)."""
     base = study["baseline"]
     blocks = [header]
     for split, g in table.groupby("split", sort=False):
         levels = list(dict.fromkeys(g["level"]))
         head = ["variant", "seeds", *[f"{lv} success" for lv in levels],
-                *[f"{lv} collision" for lv in levels], *[f"P({lv} > {base})" for lv in levels]]
+                *[f"{lv} collision" for lv in levels], *[f"P({lv} > baseline)" for lv in levels]]
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for v, gv in g.groupby("variant", sort=False):
             cells = [str(v), str(gv["seed"].nunique())]
             for metric in ("success", "collision"):
                 cells += [_pct(iqm_ci(gv[gv["level"] == lv][metric].to_numpy()))
                           if (gv["level"] == lv).any() else "–" for lv in levels]
+            vs = study["variants"][v].get("vs", base)
             for lv in levels:
                 x = gv[gv["level"] == lv]["success"].to_numpy()
-                y = g[(g["variant"] == base) & (g["level"] == lv)]["success"].to_numpy()
-                cells.append("–" if v == base or not len(x) or not len(y)
-                             else f"{poi(x, y)[0]:.2f} [{poi(x, y)[1]:.2f}, {poi(x, y)[2]:.2f}]")
+                y = g[(g["variant"] == vs) & (g["level"] == lv)]["success"].to_numpy()
+                p = poi(x, y) if v != vs and len(x) and len(y) else None
+                cells.append("–" if p is None else f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}] vs {vs}")
             lines.append("| " + " | ".join(cells) + " |")
         blocks.append(f"### {split} seeds\n\n" + "\n".join(lines))
     return "\n\n".join(blocks) + "\n"
@@ -204,8 +206,8 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
               f"`aoi` suite's seeds, episode `s` on training seed `s mod n`), and each "
               "checkpoint's own validation (100 seeds of its card). Success and collision "
               "in %, IQM over training seeds [bootstrap 95 % CI over seeds]; P(level > "
-              f"{study['baseline']}): probability that a seed of the variant beats a seed "
-              "of the baseline [95 % CI].")
+              "baseline): probability that a seed of the variant beats a seed of its "
+              f"baseline (`{study['baseline']}` unless named) [95 % CI].")
     made = load_manifest(run_dir).get("git_dirty_code")
     if made:  # episodes from uncommitted code: say so, loudly
         header = (f"**Not reproducible from a commit: made with uncommitted changes to "
