@@ -76,6 +76,9 @@ def table_value(run: Path, which: str) -> str:
         text = (run / "table1.md").read_text()
         sec = text[text.index("## Robustness over training seeds"):].splitlines()
         return "\n".join(ln for ln in sec if ln.startswith(("|", "###")))
+    if which.startswith("study:"):  # bench paper --study NAME's NAME.md, in RUN (paper/)
+        return "\n".join(ln for ln in (run / f"{which[6:]}.md").read_text().splitlines()
+                         if ln.startswith(("|", "###")))
     if which == "resilience":
         return "\n".join(ln for ln in (run / "resilience.md").read_text().splitlines()
                          if ln.startswith("|"))
