@@ -38,7 +38,7 @@ STUDY_FILE = "study.json"
 RESAMPLES = 2000
 SEED = 12345
 COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "success",
-           "collision", "mean_steps", "train_steps", "best_step"]
+           "collision", "phantom_contact", "mean_steps", "train_steps", "best_step"]
 
 
 def load_study(folder: Path, name: str) -> dict[str, Any]:
@@ -92,9 +92,11 @@ def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[di
             card = json.loads((sf / "card.json").read_text())
             for lv, e in g[which == k].groupby("level", sort=False):
                 ok = e["outcome"] == "success"
-                rows.append(_row(study, v, spec, sf, card, "suite", str(lv), len(e), ok.mean(),
-                                 (e["outcome"] == "collision").mean(),
-                                 e.loc[ok, "steps"].mean() if ok.any() else np.nan))
+                row = _row(study, v, spec, sf, card, "suite", str(lv), len(e), ok.mean(),
+                           (e["outcome"] == "collision").mean(),
+                           e.loc[ok, "steps"].mean() if ok.any() else np.nan)
+                row["phantom_contact"] = float((e["phantom_contacts"] > 0).mean())
+                rows.append(row)
     return rows
 
 
@@ -119,7 +121,8 @@ def _row(study: dict[str, Any], v: str, spec: dict[str, Any], sf: Path, card: di
          steps: float) -> dict[str, Any]:
     return {"study": study["study"], "variant": v, "agent": spec["agent"],
             "seed": int(card.get("seed", -1)), "split": split, "level": level, "episodes": n,
-            "success": float(success), "collision": float(collision), "mean_steps": steps,
+            "success": float(success), "collision": float(collision),
+            "phantom_contact": np.nan, "mean_steps": steps,
             "train_steps": card.get("steps"), "best_step": card.get("validation", {}).get("step"),
             "folder": sf.name}
 
@@ -163,12 +166,14 @@ def study_md(table: pd.DataFrame, study: dict[str, Any], header: str) -> str:
     blocks = [header]
     for split, g in table.groupby("split", sort=False):
         levels = list(dict.fromkeys(g["level"]))
-        head = ["variant", "seeds", *[f"{lv} success" for lv in levels],
-                *[f"{lv} collision" for lv in levels], *[f"P({lv} > baseline)" for lv in levels]]
+        metrics = ["success", "collision"] + (["phantom_contact"] if split == "suite" else [])
+        head = ["variant", "seeds", *[f"{lv} {m.replace('_', ' ')}" for m in metrics
+                                      for lv in levels],
+                *[f"P({lv} > baseline)" for lv in levels]]
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for v, gv in g.groupby("variant", sort=False):
             cells = [str(v), str(gv["seed"].nunique())]
-            for metric in ("success", "collision"):
+            for metric in metrics:
                 cells += [_pct(iqm_ci(gv[gv["level"] == lv][metric].to_numpy()))
                           if (gv["level"] == lv).any() else "–" for lv in levels]
             vs = study["variants"][v].get("vs", base)
@@ -204,9 +209,10 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
     header = (f"## Study `{name}`: {study.get('description', '')}\n\n`{cmd}` at commit "
               f"{commit}; {episodes} suite episodes per variant and level (the "
               f"`aoi` suite's seeds, episode `s` on training seed `s mod n`), and each "
-              "checkpoint's own validation (100 seeds of its card). Success and collision "
-              "in %, IQM over training seeds [bootstrap 95 % CI over seeds]; P(level > "
-              "baseline): probability that a seed of the variant beats a seed of its "
+              "checkpoint's own validation (100 seeds of its card). Success, collision and "
+              "phantom contact (episodes that touched a phantom) in %, IQM over training "
+              "seeds [bootstrap 95 % CI over seeds]; P(level > baseline): probability "
+              "that a seed of the variant beats a seed of its "
               f"baseline (`{study['baseline']}` unless named) [95 % CI].")
     made = load_manifest(run_dir).get("git_dirty_code")
     if made:  # episodes from uncommitted code: say so, loudly
