@@ -5,7 +5,8 @@ overrides, the suite levels it is judged on and the variant the others are compa
 with. Every variant's seeds go to ``<root>/<study>/<variant>/seed<S>`` as ordinary
 training runs (card, logs, best checkpoint; resumable), all of them in one pool, and
 ``<root>/<study>/study.json`` records what was asked for, so ``bench paper --study``
-(:mod:`bench.analysis.studies`) reports it without importing this package.
+(:mod:`bench.analysis.studies`) reports it without importing this package. A variant
+marked ``shipped: true`` is the agent's shipped checkpoints, not trained here.
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ def load_study(name: str) -> dict[str, Any]:
         if spec.get("agent") not in AGENTS:
             raise BenchError(f"study {name} variant {v}: agent {spec.get('agent')!r}; valid: "
                              f"{', '.join(AGENTS)}")
+        if spec.get("shipped") and spec.get("set"):
+            raise BenchError(f"study {name} variant {v}: a shipped variant takes no 'set'")
         if spec.get("vs", study["baseline"]) not in variants:
             raise BenchError(f"study {name} variant {v}: vs {spec.get('vs')!r} is not a variant")
         load_config(spec["agent"], list(spec.get("set") or []))  # a bad override fails here
@@ -59,8 +62,8 @@ def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None
                          f"{', '.join(study['variants'])}")
     jobs = []
     for v, spec in study["variants"].items():
-        if variants is not None and v not in variants:
-            continue
+        if (variants is not None and v not in variants) or spec.get("shipped"):
+            continue  # a shipped variant is agents/checkpoints/<agent>, trained already
         for s in seeds:
             jobs.append({"label": f"{v} seed {s}", "agent": spec["agent"], "seed": s,
                          "out": str(root / name / v / f"seed{s}"), "steps": steps,

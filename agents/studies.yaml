@@ -2,6 +2,7 @@
 # Train: bench train --study NAME --seeds 0-2 --workers 2   (into runs/studies/NAME/<variant>/seed<S>)
 # Report: bench paper --study NAME                           (paper/NAME.csv, NAME.md, figure)
 # Seeds are fixed before training; validation seeds pick each checkpoint, suite seeds report.
+# shipped: true = the agent's shipped checkpoints (agents/checkpoints/<agent>), not trained here.
 ablation:
   description: "EDDPG's three enhancements, one removed at a time (ddpg: all three off)"
   levels: [clean, paper]           # aoi levels evaluated on suite seeds
@@ -30,7 +31,7 @@ motion:
   baseline: eddpg
   variants:
     eddpg: {agent: eddpg}
-    eddpg-motion: {agent: eddpg-motion}
+    eddpg-motion: {agent: eddpg-motion, shipped: true}   # agents/checkpoints/eddpg-motion
     ddpg: {agent: ddpg}
 recipe:
   description: "the training recipe before issue 14 (4 envs, 2 updates per 4 env steps) against the shipped one (8 envs, 2 updates per 8 env steps)"

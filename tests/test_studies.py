@@ -73,3 +73,17 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
     assert "### suite seeds" in md and "### validation seeds" in md and "P(clean > baseline)" in md
     assert "vs eddpg" in md
     assert (tmp_path / "paper" / "ablation.png").exists()
+
+
+def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):
+    from agents.checkpoint import shipped_dir
+    from agents.studies import load_study as load_definition
+    from bench.analysis.studies import variant_dir
+
+    labels = [j["label"] for j in study_jobs("motion", [0], tmp_path)]
+    assert labels == ["eddpg seed 0", "ddpg seed 0"]  # eddpg-motion is shipped
+    study = load_definition("motion")
+    folder, params = variant_dir(study, tmp_path, "eddpg-motion")
+    assert folder == shipped_dir("eddpg-motion") and params == {}
+    folder, params = variant_dir(study, tmp_path, "eddpg")
+    assert params == {"checkpoint_dir": str(tmp_path.resolve() / "motion" / "eddpg")}

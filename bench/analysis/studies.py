@@ -29,6 +29,7 @@ from scipy.stats import bootstrap, trim_mean
 from bench.analysis.figures import fig_heatmap
 from bench.analysis.report import load_episodes, load_manifest
 from bench.errors import BenchError
+from bench.harness.controllers import resolve
 from bench.harness.provenance import git_commit
 from bench.harness.runner import run_suite
 from bench.harness.store import MANIFEST
@@ -54,6 +55,24 @@ def _seed_folders(folder: Path) -> list[Path]:
     return sorted(found, key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
 
 
+def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | None, dict[str, Any]]:
+    """Where a variant's seed folders are, and the controller parameters that load them: a
+    ``shipped`` variant is the agent's shipped checkpoints (found through the controller's
+    ``training_runs`` hook), any other the study's own folder."""
+    spec = study["variants"][v]
+    if spec.get("shipped"):
+        hook = getattr(resolve(spec["agent"]), "training_runs", None)
+        runs = hook() if callable(hook) else []
+        return (Path(runs[0]).parent if runs else None), {}
+    vdir = (folder / study["study"] / v).resolve()
+    return vdir, {"checkpoint_dir": str(vdir)}
+
+
+def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
+    vdir, _ = variant_dir(study, folder, v)
+    return _seed_folders(vdir) if vdir is not None else []
+
+
 def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
     """The study's variants as controllers on its levels (from ``aoi``, then ``resilience``)."""
     aoi = load_suite("aoi")
@@ -64,11 +83,10 @@ def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
                          f"{', '.join(sorted(pool))}")
     ctrls, empty = [], []
     for v, spec in study["variants"].items():
-        vdir = (folder / study["study"] / v).resolve()
-        if not _seed_folders(vdir):
+        if not _variant_seeds(study, folder, v):
             empty.append(v)
             continue
-        ctrls.append(ControllerEntry(v, spec["agent"], {"checkpoint_dir": str(vdir)}))
+        ctrls.append(ControllerEntry(v, spec["agent"], variant_dir(study, folder, v)[1]))
     if empty:
         print(f"bench paper --study: no checkpoints yet for {', '.join(empty)} (skipped; "
               f"bench train --study {study['study']} --seeds 0-2 trains them)", file=sys.stderr)
@@ -83,7 +101,7 @@ def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[di
     """Per (variant, training seed, level) on the suite's episodes."""
     rows = []
     for v, spec in study["variants"].items():
-        seeds = _seed_folders(folder / study["study"] / v)
+        seeds = _variant_seeds(study, folder, v)
         g = df[df["controller"] == v]
         if g.empty or not seeds:
             continue
@@ -104,7 +122,7 @@ def validation_rows(study: dict[str, Any], folder: Path) -> list[dict[str, Any]]
     """Per (variant, training seed) from its card: the validation of the kept checkpoint."""
     rows = []
     for v, spec in study["variants"].items():
-        for sf in _seed_folders(folder / study["study"] / v):
+        for sf in _variant_seeds(study, folder, v):
             card = json.loads((sf / "card.json").read_text())
             for key, lv in (("clean", "clean"), ("attack", "paper")):
                 val = card.get("validation", {}).get(key)
