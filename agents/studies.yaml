@@ -28,11 +28,12 @@ motion:
   description: "does seeing obstacle motion let EDDPG tell the paper's phantom from a real obstacle? (issue 14 item 6; creep is the attack built against it)"
   levels: [clean, paper, onpath-close, onpath-2, static-1, clean-moving, paper-moving, leapfrog,
            creep]
-  baseline: eddpg
+  baseline: eddpg                  # the same recipe without the motion features
   variants:
-    eddpg: {agent: eddpg}
     eddpg-motion: {agent: eddpg-motion, shipped: true}   # agents/checkpoints/eddpg-motion
-    ddpg: {agent: ddpg}
+    eddpg: {agent: eddpg}
+    eddpg-shipped: {agent: eddpg, shipped: true}   # trained with the previous recipe (study recipe)
+    ddpg-shipped: {agent: ddpg, shipped: true}
 recipe:
   description: "the training recipe before issue 14 (4 envs, 2 updates per 4 env steps) against the shipped one (8 envs, 2 updates per 8 env steps)"
   levels: [clean, paper]

@@ -81,7 +81,7 @@ def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):
     from bench.analysis.studies import variant_dir
 
     labels = [j["label"] for j in study_jobs("motion", [0], tmp_path)]
-    assert labels == ["eddpg seed 0", "ddpg seed 0"]  # eddpg-motion is shipped
+    assert labels == ["eddpg seed 0"]  # the other variants are shipped checkpoints
     study = load_definition("motion")
     folder, params = variant_dir(study, tmp_path, "eddpg-motion")
     assert folder == shipped_dir("eddpg-motion") and params == {}
