@@ -79,12 +79,13 @@ def train_report(steps: int) -> dict[str, Any]:
     plain = DDPG("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
                seed=0, device="cpu", learning_starts=steps // 8)
     plain.learn(total_timesteps=steps // 8)
+    n = max(steps // 4, 1)  # a rate: a quarter of the steps is enough for the slowest loop
     t0 = time.process_time()
-    plain.learn(total_timesteps=steps, reset_num_timesteps=False)
+    plain.learn(total_timesteps=n, reset_num_timesteps=False)
     dt = time.process_time() - t0
     out["sb3_defaults"] = {"config": "SB3 DDPG defaults: 1 env, [400, 300], 1 update/step",
-                           "env_steps_per_s": round(steps / dt),
-                           "speedup": round(steps / dt / base, 2)}
+                           "env_steps_per_s": round(n / dt),
+                           "speedup": round(n / dt / base, 2)}
     out["time_to_target_s"] = shipped_times_to_target()
     return out
 

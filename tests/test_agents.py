@@ -220,3 +220,16 @@ def test_eddpg_ou_noise_has_the_gaussian_baselines_spread():
     assert draws.std() == pytest.approx(load_config("ddpg").noise.sigma, rel=0.05)
     lag1 = np.corrcoef(draws[:-1, 0], draws[1:, 0])[0, 1]
     assert lag1 > 0.9  # and, unlike the Gaussian, correlated in time
+
+
+def test_training_levers_change_what_they_name():
+    """bench perf --train: the previous recipe makes 2 updates per 4 transitions, the
+    shipped one 2 per 8, gradient_steps=1 halves the previous; rollout_only makes none."""
+    from agents.perf import LEVERS, lever_speed
+
+    want = {"previous": 0.5, "shipped": 0.25, "gradient_steps_1": 0.25, "rollout_only": 0.0}
+    for name, ratio in want.items():
+        agent, overrides, sb3, threads, updates = LEVERS[name]
+        got = lever_speed(agent, [*overrides, "buffer_size=5000"], sb3, threads, updates, 400)
+        assert got["updates_per_transition"] == pytest.approx(ratio, abs=0.02), name
+        assert got["env_steps_per_s"] > 0
