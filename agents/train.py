@@ -39,7 +39,7 @@ from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
 from agents.exact import ExactMLP
 from agents.wrappers import AdversarialMixture, observation_pipeline
 from bench.errors import BenchError
-from bench.harness.provenance import git_commit, versions
+from bench.harness.provenance import dirty_code, git_commit, versions
 
 # The mixture of env i of a run with seed S draws its attacks from seed S * this + i.
 MIXTURE_SEED_STRIDE = 1000
@@ -240,10 +240,14 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
             "activation": "relu", "output": "tanh", "frame_stack": mon.frame_stack,
             "obs_motion": hp.obs_motion}
 
+    # The code that trained it: read at the start, not when a checkpoint is written.
+    source = {"git_commit": git_commit(), "git_dirty_code": dirty_code()}
+
     def write(m: TrainMonitor, final: bool = False, interrupted: bool = False) -> dict[str, Any]:
         actor = build_actor(obs_dim, 2, net_arch)
         actor.load_state_dict(m.best_state)  # type: ignore[arg-type]
         card = make_card(agent, seed, hp, arch, model, m, final)
+        card.update(source)
         card["interrupted"] = interrupted
         save_checkpoint(out, actor, card)
         return card
@@ -290,6 +294,5 @@ def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], mode
         "validation": mon.best_eval,
         "validation_seeds": f"{mon.seeds[0]}..{mon.seeds[-1]}",
         "torch_threads": th.get_num_threads(),
-        "git_commit": git_commit(),
         "versions": versions(TRAIN_VERSIONS),
     }

@@ -45,6 +45,7 @@ def test_checkpoint_card_and_logs(tiny_runs):
     arch = card["architecture"]
     assert arch["obs_dim"] == 17 * arch["frame_stack"] and arch["frame_stack"] == 2
     assert card["seed"] == 3 and card["complete"] is True
+    assert isinstance(card["git_dirty_code"], list) and "git_commit" in card
     assert card["hyperparameters"]["per"] is True
     assert {"torch", "stable-baselines3", "gymnasium"} <= set(card["versions"])
     assert "clean" in card["validation"] and "attack" in card["validation"]

@@ -19,7 +19,7 @@ TRAIN_REPORT = "agents.perf:train_report"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--seconds", type=float, default=2.0, help="time per env measurement")
-    parser.add_argument("--controllers", default="apf,rrtstar,oracle,blind,ddpg,eddpg",
+    parser.add_argument("--controllers", default="apf,rrtstar,oracle,blind,ddpg,eddpg,eddpg-motion",
                         help="controllers to time (comma list; empty for none)")
     parser.add_argument("--episodes", type=int, default=5, help="episodes per controller")
     parser.add_argument("--no-defenses", action="store_true",
