@@ -40,6 +40,13 @@ def test_study_command_line_errors(argv, pattern, capsys):
     assert pattern in capsys.readouterr().err
 
 
+def test_a_second_command_after_bench_list_in_one_process(capsys):
+    """Importing bench.cli.list once shadowed the builtin list() in bench.cli."""
+    assert main(["list", "suites"]) == 0
+    assert main(["train", "--agent", "ddpg", "--study", "ablation"]) == 2
+    assert "--agent A or --study NAME" in capsys.readouterr().err
+
+
 def test_iqm_and_probability_of_improvement():
     m, lo, hi = iqm_ci(np.array([0.2, 0.5, 0.9, 1.0]))
     assert m == pytest.approx(0.7) and lo <= m <= hi
