@@ -153,7 +153,7 @@ def test_learning_rate_decays_linearly_when_asked():
         learning_rate(load_config("ddpg", ["learning_rate_final=0.01"]))
 
 
-@pytest.mark.parametrize("name", ["ddpg", "eddpg"])
+@pytest.mark.parametrize("name", ["ddpg", "eddpg", "eddpg-motion"])
 def test_shipped_agents_act_finite_and_bounded(name):
     import gymnasium as gym
 
