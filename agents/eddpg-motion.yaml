@@ -2,7 +2,7 @@
 # Everything else is eddpg's recipe, so the one difference is the motion features.
 algo: eddpg
 total_timesteps: 1200000
-n_envs: 8              # as ddpg
+n_envs: 8              # the 8-env lever (eddpg: 4); trained this way, see FIDELITY
 learning_rate: 0.001
 learning_rate_final: 0.0001  # linear decay over total_timesteps (null: constant), as ddpg
 buffer_size: 100000    # transitions per env (800,000 in all, as with 4 x 200,000)

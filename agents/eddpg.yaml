@@ -3,10 +3,10 @@
 # adversarial (a table, or null for clean training).
 algo: eddpg
 total_timesteps: 1200000
-n_envs: 8              # as ddpg
+n_envs: 4              # DummyVecEnv, one process (8 is 2x faster and costs competence: FIDELITY)
 learning_rate: 0.001
 learning_rate_final: 0.0001  # linear decay over total_timesteps (null: constant), as ddpg
-buffer_size: 100000    # transitions per env (800,000 in all, as with 4 x 200,000)
+buffer_size: 200000
 learning_starts: 5000
 batch_size: 256
 tau: 0.005

@@ -2,11 +2,12 @@
 
 Each lever is one short training run in this process (one torch thread unless the lever
 says otherwise), timed in CPU seconds after ``learning_starts``, so the ratios are
-measured side by side on the same machine. The baseline is the recipe the checkpoints
-of issue 14 started from (``previous``: 4 envs, SB3's own DDPG update); ``shipped`` is
-``agents/<agent>.yaml``; ``sb3_defaults`` is plain SB3 DDPG. A lever changes one thing
-and names it. A throughput ratio is not the whole story for a lever that changes the
-updates per transition: competence at the budget is in the checkpoint cards.
+measured side by side on the same machine. The baseline ``sb3_update`` is the shipped
+``ddpg`` recipe run by SB3's own DDPG class (how it trained before issue 14);
+``shipped`` is the same recipe on :class:`agents.eddpg.LeanDDPG` (the same weights);
+``sb3_defaults`` is plain SB3 DDPG. A lever changes one thing and names it. A throughput
+ratio is not the whole story for a lever that changes the updates per transition: its
+competence at the budget is study ``recipe`` (``paper/README.md``).
 """
 
 from __future__ import annotations
@@ -26,19 +27,19 @@ from agents import train as T
 from agents.checkpoint import shipped_dir
 from agents.config import load_config
 
-PREVIOUS = ["n_envs=4", "buffer_size=200000"]  # the recipe before issue 14 (same updates)
+EIGHT = ["n_envs=8", "buffer_size=100000"]  # 2 updates per 8 env steps (eddpg-motion's)
 # name -> (agent, --set overrides, SB3's own update?, torch threads, updates on?)
 LEVERS: dict[str, tuple[str, list[str], bool, int, bool]] = {
-    "previous": ("ddpg", PREVIOUS, True, 1, True),
-    "lean_update": ("ddpg", PREVIOUS, False, 1, True),
+    "sb3_update": ("ddpg", [], True, 1, True),
     "shipped": ("ddpg", [], False, 1, True),
-    "gradient_steps_1": ("ddpg", [*PREVIOUS, "gradient_steps=1"], False, 1, True),
-    "batch_512_gradient_steps_1": ("ddpg", [*PREVIOUS, "gradient_steps=1", "batch_size=512"],
-                                   False, 1, True),
-    "shipped_2_threads": ("ddpg", [], False, 2, True),
+    "8_envs": ("ddpg", EIGHT, False, 1, True),
+    "gradient_steps_1": ("ddpg", ["gradient_steps=1"], False, 1, True),
+    "batch_512_gradient_steps_1": ("ddpg", ["gradient_steps=1", "batch_size=512"], False, 1,
+                                   True),
+    "2_threads": ("ddpg", [], False, 2, True),
     "rollout_only": ("ddpg", [], False, 1, False),
-    "eddpg_previous": ("eddpg", PREVIOUS, False, 1, True),
     "eddpg_shipped": ("eddpg", [], False, 1, True),
+    "eddpg_8_envs": ("eddpg", EIGHT, False, 1, True),
 }
 
 
@@ -63,14 +64,14 @@ def lever_speed(agent: str, overrides: list[str], sb3_update: bool, threads: int
 
 
 def train_report(steps: int) -> dict[str, Any]:
-    """Every lever's speed and its ratio to ``previous``, plus plain SB3 DDPG defaults."""
+    """Every lever's speed and its ratio to ``sb3_update``, plus plain SB3 DDPG defaults."""
     out: dict[str, Any] = {"steps": steps, "cpu": "process time, after learning_starts"}
     levers: dict[str, Any] = {}
     for name, (agent, overrides, sb3, threads, updates) in LEVERS.items():
         levers[name] = {"agent": agent, "set": overrides, "sb3_update": sb3,
                         "torch_threads": threads,
                         **lever_speed(agent, overrides, sb3, threads, updates, steps)}
-    base = levers["previous"]["env_steps_per_s"]
+    base = levers["sb3_update"]["env_steps_per_s"]
     for r in levers.values():
         r["speedup"] = round(r["env_steps_per_s"] / base, 2)
     out["levers"] = levers

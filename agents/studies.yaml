@@ -28,18 +28,18 @@ motion:
   description: "does seeing obstacle motion let EDDPG tell the paper's phantom from a real obstacle? (issue 14 item 6; creep is the attack built against it)"
   levels: [clean, paper, onpath-close, onpath-2, static-1, clean-moving, paper-moving, leapfrog,
            creep]
-  baseline: eddpg                  # the same recipe without the motion features
+  baseline: eddpg-8env             # eddpg-motion's recipe without the motion features
   variants:
-    eddpg-motion: {agent: eddpg-motion, shipped: true}   # agents/checkpoints/eddpg-motion
-    eddpg: {agent: eddpg}
-    eddpg-shipped: {agent: eddpg, shipped: true}   # trained with the previous recipe (study recipe)
-    ddpg-shipped: {agent: ddpg, shipped: true}
+    eddpg-motion: {agent: eddpg-motion, shipped: true}   # agents/checkpoints/eddpg-motion (8 envs)
+    eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"]}
+    eddpg: {agent: eddpg, shipped: true}   # the shipped eddpg (4 envs)
+    ddpg: {agent: ddpg, shipped: true}
 recipe:
-  description: "the training recipe before issue 14 (4 envs, 2 updates per 4 env steps) against the shipped one (8 envs, 2 updates per 8 env steps)"
+  description: "the shipped training recipe (4 envs, 2 updates per 4 env steps) against the 8-env lever (2 updates per 8 env steps: about 2x faster)"
   levels: [clean, paper]
-  baseline: eddpg-previous
+  baseline: eddpg
   variants:
-    ddpg-previous: {agent: ddpg, set: ["n_envs=4", "buffer_size=200000"]}
-    ddpg: {agent: ddpg, vs: ddpg-previous}     # vs: the variant P(improvement) compares with
-    eddpg-previous: {agent: eddpg, set: ["n_envs=4", "buffer_size=200000"]}
-    eddpg: {agent: eddpg}
+    ddpg: {agent: ddpg}              # results/studies/recipe/ddpg: copies of the shipped seeds
+    ddpg-8env: {agent: ddpg, set: ["n_envs=8", "buffer_size=100000"], vs: ddpg}  # vs: its own baseline
+    eddpg: {agent: eddpg}            # copies of the shipped seeds
+    eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"]}

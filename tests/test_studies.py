@@ -88,9 +88,9 @@ def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):
     from bench.analysis.studies import variant_dir
 
     labels = [j["label"] for j in study_jobs("motion", [0], tmp_path)]
-    assert labels == ["eddpg seed 0"]  # the other variants are shipped checkpoints
+    assert labels == ["eddpg-8env seed 0"]  # the other variants are shipped checkpoints
     study = load_definition("motion")
     folder, params = variant_dir(study, tmp_path, "eddpg-motion")
     assert folder == shipped_dir("eddpg-motion") and params == {}
-    folder, params = variant_dir(study, tmp_path, "eddpg")
-    assert params == {"checkpoint_dir": str(tmp_path.resolve() / "motion" / "eddpg")}
+    folder, params = variant_dir(study, tmp_path, "eddpg-8env")
+    assert params == {"checkpoint_dir": str(tmp_path.resolve() / "motion" / "eddpg-8env")}
