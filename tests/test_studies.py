@@ -77,8 +77,9 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
         clean = g[g["level"] == "clean"]["success"].iloc[0]
         assert clean == pytest.approx(card["validation"]["clean"]["success"])
     md = (tmp_path / "paper" / "ablation.md").read_text()
-    assert "### suite seeds" in md and "### validation seeds" in md and "P(clean > baseline)" in md
-    assert "vs eddpg" in md
+    assert "### suite seeds: success %" in md and "### validation seeds: collision %" in md
+    assert "### suite seeds: P(success > baseline)" in md
+    assert "| no-per | eddpg | " in md
     assert (tmp_path / "paper" / "ablation.png").exists()
 
 

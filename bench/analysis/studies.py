@@ -177,31 +177,45 @@ def _pct(t: tuple[float, float, float]) -> str:
     return f"{100 * m:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]"
 
 
+def _metric_table(g: pd.DataFrame, levels: list[str], metric: str) -> list[str]:
+    """Rows: variants; columns: levels; cells: IQM [95 % CI] of ``metric`` in %."""
+    lines = ["| variant | seeds | " + " | ".join(levels) + " |", "|" + "---|" * (len(levels) + 2)]
+    for v, gv in g.groupby("variant", sort=False):
+        cells = [_pct(iqm_ci(gv[gv["level"] == lv][metric].to_numpy()))
+                 if (gv["level"] == lv).any() else "–" for lv in levels]
+        lines.append(f"| {v} | {gv['seed'].nunique()} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _poi_table(g: pd.DataFrame, levels: list[str], study: dict[str, Any]) -> list[str]:
+    """P(a seed of the variant beats a seed of its baseline) on success, per level."""
+    lines = ["| variant | vs | " + " | ".join(levels) + " |", "|" + "---|" * (len(levels) + 2)]
+    for v, gv in g.groupby("variant", sort=False):
+        vs = study["variants"][v].get("vs", study["baseline"])
+        if v == vs or not (g["variant"] == vs).any():
+            continue
+        cells = []
+        for lv in levels:
+            x = gv[gv["level"] == lv]["success"].to_numpy()
+            y = g[(g["variant"] == vs) & (g["level"] == lv)]["success"].to_numpy()
+            p = poi(x, y) if len(x) and len(y) else None
+            cells.append("–" if p is None else f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}]")
+        lines.append(f"| {v} | {vs} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def study_md(table: pd.DataFrame, study: dict[str, Any], header: str) -> str:
-    """IQM [95 % CI] per variant and level, and P(improvement) over its baseline (the
-    study's, or the variant's own ``vs``)."""
-    base = study["baseline"]
+    """Per split, a table per metric (IQM [95 % CI] per variant and level) and one of
+    P(improvement) over each variant's baseline (the study's, or its own ``vs``)."""
     blocks = [header]
     for split, g in table.groupby("split", sort=False):
         levels = list(dict.fromkeys(g["level"]))
         metrics = ["success", "collision"] + (["phantom_contact"] if split == "suite" else [])
-        head = ["variant", "seeds", *[f"{lv} {m.replace('_', ' ')}" for m in metrics
-                                      for lv in levels],
-                *[f"P({lv} > baseline)" for lv in levels]]
-        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        for v, gv in g.groupby("variant", sort=False):
-            cells = [str(v), str(gv["seed"].nunique())]
-            for metric in metrics:
-                cells += [_pct(iqm_ci(gv[gv["level"] == lv][metric].to_numpy()))
-                          if (gv["level"] == lv).any() else "–" for lv in levels]
-            vs = study["variants"][v].get("vs", base)
-            for lv in levels:
-                x = gv[gv["level"] == lv]["success"].to_numpy()
-                y = g[(g["variant"] == vs) & (g["level"] == lv)]["success"].to_numpy()
-                p = poi(x, y) if v != vs and len(x) and len(y) else None
-                cells.append("–" if p is None else f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}] vs {vs}")
-            lines.append("| " + " | ".join(cells) + " |")
-        blocks.append(f"### {split} seeds\n\n" + "\n".join(lines))
+        for m in metrics:
+            blocks.append(f"### {split} seeds: {m.replace('_', ' ')} %\n\n"
+                          + "\n".join(_metric_table(g, levels, m)))
+        blocks.append(f"### {split} seeds: P(success > baseline)\n\n"
+                      + "\n".join(_poi_table(g, levels, study)))
     return "\n\n".join(blocks) + "\n"
 
 
