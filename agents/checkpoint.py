@@ -61,9 +61,7 @@ class LoadedActor:
     folder: Path
 
     def __post_init__(self) -> None:
-        linear = [m for m in self.net if isinstance(m, nn.Linear)]
-        self.exact = ExactMLP([(m.weight.detach().numpy(), m.bias.detach().numpy())
-                               for m in linear])
+        self.exact = ExactMLP.of_torch(self.net)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.exact(obs)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
-from agents.motion import box_motion
+from agents.motion import MotionTracker
 from bench.env.config import SensorConfig
 from bench.env.perception import Perception, obs_size
 from bench.errors import BenchError
@@ -45,13 +45,13 @@ class _ActorController:
                 f"bench train --agent {self.agent} --seed 0"
             )
         self.obs_dim, self.folders = obs_dim, folders
-        self.n_closest = (obs_dim - obs_size(0)) // 2
-        frame = obs_dim + (2 * self.n_closest if self.motion else 0)
+        n_closest = (obs_dim - obs_size(0)) // 2
+        frame = obs_dim + (2 * n_closest if self.motion else 0)
         self.actors: list[LoadedActor] = [
             _load(str(f), (f / ACTOR_FILE).stat().st_mtime_ns
                   if (f / ACTOR_FILE).exists() else 0, self.agent, frame)
             for f in folders]
-        self.previous = np.zeros((0, 4))
+        self.track = MotionTracker(n_closest)
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
 
@@ -96,16 +96,14 @@ class _ActorController:
         # Same stacking as training (agents.wrappers.stack_observations): oldest first,
         # the reset vector repeated to fill the stack.
         k = int(self.actor.card["architecture"].get("frame_stack", 1))
-        self.previous = perception.obstacles
+        self.track.reset()
         self.frames = deque([self._frame(perception)] * k, maxlen=k)
 
     def _frame(self, p: Perception) -> np.ndarray:
         """One step's input, as in training (agents.wrappers.observation_pipeline)."""
         if not self.motion:
             return p.vector
-        motion = box_motion(p.obstacles, self.previous, self.n_closest)
-        self.previous = p.obstacles
-        return np.concatenate([p.vector, motion])
+        return np.concatenate([p.vector, self.track(p.obstacles)])
 
     def act(self, perception: Perception) -> np.ndarray:
         if perception.t > 0:

@@ -18,6 +18,7 @@ function; the checkpoints are unchanged.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,14 @@ class ExactMLP:
             wq = np.rint(np.asarray(w, dtype=np.float64) * ONE).astype(np.int64)
             self.layers.append((wq, np.asarray(b, dtype=np.float64),
                                 int(np.abs(wq).sum(axis=1).max())))
+
+    @classmethod
+    def of_torch(cls, net: Any) -> ExactMLP:
+        """The exact copy of a torch (Linear, ReLU)* Linear, Tanh network."""
+        from torch import nn
+
+        return cls([(m.weight.detach().numpy(), m.bias.detach().numpy())
+                    for m in net if isinstance(m, nn.Linear)])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         a = np.rint(np.asarray(obs, dtype=np.float64).reshape(-1) * ONE).astype(np.int64)

@@ -44,24 +44,39 @@ def box_motion(boxes: np.ndarray, previous: np.ndarray, n: int,
     return np.clip(out, -1.0, 1.0).astype(np.float32).reshape(-1)
 
 
+class MotionTracker:
+    """:func:`box_motion` of each step's boxes against the step before; the first step
+    after :meth:`reset` is compared with itself (no motion)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.previous = None
+
+    def __call__(self, boxes: np.ndarray) -> np.ndarray:
+        prev = boxes if self.previous is None else self.previous
+        self.previous = boxes
+        return box_motion(boxes, prev, self.n)
+
+
 class MotionObservation(gym.ObservationWrapper):
-    """Appends :func:`box_motion` of the env's perceived boxes to its RL vector."""
+    """Appends the :class:`MotionTracker` features of the env's perceived boxes to its RL
+    vector."""
 
     def __init__(self, env: gym.Env, n: int) -> None:
         super().__init__(env)
-        self.n = n
+        self.track = MotionTracker(n)
         base = env.observation_space
         assert isinstance(base, spaces.Box)
         size = int(base.shape[0]) + 2 * n
         self.observation_space = spaces.Box(-1.0, 1.0, (size,), np.float32)
-        self.previous: np.ndarray | None = None
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        self.previous = None
+        self.track.reset()
         return super().reset(**kwargs)
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
         boxes = self.env.unwrapped.perceive().obstacles  # type: ignore[attr-defined]
-        prev = boxes if self.previous is None else self.previous
-        self.previous = boxes
-        return np.concatenate([observation, box_motion(boxes, prev, self.n)])
+        return np.concatenate([observation, self.track(boxes)])

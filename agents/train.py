@@ -177,9 +177,7 @@ class TrainMonitor(BaseCallback):
     def policy_fn(self) -> Any:
         """The actor as the harness runs it: its exact fixed-point copy, so the checkpoint
         is chosen by the actions it will give (:mod:`agents.exact`)."""
-        mu = self.model.actor.mu  # type: ignore[attr-defined]
-        return ExactMLP([(m.weight.detach().numpy(), m.bias.detach().numpy())
-                         for m in mu if isinstance(m, th.nn.Linear)])
+        return ExactMLP.of_torch(self.model.actor.mu)  # type: ignore[attr-defined]
 
     def _evaluate(self) -> bool:
         self.model.policy.set_training_mode(False)
