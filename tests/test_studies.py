@@ -66,7 +66,8 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
     train_jobs(jobs, workers=1)
     write_manifest("ablation", [0, 1], root, 300)
     res = make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper",
-                     run_dir=tmp_path / "run", workers=1, force=False, progress=False)
+                     run_dir=tmp_path / "run", workers=1, force=False, progress=False,
+                     allow_dirty=True)  # this checkout may be mid-edit; the next test checks
     table = pd.read_csv(tmp_path / "paper" / "ablation.csv")
     assert res["rows"] == len(table) == 2 * 2 * 2 * 2  # variants x seeds x splits x levels
     assert set(table["variant"]) == {"eddpg", "no-per"}
@@ -95,3 +96,13 @@ def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):
     assert folder == shipped_dir("eddpg-motion") and params == {}
     folder, params = variant_dir(study, tmp_path, "eddpg-8env")
     assert params == {"checkpoint_dir": str(tmp_path.resolve() / "motion" / "eddpg-8env")}
+
+
+def test_study_report_refuses_uncommitted_code(monkeypatch, tmp_path):
+    import bench.analysis.paper as paper
+
+    monkeypatch.setattr(paper, "dirty_code", lambda: ["agents/train.py"])
+    with pytest.raises(BenchError, match=r"uncommitted changes .*agents/train\.py.*--allow-dirty"):
+        make_study("ablation", runs=tmp_path, episodes=4, out=tmp_path / "p", run_dir=None,
+                   workers=1, force=False, progress=False)
+    assert not (tmp_path / "p").exists()

@@ -58,6 +58,15 @@ def default_run_dir(suite: Suite) -> Path:
     return Path("results") / f"paper-{suite.hash[:12]}"
 
 
+def refuse_dirty(allow_dirty: bool) -> None:
+    """``bench paper`` makes artifacts from committed code only, unless told otherwise."""
+    dirty = dirty_code()
+    if dirty and not allow_dirty:
+        raise BenchError(f"bench paper: the working tree has uncommitted changes that can change "
+                         f"results ({', '.join(dirty[:5])}{' ...' if len(dirty) > 5 else ''}); "
+                         "commit them, or pass --allow-dirty to make artifacts marked as such")
+
+
 def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | None,
                workers: int | None, fig_episode: int, force: bool, progress: bool,
                argv: list[str] | None = None, allow_dirty: bool = False) -> dict[str, Any]:
@@ -67,11 +76,7 @@ def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | Non
     if not 0 <= fig_episode < episodes:
         raise BenchError(f"--fig-episode {fig_episode} is not an episode of this run "
                          f"(0..{episodes - 1})")
-    dirty = dirty_code()
-    if dirty and not allow_dirty:
-        raise BenchError(f"bench paper: the working tree has uncommitted changes that can change "
-                         f"results ({', '.join(dirty[:5])}{' ...' if len(dirty) > 5 else ''}); "
-                         "commit them, or pass --allow-dirty to make artifacts marked as such")
+    refuse_dirty(allow_dirty)
     suite, notes = usable(paper_suite(episodes, baselines))
     for n in notes:
         print(f"bench paper: {n}", file=sys.stderr)

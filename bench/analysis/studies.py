@@ -27,6 +27,7 @@ import pandas as pd
 from scipy.stats import bootstrap, trim_mean
 
 from bench.analysis.figures import fig_heatmap
+from bench.analysis.paper import refuse_dirty
 from bench.analysis.report import load_episodes, load_manifest
 from bench.errors import BenchError
 from bench.harness.controllers import resolve
@@ -50,11 +51,6 @@ def load_study(folder: Path, name: str) -> dict[str, Any]:
     return dict(json.loads(path.read_text()))
 
 
-def _seed_folders(folder: Path) -> list[Path]:
-    found = [p for p in folder.glob("seed*") if (p / "card.json").exists()]
-    return sorted(found, key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
-
-
 def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | None, dict[str, Any]]:
     """Where a variant's seed folders are, and the controller parameters that load them: a
     ``shipped`` variant is the agent's shipped checkpoints (found through the controller's
@@ -69,8 +65,17 @@ def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | Non
 
 
 def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
-    vdir, _ = variant_dir(study, folder, v)
-    return _seed_folders(vdir) if vdir is not None else []
+    """The variant's trained seed folders in the order its controller loads them (its
+    ``training_seed_names`` hook), so episode ``s`` is credited to the seed that ran it."""
+    vdir, params = variant_dir(study, folder, v)
+    agent = study["variants"][v]["agent"]
+    hook = getattr(resolve(agent), "training_seed_names", None)
+    if not callable(hook):
+        raise BenchError(f"study {study['study']} variant {v}: controller {agent!r} does not "
+                         "name its training seeds (training_seed_names)")
+    if vdir is None:
+        return []
+    return [vdir / n for n in hook(**params) if (vdir / n / "card.json").exists()]
 
 
 def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
@@ -110,11 +115,10 @@ def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[di
             card = json.loads((sf / "card.json").read_text())
             for lv, e in g[which == k].groupby("level", sort=False):
                 ok = e["outcome"] == "success"
-                row = _row(study, v, spec, sf, card, "suite", str(lv), len(e), ok.mean(),
-                           (e["outcome"] == "collision").mean(),
-                           e.loc[ok, "steps"].mean() if ok.any() else np.nan)
-                row["phantom_contact"] = float((e["phantom_contacts"] > 0).mean())
-                rows.append(row)
+                rows.append(_row(study, v, spec, sf, card, "suite", str(lv), len(e), ok.mean(),
+                                 (e["outcome"] == "collision").mean(),
+                                 e.loc[ok, "steps"].mean() if ok.any() else np.nan,
+                                 float((e["phantom_contacts"] > 0).mean())))
     return rows
 
 
@@ -136,11 +140,11 @@ def validation_rows(study: dict[str, Any], folder: Path) -> list[dict[str, Any]]
 
 def _row(study: dict[str, Any], v: str, spec: dict[str, Any], sf: Path, card: dict[str, Any],
          split: str, level: str, n: int, success: float, collision: float,
-         steps: float) -> dict[str, Any]:
+         steps: float, phantom_contact: float = np.nan) -> dict[str, Any]:
     return {"study": study["study"], "variant": v, "agent": spec["agent"],
             "seed": int(card.get("seed", -1)), "split": split, "level": level, "episodes": n,
             "success": float(success), "collision": float(collision),
-            "phantom_contact": np.nan, "mean_steps": steps,
+            "phantom_contact": phantom_contact, "mean_steps": steps,
             "train_steps": card.get("steps"), "best_step": card.get("validation", {}).get("step"),
             "folder": sf.name}
 
@@ -221,10 +225,11 @@ def study_md(table: pd.DataFrame, study: dict[str, Any], header: str) -> str:
 
 def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path | None,
                workers: int | None, force: bool, progress: bool,
-               argv: list[str] | None = None) -> dict[str, Any]:
+               argv: list[str] | None = None, allow_dirty: bool = False) -> dict[str, Any]:
     """Run (or resume) the study's suite; write ``<study>.csv``, ``.md`` and its figure."""
     if episodes < 1:
         raise BenchError(f"--episodes must be >= 1, got {episodes}")
+    refuse_dirty(allow_dirty)
     study = load_study(runs, name)
     suite = study_suite(study, runs, episodes)
     if run_dir is None:

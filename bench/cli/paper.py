@@ -49,16 +49,11 @@ def main(args: argparse.Namespace) -> int:
 
 def _study(args: argparse.Namespace) -> int:
     from bench.analysis.studies import make_study
-    from bench.errors import BenchError
-    from bench.harness.provenance import dirty_code
 
-    dirty = dirty_code()
-    if dirty and not args.allow_dirty:
-        raise BenchError(f"bench paper: the working tree has uncommitted changes ("
-                         f"{', '.join(dirty[:5])}); commit them, or pass --allow-dirty")
     res = make_study(args.study, runs=args.runs, episodes=args.episodes or 300, out=args.out,
                      run_dir=args.run_dir, workers=args.workers, force=args.force,
-                     progress=not args.no_progress, argv=["bench", *sys.argv[1:]])
+                     progress=not args.no_progress, argv=["bench", *sys.argv[1:]],
+                     allow_dirty=args.allow_dirty)
     print(f"bench paper --study {args.study}: wrote {', '.join(res['written'])} in "
           f"{args.out}/ ({res['rows']} rows; run folder {res['run_dir']}/)")
     return 0
