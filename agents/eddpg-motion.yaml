@@ -1,5 +1,6 @@
-# EDDPG that sees obstacle motion (issue 14 item 6): eddpg.yaml plus obs_motion: true.
-# Everything else is eddpg's recipe, so the one difference is the motion features.
+# EDDPG that sees obstacle motion (issue 14 item 6): eddpg.yaml plus obs_motion: true and
+# the 8-env lever (n_envs 8, buffer 100k per env), as the shipped seeds were trained; its
+# control is eddpg with --set n_envs=8 --set buffer_size=100000 (study motion).
 algo: eddpg
 total_timesteps: 1200000
 n_envs: 8              # the 8-env lever (eddpg: 4); trained this way, see FIDELITY

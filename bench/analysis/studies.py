@@ -43,7 +43,7 @@ COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "s
            "collision", "phantom_contact", "mean_steps", "train_steps", "best_step"]
 
 
-def load_study(folder: Path, name: str) -> dict[str, Any]:
+def read_study(folder: Path, name: str) -> dict[str, Any]:
     path = folder / name / STUDY_FILE
     if not path.exists():
         raise BenchError(f"no {STUDY_FILE} in {path.parent}; train the study first: "
@@ -230,7 +230,7 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
     if episodes < 1:
         raise BenchError(f"--episodes must be >= 1, got {episodes}")
     refuse_dirty(allow_dirty)
-    study = load_study(runs, name)
+    study = read_study(runs, name)
     suite = study_suite(study, runs, episodes)
     if run_dir is None:
         run_dir = Path("results") / f"{suite.name}-{suite.hash[:12]}"
