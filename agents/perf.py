@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -27,32 +27,57 @@ from agents import train as T
 from agents.checkpoint import shipped_dir
 from agents.config import load_config
 
-EIGHT = ["n_envs=8", "buffer_size=100000"]  # 2 updates per 8 env steps (eddpg-motion's)
-# name -> (agent, --set overrides, SB3's own update?, torch threads, updates on?)
-LEVERS: dict[str, tuple[str, list[str], bool, int, bool]] = {
-    "sb3_update": ("ddpg", [], True, 1, True),
-    "shipped": ("ddpg", [], False, 1, True),
-    "8_envs": ("ddpg", EIGHT, False, 1, True),
-    "gradient_steps_1": ("ddpg", ["gradient_steps=1"], False, 1, True),
-    "batch_512_gradient_steps_1": ("ddpg", ["gradient_steps=1", "batch_size=512"], False, 1,
-                                   True),
-    "2_threads": ("ddpg", [], False, 2, True),
-    "rollout_only": ("ddpg", [], False, 1, False),
-    "eddpg_shipped": ("eddpg", [], False, 1, True),
-    "eddpg_8_envs": ("eddpg", EIGHT, False, 1, True),
+EIGHT = ("n_envs=8", "buffer_size=100000")  # 2 updates per 8 env steps (eddpg-motion's)
+
+
+class Lever(NamedTuple):
+    """One training configuration timed by ``bench perf --train``."""
+
+    agent: str
+    set: tuple[str, ...] = ()  # --set overrides of the agent's recipe
+    sb3_update: bool = False   # SB3's own DDPG class instead of LeanDDPG
+    threads: int = 1           # torch threads
+    updates: bool = True       # False: rollouts only (gradient_steps 0)
+    compile: bool = False      # torch.compile each actor and critic network (inductor)
+
+
+LEVERS: dict[str, Lever] = {
+    "sb3_update": Lever("ddpg", sb3_update=True),
+    "shipped": Lever("ddpg"),
+    "8_envs": Lever("ddpg", EIGHT),
+    "gradient_steps_1": Lever("ddpg", ("gradient_steps=1",)),
+    "batch_512_gradient_steps_1": Lever("ddpg", ("gradient_steps=1", "batch_size=512")),
+    "2_threads": Lever("ddpg", threads=2),
+    "torch_compile": Lever("ddpg", compile=True),
+    "rollout_only": Lever("ddpg", updates=False),
+    "eddpg_shipped": Lever("eddpg"),
+    "eddpg_8_envs": Lever("eddpg", EIGHT),
 }
 
 
-def lever_speed(agent: str, overrides: list[str], sb3_update: bool, threads: int,
-                updates: bool, steps: int) -> dict[str, Any]:
-    """Env steps/s and updates/s of ``steps`` training steps after a short warm-up."""
-    th.set_num_threads(threads)
+def _compile_networks(model: Any) -> None:
+    """Every network the update and the rollout call, as ``torch.compile`` modules (the
+    parameters, and so the optimizers, stay the same tensors)."""
+    for actor in (model.actor, model.actor_target):
+        actor.mu = th.compile(actor.mu)
+    for critic in (model.critic, model.critic_target):
+        critic.q_networks[0] = th.compile(critic.q_networks[0])
+
+
+def lever_speed(lever: Lever, steps: int, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Env steps/s and updates/s of ``steps`` training steps after a warm-up of rollouts
+    and one train call (which also compiles, for the compile lever)."""
+    th.set_num_threads(lever.threads)
     warm = max(steps // 8, 500)
-    hp = load_config(agent, [f"learning_starts={warm}", *overrides])
+    hp = load_config(lever.agent, [f"learning_starts={warm}", *lever.set, *extra])
     model = T.make_model(hp, T.make_vec_env(hp, seed=0), seed=0, log_dir=None,
-                         sb3_update=sb3_update)
+                         sb3_update=lever.sb3_update)
+    if lever.compile:
+        _compile_networks(model)
     model.learn(total_timesteps=warm)
-    if not updates:
+    if lever.updates:
+        model.train(gradient_steps=max(hp.gradient_steps, 1), batch_size=hp.batch_size)
+    else:
         model.gradient_steps = 0
     n0, t0 = model._n_updates, time.process_time()
     model.learn(total_timesteps=steps, reset_num_timesteps=False)
@@ -67,10 +92,10 @@ def train_report(steps: int) -> dict[str, Any]:
     """Every lever's speed and its ratio to ``sb3_update``, plus plain SB3 DDPG defaults."""
     out: dict[str, Any] = {"steps": steps, "cpu": "process time, after learning_starts"}
     levers: dict[str, Any] = {}
-    for name, (agent, overrides, sb3, threads, updates) in LEVERS.items():
-        levers[name] = {"agent": agent, "set": overrides, "sb3_update": sb3,
-                        "torch_threads": threads,
-                        **lever_speed(agent, overrides, sb3, threads, updates, steps)}
+    for name, lever in LEVERS.items():
+        levers[name] = {"agent": lever.agent, "set": list(lever.set),
+                        "sb3_update": lever.sb3_update, "torch_threads": lever.threads,
+                        "torch_compile": lever.compile, **lever_speed(lever, steps)}
     base = levers["sb3_update"]["env_steps_per_s"]
     for r in levers.values():
         r["speedup"] = round(r["env_steps_per_s"] / base, 2)

@@ -6,7 +6,9 @@ with. Every variant's seeds go to ``<root>/<study>/<variant>/seed<S>`` as ordina
 training runs (card, logs, best checkpoint; resumable), all of them in one pool, and
 ``<root>/<study>/study.json`` records what was asked for, so ``bench paper --study``
 (:mod:`bench.analysis.studies`) reports it without importing this package. A variant
-marked ``shipped: true`` is the agent's shipped checkpoints, not trained here.
+marked ``shipped: true`` is the agent's shipped checkpoints, and one with
+``from: STUDY/VARIANT`` is that variant's seeds (the same recipe, checked here): neither
+is trained again.
 """
 
 from __future__ import annotations
@@ -44,10 +46,26 @@ def load_study(name: str) -> dict[str, Any]:
                              f"{', '.join(AGENTS)}")
         if spec.get("shipped") and spec.get("set"):
             raise BenchError(f"study {name} variant {v}: a shipped variant takes no 'set'")
+        if spec.get("from") is not None:
+            _check_from(known, name, v, spec)
         if spec.get("vs", study["baseline"]) not in variants:
             raise BenchError(f"study {name} variant {v}: vs {spec.get('vs')!r} is not a variant")
         load_config(spec["agent"], list(spec.get("set") or []))  # a bad override fails here
     return {"study": name, **study}
+
+
+def _check_from(known: dict[str, Any], name: str, v: str, spec: dict[str, Any]) -> None:
+    """``from: STUDY/VARIANT`` must name a trained variant of the very same recipe."""
+    study, _, other = str(spec["from"]).partition("/")
+    src = (known.get(study) or {}).get("variants", {}).get(other)
+    where = f"study {name} variant {v}: from {spec['from']!r}"
+    if src is None:
+        raise BenchError(f"{where} names no variant (write STUDY/VARIANT of agents/studies.yaml)")
+    if spec.get("shipped") or src.get("shipped") or src.get("from"):
+        raise BenchError(f"{where}: reuse a trained variant, not a shipped or reused one")
+    if (src.get("agent"), list(src.get("set") or [])) != (spec.get("agent"),
+                                                           list(spec.get("set") or [])):
+        raise BenchError(f"{where} is another recipe (agent and set must be the same)")
 
 
 def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None,
@@ -62,8 +80,9 @@ def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None
                          f"{', '.join(study['variants'])}")
     jobs = []
     for v, spec in study["variants"].items():
-        if (variants is not None and v not in variants) or spec.get("shipped"):
-            continue  # a shipped variant is agents/checkpoints/<agent>, trained already
+        if (variants is not None and v not in variants) or spec.get("shipped") \
+                or spec.get("from"):
+            continue  # shipped (agents/checkpoints/<agent>) or another study's: trained already
         for s in seeds:
             jobs.append({"label": f"{v} seed {s}", "agent": spec["agent"], "seed": s,
                          "out": str(root / name / v / f"seed{s}"), "steps": steps,

@@ -2,28 +2,29 @@
 # Train: bench train --study NAME --seeds 0-2 --workers 2   (into runs/studies/NAME/<variant>/seed<S>)
 # Report: bench paper --study NAME                           (paper/NAME.csv, NAME.md, figure)
 # Seeds are fixed before training; validation seeds pick each checkpoint, suite seeds report.
-# shipped: true = the agent's shipped checkpoints (agents/checkpoints/<agent>), not trained here.
+# shipped: true = the agent's shipped checkpoints (agents/checkpoints/<agent>), not trained here;
+# from: STUDY/VARIANT = that variant's seeds (the same agent and set), not trained again.
 ablation:
   description: "EDDPG's three enhancements, one removed at a time (ddpg: all three off)"
   levels: [clean, paper]           # aoi levels evaluated on suite seeds
   baseline: eddpg                  # probability of improvement is against this variant
   variants:
-    eddpg: {agent: eddpg}
+    eddpg: {agent: eddpg, shipped: true}   # agents/checkpoints/eddpg
     gaussian-noise: {agent: eddpg, set: ["noise.type=normal", "noise.sigma=0.15"]}
     no-per: {agent: eddpg, set: ["per=false"]}
     no-adversarial: {agent: eddpg, set: ["adversarial=null"]}
-    ddpg: {agent: ddpg}
+    ddpg: {agent: ddpg, shipped: true}
 transfer:
   description: "which training attack generalises to which test attack (eddpg recipe)"
   levels: [clean, paper, onpath-close, onpath-2, onpath-4, static-1, static-3, clean-moving,
            paper-moving, leapfrog]   # every aoi level, plus resilience's leapfrog
   baseline: onpath
   variants:
-    onpath: {agent: eddpg}
+    onpath: {agent: eddpg, shipped: true}   # the shipped eddpg trains on onpath
     static: {agent: eddpg, set: ["adversarial.kind=static"]}
     random: {agent: eddpg, set: ["adversarial.kind=random"]}
     leapfrog: {agent: eddpg, set: ["adversarial.kind=leapfrog"]}
-    none: {agent: eddpg, set: ["adversarial=null"]}
+    none: {agent: eddpg, set: ["adversarial=null"], from: ablation/no-adversarial}
 motion:
   description: "does seeing obstacle motion let EDDPG tell the paper's phantom from a real obstacle? (issue 14 item 6; creep is the attack built against it)"
   levels: [clean, paper, onpath-close, onpath-2, static-1, clean-moving, paper-moving, leapfrog,

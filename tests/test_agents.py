@@ -225,13 +225,13 @@ def test_eddpg_ou_noise_has_the_gaussian_baselines_spread():
 
 def test_training_levers_change_what_they_name():
     """bench perf --train: the shipped recipe makes 2 updates per 4 transitions, with 8
-    envs 2 per 8, gradient_steps=1 halves it; rollout_only makes none."""
+    envs 2 per 8, gradient_steps=1 halves it; rollout_only makes none; torch_compile
+    changes only how the same networks run."""
     from agents.perf import LEVERS, lever_speed
 
     want = {"sb3_update": 0.5, "shipped": 0.5, "8_envs": 0.25, "gradient_steps_1": 0.25,
-            "rollout_only": 0.0}
+            "rollout_only": 0.0, "torch_compile": 0.5}
     for name, ratio in want.items():
-        agent, overrides, sb3, threads, updates = LEVERS[name]
-        got = lever_speed(agent, [*overrides, "buffer_size=5000"], sb3, threads, updates, 400)
+        got = lever_speed(LEVERS[name], 400, extra=("buffer_size=5000",))
         assert got["updates_per_transition"] == pytest.approx(ratio, abs=0.02), name
         assert got["env_steps_per_s"] > 0

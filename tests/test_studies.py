@@ -60,20 +60,22 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
     root = tmp_path / "runs"
     jobs = study_jobs("ablation", [0, 1], root, steps=300, variants=["eddpg", "no-per"],
                       extra=TINY)
-    assert [j["label"] for j in jobs] == ["eddpg seed 0", "eddpg seed 1", "no-per seed 0",
-                                          "no-per seed 1"]
-    assert jobs[2]["overrides"][0] == "per=false"
+    # eddpg is the shipped agent: only no-per is trained
+    assert [j["label"] for j in jobs] == ["no-per seed 0", "no-per seed 1"]
+    assert jobs[0]["overrides"][0] == "per=false"
     train_jobs(jobs, workers=1)
     write_manifest("ablation", [0, 1], root, 300)
     res = make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper",
                      run_dir=tmp_path / "run", workers=1, force=False, progress=False,
                      allow_dirty=True)  # this checkout may be mid-edit; the next test checks
     table = pd.read_csv(tmp_path / "paper" / "ablation.csv")
-    assert res["rows"] == len(table) == 2 * 2 * 2 * 2  # variants x seeds x splits x levels
-    assert set(table["variant"]) == {"eddpg", "no-per"}
+    assert res["rows"] == len(table)
+    assert set(table["variant"]) == {"eddpg", "no-per", "ddpg"}  # the untrained two skipped
+    mine = table[table["variant"] == "no-per"]
+    assert len(mine) == 2 * 2 * 2  # seeds x splits x levels
     suite = table[table["split"] == "suite"]
     assert (suite.groupby(["variant", "level"])["episodes"].sum() == 4).all()
-    for (v, s), g in table[table["split"] == "validation"].groupby(["variant", "seed"]):
+    for (v, s), g in mine[mine["split"] == "validation"].groupby(["variant", "seed"]):
         card = json.loads((root / "ablation" / v / f"seed{s}" / "card.json").read_text())
         clean = g[g["level"] == "clean"]["success"].iloc[0]
         assert clean == pytest.approx(card["validation"]["clean"]["success"])
@@ -82,6 +84,27 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
     assert "### suite seeds: P(success > baseline)" in md
     assert "| no-per | eddpg | " in md
     assert (tmp_path / "paper" / "ablation.png").exists()
+
+
+def test_a_reused_variant_is_not_retrained_and_reads_the_other_study(tmp_path):
+    from agents.studies import _check_from, studies
+    from agents.studies import load_study as load_definition
+    from bench.analysis.studies import variant_dir
+
+    assert [j["label"] for j in study_jobs("transfer", [0], tmp_path)] == [
+        "static seed 0", "random seed 0", "leapfrog seed 0"]  # onpath shipped, none reused
+    folder, params = variant_dir(load_definition("transfer"), tmp_path, "none")
+    assert folder == (tmp_path / "ablation" / "no-adversarial").resolve()
+    assert params == {"checkpoint_dir": str(folder)}
+    known = studies()
+    for spec, pattern in [
+        ({"agent": "eddpg", "from": "ablation/nope"}, "names no variant"),
+        ({"agent": "eddpg", "from": "ablation/eddpg"}, "not a shipped or reused one"),
+        ({"agent": "eddpg", "set": ["per=false"], "from": "ablation/no-adversarial"},
+         "another recipe"),
+    ]:
+        with pytest.raises(BenchError, match=pattern):
+            _check_from(known, "transfer", "x", spec)
 
 
 def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):

@@ -54,13 +54,14 @@ def read_study(folder: Path, name: str) -> dict[str, Any]:
 def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | None, dict[str, Any]]:
     """Where a variant's seed folders are, and the controller parameters that load them: a
     ``shipped`` variant is the agent's shipped checkpoints (found through the controller's
-    ``training_runs`` hook), any other the study's own folder."""
+    ``training_runs`` hook), one ``from: STUDY/VARIANT`` that variant's folder under the same
+    runs folder, any other the study's own folder."""
     spec = study["variants"][v]
     if spec.get("shipped"):
         hook = getattr(resolve(spec["agent"]), "training_runs", None)
         runs = hook() if callable(hook) else []
         return (Path(runs[0]).parent if runs else None), {}
-    vdir = (folder / study["study"] / v).resolve()
+    vdir = (folder / (spec.get("from") or f"{study['study']}/{v}")).resolve()
     return vdir, {"checkpoint_dir": str(vdir)}
 
 
