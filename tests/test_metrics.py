@@ -123,10 +123,13 @@ def test_max_deviation():
     assert max_deviation(ref, ref) == 0.0
 
 
-def test_robustness_over_training_seeds_splits_episodes_by_agent():
+def test_robustness_over_training_seeds_splits_episodes_by_agent(tmp_path):
     from bench.analysis.robustness import agent_names, robustness_md
 
-    ctrls = [{"name": "ddpg", "spec": "ddpg", "params": {}}, {"name": "apf", "spec": "apf"}]
+    for k in range(3):  # a controller of three agents, however many are shipped
+        (tmp_path / f"seed{k}").mkdir()
+    ctrls = [{"name": "ddpg", "spec": "ddpg", "params": {"checkpoint_dir": str(tmp_path)}},
+             {"name": "apf", "spec": "apf"}]
     assert agent_names(ctrls) == {"ddpg": ["seed0", "seed1", "seed2"]}  # apf: no hook
     # Episode seed s runs agent s % 3: agent seed0 always succeeds, seed1 never, seed2 half.
     outcomes = ["success", "collision", "success", "success", "collision", "collision"] * 2
