@@ -7,7 +7,8 @@ sends the run's files back and the driver writes them). Resumable per seed: a se
 card says ``complete`` and not ``interrupted`` is skipped (``--force`` retrains it); an
 interrupted one is trained again from its start (a training run keeps no replay buffer to
 resume from). While they run, one progress line per seed whenever its validation log
-moves on.
+moves on. A local worker whose driver is gone (killed, even with SIGKILL) stops as if
+interrupted, keeping its best checkpoint, instead of training on unseen.
 """
 
 from __future__ import annotations
@@ -17,6 +18,10 @@ import contextlib
 import csv
 import json
 import multiprocessing as mp
+import os
+import signal
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +29,7 @@ from agents.checkpoint import ACTOR_FILE
 from bench.errors import BenchError
 
 POLL_S = 10.0  # how often the driver reads the seeds' validation logs
+ORPHAN_POLL_S = 1.0  # how often a local worker checks that its driver is alive
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -142,13 +148,26 @@ def _call(job: dict[str, Any], ship_files: bool) -> dict[str, Any]:
     return _train_one(**kw, ship_files=ship_files)
 
 
+def _stop_when_orphaned(driver: int) -> None:
+    """SIGTERM ourselves once the driver is gone: training then stops as interrupted."""
+    while os.getppid() == driver:
+        time.sleep(ORPHAN_POLL_S)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _call_local(job: dict[str, Any]) -> dict[str, Any]:
+    """A local pool worker's job, watched by a thread that ends it with its driver."""
+    threading.Thread(target=_stop_when_orphaned, args=(os.getppid(),), daemon=True).start()
+    return _call(job, False)
+
+
 def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None
                ) -> list[dict[str, Any]]:
     results: list[dict[str, Any]] = []
     shown: dict[str, str] = {}
     ctx = mp.get_context("spawn")  # a fresh interpreter per seed: no state shared with us
     with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-        pending = {pool.submit(_call, job, False): job for job in jobs}
+        pending = {pool.submit(_call_local, job): job for job in jobs}
         while pending:
             done, _ = cf.wait(list(pending), timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
             for fut in done:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 
@@ -48,6 +49,40 @@ def test_seeds_train_in_parallel_like_single_runs_and_resume(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "seed 1: already trained" in r.stdout
     assert json.loads(r.stdout.strip().splitlines()[-1])["trained"] == [0]
+
+
+def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
+    """SIGKILL the driver: its worker stops within seconds, as an interrupted run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = tmp_path / "orphan"
+    card = root / "seed0" / "card.json"
+    driver = subprocess.Popen([sys.executable, "-m", "bench.cli", "train", "--agent", "ddpg",
+                               "--seeds", "0", "--steps", "10000000", "--out", str(root),
+                               "--no-progress", *SETS], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not card.exists() and time.monotonic() < deadline:  # the first validation
+            time.sleep(0.5)
+        assert card.exists(), "the worker never started training"
+        os.kill(driver.pid, signal.SIGKILL)
+        driver.wait(timeout=10)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            with contextlib.suppress(ValueError, OSError):  # a card mid-write
+                if json.loads(card.read_text()).get("interrupted"):
+                    break
+            time.sleep(0.5)
+        got = json.loads(card.read_text())
+        assert got["interrupted"] is True and got["steps"] < 10_000_000
+        assert status(root / "seed0") == "partial"  # trained again by the next run
+    finally:
+        driver.kill()
 
 
 def test_seeds_on_ray(tmp_path):
