@@ -8,7 +8,7 @@ card says ``complete`` and not ``interrupted`` is skipped (``--force`` retrains 
 interrupted one is trained again from its start (a training run keeps no replay buffer to
 resume from). While they run, one progress line per seed whenever its validation log
 moves on. A local worker whose driver is gone (killed, even with SIGKILL) stops as if
-interrupted, keeping its best checkpoint, instead of training on unseen.
+interrupted, keeping its best checkpoint, and exits, instead of training on unseen.
 """
 
 from __future__ import annotations
@@ -148,17 +148,33 @@ def _call(job: dict[str, Any], ship_files: bool) -> dict[str, Any]:
     return _train_one(**kw, ship_files=ship_files)
 
 
-def _stop_when_orphaned(driver: int) -> None:
-    """SIGTERM ourselves once the driver is gone: training then stops as interrupted."""
+_RUNNING = threading.Event()  # in a local worker: a job is training now
+
+
+def _watch_driver(driver: int) -> None:
+    """A local worker's thread: once the driver is gone, stop the job the way SIGTERM
+    does (an interrupted run that keeps its best checkpoint), then exit: nobody is left
+    to send the next job or read the result."""
     while os.getppid() == driver:
         time.sleep(ORPHAN_POLL_S)
-    os.kill(os.getpid(), signal.SIGTERM)
+    if _RUNNING.is_set():
+        os.kill(os.getpid(), signal.SIGTERM)
+        while _RUNNING.is_set():
+            time.sleep(0.1)
+    os._exit(1)
+
+
+def _start_watch(driver: int) -> None:
+    """Pool initializer: every local worker watches its driver for its whole life."""
+    threading.Thread(target=_watch_driver, args=(driver,), daemon=True).start()
 
 
 def _call_local(job: dict[str, Any]) -> dict[str, Any]:
-    """A local pool worker's job, watched by a thread that ends it with its driver."""
-    threading.Thread(target=_stop_when_orphaned, args=(os.getppid(),), daemon=True).start()
-    return _call(job, False)
+    _RUNNING.set()
+    try:
+        return _call(job, False)
+    finally:
+        _RUNNING.clear()
 
 
 def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None
@@ -166,7 +182,8 @@ def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None
     results: list[dict[str, Any]] = []
     shown: dict[str, str] = {}
     ctx = mp.get_context("spawn")  # a fresh interpreter per seed: no state shared with us
-    with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
+                                initializer=_start_watch, initargs=(os.getpid(),)) as pool:
         pending = {pool.submit(_call_local, job): job for job in jobs}
         while pending:
             done, _ = cf.wait(list(pending), timeout=POLL_S, return_when=cf.FIRST_COMPLETED)

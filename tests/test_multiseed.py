@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -51,8 +52,10 @@ def test_seeds_train_in_parallel_like_single_runs_and_resume(tmp_path):
     assert json.loads(r.stdout.strip().splitlines()[-1])["trained"] == [0]
 
 
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
 def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
-    """SIGKILL the driver: its worker stops within seconds, as an interrupted run."""
+    """SIGKILL the driver: its worker stops within seconds, as an interrupted run, and
+    exits."""
     import os
     import signal
     import subprocess
@@ -70,6 +73,9 @@ def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
         while not card.exists() and time.monotonic() < deadline:  # the first validation
             time.sleep(0.5)
         assert card.exists(), "the worker never started training"
+        workers = [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()
+                   and _ppid(p) == driver.pid and "spawn_main" in _cmdline(p)]
+        assert len(workers) == 1
         os.kill(driver.pid, signal.SIGKILL)
         driver.wait(timeout=10)
         deadline = time.monotonic() + 60
@@ -81,8 +87,34 @@ def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
         got = json.loads(card.read_text())
         assert got["interrupted"] is True and got["steps"] < 10_000_000
         assert status(root / "seed0") == "partial"  # trained again by the next run
+        worker = Path(f"/proc/{workers[0]}")
+        deadline = time.monotonic() + 30
+        while worker.exists() and _state(worker) != "Z" and time.monotonic() < deadline:
+            time.sleep(0.2)  # and the worker is gone, not waiting for a next job
+        assert not worker.exists() or _state(worker) == "Z"
     finally:
         driver.kill()
+
+
+def _stat(proc: Path) -> list[str]:
+    """The fields of /proc/PID/stat after the command name: state, ppid, ..."""
+    with contextlib.suppress(OSError):
+        return (proc / "stat").read_text().rsplit(")", 1)[1].split()
+    return ["?", "-1"]
+
+
+def _ppid(proc: Path) -> int:
+    return int(_stat(proc)[1])
+
+
+def _state(proc: Path) -> str:
+    return _stat(proc)[0]
+
+
+def _cmdline(proc: Path) -> str:
+    with contextlib.suppress(OSError):
+        return (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+    return ""
 
 
 def test_seeds_on_ray(tmp_path):
