@@ -24,8 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="rerun even if --run-dir is complete")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--study", default=None, metavar="NAME",
-                   help="report a training study instead (ablation, transfer; trained with "
-                        "bench train --study NAME): NAME.csv, NAME.md, NAME.png in --out; "
+                   help="report a training study instead (ablation, transfer, motion, recipe: "
+                        "agents/studies.yaml; trained with bench train --study NAME): NAME.csv, "
+                        "NAME.md, NAME.png in --out; "
                         "--episodes is then per variant and level (default 300)")
     p.add_argument("--runs", type=Path, default=Path("runs") / "studies",
                    help="with --study: where bench train --study put it (default runs/studies)")
