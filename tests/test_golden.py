@@ -2,8 +2,9 @@
 a moving-obstacle world) reproduces, row for row, the ``episodes.csv`` recorded before the
 layout change of issue 10 (wall-clock columns excepted; the defense columns added since
 are checked to hold their no-defense values). The ``ddpg`` and ``eddpg`` rows were
-re-recorded once, when actor inference became exact fixed point (``agents/exact.py``);
-every other row is still the issue-10 recording."""
+re-recorded twice, when actor inference became exact fixed point (``agents/exact.py``)
+and when the shipped agents went from 3 seeds to 5 (issue 14); every other row is still
+the issue-10 recording."""
 
 from __future__ import annotations
 

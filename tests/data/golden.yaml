@@ -2,7 +2,7 @@
 # obstacles included. tests/test_golden.py runs it and compares episodes.csv (minus the
 # wall-clock columns) with golden_episodes.csv, recorded before the layout change
 # (issue 10) so a refactor that changes any result fails (ddpg/eddpg rows re-recorded
-# when actor inference became exact fixed point).
+# when actor inference became exact fixed point, and for the 5 shipped seeds).
 name: golden
 seed: 7
 episodes: 2
