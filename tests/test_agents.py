@@ -223,7 +223,8 @@ def test_eddpg_ou_noise_has_the_gaussian_baselines_spread():
     assert lag1 > 0.9  # and, unlike the Gaussian, correlated in time
 
 
-def test_training_levers_change_what_they_name():
+@pytest.mark.filterwarnings("ignore:`torch.jit.script_method` is deprecated:DeprecationWarning")
+def test_training_levers_change_what_they_name():  # (torch.compile's import warns, in torch)
     """bench perf --train: the shipped recipe makes 2 updates per 4 transitions, with 8
     envs 2 per 8, gradient_steps=1 halves it; rollout_only makes none; torch_compile
     changes only how the same networks run."""
