@@ -63,6 +63,11 @@ class LoadedActor:
     def __post_init__(self) -> None:
         self.exact = ExactMLP.of_torch(self.net)
 
+    @property
+    def frame_stack(self) -> int:
+        """RL vectors per input, oldest first, as trained (``frame_stack`` of the recipe)."""
+        return int(self.card["architecture"].get("frame_stack", 1))
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.exact(obs)
 

@@ -95,7 +95,7 @@ class _ActorController:
         self.actor = self.actors[seed % len(self.actors)]
         # Same stacking as training (agents.wrappers.stack_observations): oldest first,
         # the reset vector repeated to fill the stack.
-        k = int(self.actor.card["architecture"].get("frame_stack", 1))
+        k = self.actor.frame_stack
         self.track.reset()
         self.frames = deque([self._frame(perception)] * k, maxlen=k)
 

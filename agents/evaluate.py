@@ -59,3 +59,12 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray], seeds: list[int],
     n = len(seeds)
     return EvalResult(outcomes.get("success", 0) / n, float(np.mean(returns)),
                       float(np.mean(steps_ok)) if steps_ok else float("nan"), outcomes)
+
+
+def validate(policy: Callable[[np.ndarray], np.ndarray], seeds: list[int],
+             env_kwargs: dict[str, Any] | None = None, frame_stack: int = 1,
+             motion: bool = False) -> tuple[EvalResult, EvalResult]:
+    """A checkpoint's validation: the same seeds clean, then under the paper's attack."""
+    env_kwargs = dict(env_kwargs or {})
+    return (evaluate(policy, seeds, env_kwargs, frame_stack, motion),
+            evaluate(policy, seeds, {**env_kwargs, **PAPER_ATTACK}, frame_stack, motion))

@@ -35,7 +35,7 @@ import bench
 from agents.checkpoint import build_actor, save_checkpoint
 from agents.config import NoiseConfig, TrainConfig, load_config
 from agents.eddpg import EDDPG, LeanDDPG
-from agents.evaluate import PAPER_ATTACK, evaluate, validation_seeds
+from agents.evaluate import validate, validation_seeds
 from agents.exact import ExactMLP
 from agents.wrappers import AdversarialMixture, observation_pipeline
 from bench.errors import BenchError
@@ -182,9 +182,8 @@ class TrainMonitor(BaseCallback):
     def _evaluate(self) -> bool:
         self.model.policy.set_training_mode(False)
         pol = self.policy_fn()
-        clean = evaluate(pol, self.seeds, self.env_kwargs, self.frame_stack, self.motion)
-        attack = evaluate(pol, self.seeds, {**self.env_kwargs, **PAPER_ATTACK},
-                          self.frame_stack, self.motion)
+        clean, attack = validate(pol, self.seeds, self.env_kwargs, self.frame_stack,
+                                 self.motion)
         self.model.policy.set_training_mode(True)
         wall = time.perf_counter() - self.t0
         cpu = time.process_time() - self.cpu0

@@ -9,8 +9,7 @@ validation; this shows how far the two differ on the same 100 validation seeds
 from __future__ import annotations
 
 from agents.controller import DDPGController, EDDPGController
-from agents.evaluate import evaluate
-from agents.train import PAPER_ATTACK, validation_seeds
+from agents.evaluate import validate, validation_seeds
 
 
 def main() -> None:
@@ -19,10 +18,9 @@ def main() -> None:
     print("|---|---|---|---|")
     for cls in (DDPGController, EDDPGController):
         for actor in cls().actors:
-            k = int(actor.card["architecture"].get("frame_stack", 1))
-            v = actor.card["validation"]
-            clean = evaluate(actor, seeds, {}, k)
-            attack = evaluate(actor, seeds, dict(PAPER_ATTACK), k)
+            hp, v = actor.card["hyperparameters"], actor.card["validation"]
+            clean, attack = validate(actor, seeds, hp.get("env"), actor.frame_stack,
+                                     bool(hp.get("obs_motion")))  # as training validated
             print(f"| {cls.agent} | {actor.card['seed']} | {v['clean']['success']:.2f} / "
                   f"{v['attack']['success']:.2f} | {clean.success:.2f} / {attack.success:.2f} |")
 

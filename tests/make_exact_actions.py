@@ -34,8 +34,8 @@ def main() -> None:
     out = {"obs17": o17, "obs34": o34}
     for cls in (DDPGController, EDDPGController):
         for i, actor in enumerate(cls().actors):
-            k = int(actor.card["architecture"].get("frame_stack", 1))
-            out[f"{cls.agent}_seed{i}"] = np.array([actor(x) for x in (o17 if k == 1 else o34)])
+            obs = o17 if actor.frame_stack == 1 else o34
+            out[f"{cls.agent}_seed{i}"] = np.array([actor(x) for x in obs])
     np.savez_compressed(OUT, **out)
 
 

@@ -19,8 +19,7 @@ DATA = Path(__file__).resolve().parent / "data" / "exact_actions.npz"
 def test_stored_observations_give_stored_actions_bit_for_bit(cls):
     with np.load(DATA, allow_pickle=False) as z:
         for i, actor in enumerate(cls().actors):
-            k = int(actor.card["architecture"].get("frame_stack", 1))
-            obs = z["obs17"] if k == 1 else z["obs34"]
+            obs = z["obs17"] if actor.frame_stack == 1 else z["obs34"]
             got = np.array([actor(x) for x in obs])
             want = z[f"{cls.agent}_seed{i}"]
             assert np.array_equal(got, want), (
