@@ -40,7 +40,7 @@ recipe:
   levels: [clean, paper]
   baseline: eddpg
   variants:
-    ddpg: {agent: ddpg}              # results/studies/recipe/ddpg: copies of the shipped seeds
+    ddpg: {agent: ddpg, shipped: true}   # agents/checkpoints/ddpg
     ddpg-8env: {agent: ddpg, set: ["n_envs=8", "buffer_size=100000"], vs: ddpg}  # vs: its own baseline
-    eddpg: {agent: eddpg}            # copies of the shipped seeds
+    eddpg: {agent: eddpg, shipped: true}   # agents/checkpoints/eddpg
     eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"]}
