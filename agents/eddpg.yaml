@@ -18,7 +18,7 @@ optimizer_kwargs: {fused: true}  # fused Adam: ~3x faster updates on small nets 
 noise: {type: ou, sigma: 0.08, theta: 0.15, dt: 0.5}  # stationary std 0.15 = ddpg's Gaussian sigma
 frame_stack: 2         # RL vectors per state (1 = the paper's single frame); see FIDELITY
 per: true
-per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 1000000}
+per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 1000000}  # beta_steps counts sampled transitions: beta = 1 after ~8,900 env steps (FIDELITY)
 adversarial:
   p_attack: 0.25       # share of attacked training episodes (see FIDELITY)
   kind: onpath
