@@ -36,7 +36,7 @@ motion:
     eddpg: {agent: eddpg, shipped: true}   # the shipped eddpg (4 envs)
     ddpg: {agent: ddpg, shipped: true}
 recipe:
-  description: "the shipped training recipe (4 envs, 2 updates per 4 env steps) against the 8-env lever (2 updates per 8 env steps: about 2x faster)"
+  description: "the shipped training recipe (4 envs, 2 updates per 4 env steps, 1.2M steps) against two 2x levers: 8 envs (2 updates per 8 env steps) and half the steps"
   levels: [clean, paper]
   baseline: eddpg
   variants:
@@ -44,3 +44,4 @@ recipe:
     ddpg-8env: {agent: ddpg, set: ["n_envs=8", "buffer_size=100000"], vs: ddpg}  # vs: its own baseline
     eddpg: {agent: eddpg, shipped: true}   # agents/checkpoints/eddpg
     eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"]}
+    eddpg-600k: {agent: eddpg, set: ["total_timesteps=600000"]}  # half the steps (and the lr decay over them): half the CPU of a run
