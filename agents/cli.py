@@ -108,8 +108,9 @@ def _study(args: argparse.Namespace) -> int:
     jobs = study_jobs(args.study, seeds, root, args.steps, args.threads, variants=picked)
     manifest = write_manifest(args.study, seeds, root, args.steps)
     n = len(jobs) // len(seeds)
-    print(f"bench train --study {args.study}: {len(jobs)} runs ({n} variant{'s' * (n != 1)} x "
-          f"{len(seeds)} seeds) into {manifest.parent}", flush=True)
+    print(f"bench train --study {args.study}: {len(jobs)} run{'s' * (len(jobs) != 1)} ({n} "
+          f"variant{'s' * (n != 1)} x {len(seeds)} seed{'s' * (len(seeds) != 1)}) into "
+          f"{manifest.parent}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,
                          address=args.address, force=args.force)
     print(json.dumps({"out": str(manifest.parent), "trained": [r["out"] for r in results]}))

@@ -148,20 +148,30 @@ def _call(job: dict[str, Any], ship_files: bool) -> dict[str, Any]:
     return _train_one(**kw, ship_files=ship_files)
 
 
-_RUNNING = threading.Event()  # in a local worker: a job is training now
+# In a local worker: a job is training now / the driver is gone. Both change under _LOCK,
+# so a job either sees the orphan flag before it starts or is stopped by the watcher.
+_RUNNING = threading.Event()
+_ORPHANED = threading.Event()
+_LOCK = threading.Lock()
 
 
 def _watch_driver(driver: int) -> None:
     """A local worker's thread: once the driver is gone, stop the job the way SIGTERM
-    does (an interrupted run that keeps its best checkpoint), then exit: nobody is left
-    to send the next job or read the result."""
+    does (an interrupted run that keeps its best checkpoint) and exit, rather than take
+    the next queued job: nobody is left to read its result."""
     while os.getppid() == driver:
         time.sleep(ORPHAN_POLL_S)
-    if _RUNNING.is_set():
-        os.kill(os.getpid(), signal.SIGTERM)
-        while _RUNNING.is_set():
-            time.sleep(0.1)
-    os._exit(1)
+    with _LOCK:
+        _ORPHANED.set()
+        running = _RUNNING.is_set()
+    if not running:
+        os._exit(1)
+    os.kill(os.getpid(), signal.SIGTERM)  # the job's own exit (_call_local) ends the process
+
+
+def _exit_if_orphaned() -> None:
+    if _ORPHANED.is_set():
+        os._exit(1)
 
 
 def _start_watch(driver: int) -> None:
@@ -170,11 +180,15 @@ def _start_watch(driver: int) -> None:
 
 
 def _call_local(job: dict[str, Any]) -> dict[str, Any]:
-    _RUNNING.set()
+    with _LOCK:
+        _exit_if_orphaned()  # a job queued before the driver died: do not start it
+        _RUNNING.set()
     try:
         return _call(job, False)
     finally:
-        _RUNNING.clear()
+        with _LOCK:
+            _RUNNING.clear()
+            _exit_if_orphaned()  # the run's card is written: nobody waits for the result
 
 
 def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None

@@ -55,17 +55,17 @@ def test_seeds_train_in_parallel_like_single_runs_and_resume(tmp_path):
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
 def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
     """SIGKILL the driver: its worker stops within seconds, as an interrupted run, and
-    exits."""
+    exits without starting the job queued behind it."""
     import os
     import signal
     import subprocess
     import sys
     import time
 
-    root = tmp_path / "orphan"
+    root, workers = tmp_path / "orphan", []
     card = root / "seed0" / "card.json"
     driver = subprocess.Popen([sys.executable, "-m", "bench.cli", "train", "--agent", "ddpg",
-                               "--seeds", "0", "--steps", "10000000", "--out", str(root),
+                               "--seeds", "0-1", "--steps", "10000000", "--out", str(root),
                                "--no-progress", *SETS], stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     try:
@@ -92,8 +92,12 @@ def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
         while worker.exists() and _state(worker) != "Z" and time.monotonic() < deadline:
             time.sleep(0.2)  # and the worker is gone, not waiting for a next job
         assert not worker.exists() or _state(worker) == "Z"
+        assert status(root / "seed1") == "todo"  # the queued seed never started
     finally:
         driver.kill()
+        for pid in workers:  # only a failing run leaves one behind
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def _stat(proc: Path) -> list[str]:
