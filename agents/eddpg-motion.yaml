@@ -19,7 +19,7 @@ noise: {type: ou, sigma: 0.08, theta: 0.15, dt: 0.5}  # stationary std 0.15 = dd
 frame_stack: 2         # RL vectors per state (1 = the paper's single frame); see FIDELITY
 obs_motion: true       # + each closest obstacle's world-frame displacement since the last step (agents/motion.py)
 per: true
-per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 1000000}
+per_kwargs: {alpha: 0.6, beta0: 0.4, beta_steps: 1000000}  # beta_steps counts sampled transitions: beta = 1 after ~12,800 env steps with 8 envs (FIDELITY)
 adversarial:
   p_attack: 0.25       # share of attacked training episodes (see FIDELITY)
   kind: onpath
