@@ -90,6 +90,10 @@ def _many(args: argparse.Namespace) -> int:
     return 0
 
 
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}{'s' * (n != 1)}"
+
+
 def _study(args: argparse.Namespace) -> int:
     from agents.multiseed import parse_seeds, train_jobs
     from agents.studies import DEFAULT_ROOT, study_jobs, write_manifest
@@ -108,9 +112,8 @@ def _study(args: argparse.Namespace) -> int:
     jobs = study_jobs(args.study, seeds, root, args.steps, args.threads, variants=picked)
     manifest = write_manifest(args.study, seeds, root, args.steps)
     n = len(jobs) // len(seeds)
-    print(f"bench train --study {args.study}: {len(jobs)} run{'s' * (len(jobs) != 1)} ({n} "
-          f"variant{'s' * (n != 1)} x {len(seeds)} seed{'s' * (len(seeds) != 1)}) into "
-          f"{manifest.parent}", flush=True)
+    print(f"bench train --study {args.study}: {_count(len(jobs), 'run')} ({_count(n, 'variant')} "
+          f"x {_count(len(seeds), 'seed')}) into {manifest.parent}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,
                          address=args.address, force=args.force)
     print(json.dumps({"out": str(manifest.parent), "trained": [r["out"] for r in results]}))
