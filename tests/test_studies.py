@@ -84,6 +84,17 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
     assert "### suite seeds: P(success > baseline)" in md
     assert "| no-per | eddpg | " in md
     assert (tmp_path / "paper" / "ablation.png").exists()
+    # a seed still training (or interrupted) is refused, not reported as an agent
+    seed2 = root / "ablation" / "no-per" / "seed2"
+    for card in (None, {"complete": False, "steps": 200},
+                 {"complete": True, "interrupted": True, "steps": 200}):
+        seed2.mkdir(exist_ok=True)
+        if card is not None:
+            (seed2 / "card.json").write_text(json.dumps(card))
+        with pytest.raises(BenchError, match="seed2 is not a finished training run"):
+            make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper",
+                       run_dir=tmp_path / "run2", workers=1, force=False, progress=False,
+                       allow_dirty=True)
 
 
 def test_a_reused_variant_is_not_retrained_and_reads_the_other_study(tmp_path):

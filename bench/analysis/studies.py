@@ -65,8 +65,8 @@ def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | Non
     return vdir, {"checkpoint_dir": str(vdir)}
 
 
-def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
-    """The variant's trained seed folders in the order its controller loads them (its
+def _seed_folders(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
+    """Every seed folder of the variant in the order its controller loads them (its
     ``training_seed_names`` hook), so episode ``s`` is credited to the seed that ran it."""
     vdir, params = variant_dir(study, folder, v)
     agent = study["variants"][v]["agent"]
@@ -74,9 +74,28 @@ def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
     if not callable(hook):
         raise BenchError(f"study {study['study']} variant {v}: controller {agent!r} does not "
                          "name its training seeds (training_seed_names)")
-    if vdir is None:
-        return []
-    return [vdir / n for n in hook(**params) if (vdir / n / "card.json").exists()]
+    return [] if vdir is None else [vdir / n for n in hook(**params)]
+
+
+def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
+    """The variant's trained seed folders (those with a card), in loading order."""
+    return [sf for sf in _seed_folders(study, folder, v) if (sf / "card.json").exists()]
+
+
+def _refuse_unfinished(study: dict[str, Any], folder: Path, v: str) -> None:
+    """A seed folder still training (or interrupted) would be loaded by the controller and
+    reported as an agent: refuse it, naming the folder and how to finish it."""
+    if study["variants"][v].get("shipped"):
+        return
+    for sf in _seed_folders(study, folder, v):
+        card = json.loads((sf / "card.json").read_text()) if (sf / "card.json").exists() else {}
+        if not card.get("complete") or card.get("interrupted"):
+            state = (f"its card at {card.get('steps', 0):,} steps" if card else "no card yet")
+            owner = (study["variants"][v].get("from") or study["study"]).split("/")[0]
+            raise BenchError(f"study {study['study']} variant {v}: {sf} is not a finished "
+                             f"training run ({state}; still training, or interrupted): let it "
+                             f"finish, train it again (bench train --study {owner} --seeds ...), "
+                             "or move the folder away")
 
 
 def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
@@ -89,6 +108,7 @@ def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
                          f"{', '.join(sorted(pool))}")
     ctrls, empty = [], []
     for v, spec in study["variants"].items():
+        _refuse_unfinished(study, folder, v)
         if not _variant_seeds(study, folder, v):
             empty.append(v)
             continue
