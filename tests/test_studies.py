@@ -56,6 +56,21 @@ def test_iqm_and_probability_of_improvement():
     assert p == 0.5 and lo < 0.5 < hi
 
 
+def test_worst_attacked_level_is_each_seeds_own_minimum():
+    from bench.analysis.studies import WORST, study_md, with_worst
+
+    g = pd.DataFrame({"variant": ["a"] * 6, "seed": [0, 0, 0, 1, 1, 1], "split": ["suite"] * 6,
+                      "level": ["clean", "x", "y"] * 2,
+                      "success": [0.1, 0.9, 0.4, 0.2, 0.3, 0.8], "collision": [0.0] * 6,
+                      "phantom_contact": [0.0] * 6})
+    gw, extra = with_worst(g, ["x", "y"])
+    assert extra == [WORST]  # the clean level is not an attack
+    assert gw[gw["level"] == WORST]["success"].tolist() == [0.4, 0.3]
+    assert with_worst(g, ["x"])[1] == []  # one attacked level: that column is the worst
+    md = study_md(g, {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"])
+    assert f"| clean | x | y | {WORST} |" in md and "| a | 2 | 15 [10, 20] |" in md
+
+
 def test_study_trains_variants_and_reports_every_seed(tmp_path):
     root = tmp_path / "runs"
     jobs = study_jobs("ablation", [0, 1], root, steps=300, variants=["eddpg", "no-per"],

@@ -37,6 +37,7 @@ from bench.harness.store import MANIFEST
 from bench.harness.suite import ControllerEntry, Suite, load_suite
 
 STUDY_FILE = "study.json"
+WORST = "worst attacked"  # the column of each seed's lowest success over the attacked levels
 RESAMPLES = 2000
 SEED = 12345
 COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "success",
@@ -229,18 +230,34 @@ def _poi_table(g: pd.DataFrame, levels: list[str], study: dict[str, Any]) -> lis
     return lines
 
 
-def study_md(table: pd.DataFrame, study: dict[str, Any], header: str) -> str:
+def with_worst(g: pd.DataFrame, attacked: list[str]) -> tuple[pd.DataFrame, list[str]]:
+    """Add each seed's worst attacked level as level ``WORST`` (its lowest success over
+    ``attacked``), when the split has two or more attacked levels to take it over."""
+    a = g[g["level"].isin(attacked)]
+    if a["level"].nunique() < 2:
+        return g, []
+    worst = (a.groupby(["variant", "seed"], sort=False)["success"].min().reset_index()
+             .assign(level=WORST, split=g["split"].iloc[0]))
+    return pd.concat([g, worst], ignore_index=True), [WORST]
+
+
+def study_md(table: pd.DataFrame, study: dict[str, Any], header: str,
+             attacked: list[str] | None = None) -> str:
     """Per split, a table per metric (IQM [95 % CI] per variant and level) and one of
-    P(improvement) over each variant's baseline (the study's, or its own ``vs``)."""
+    P(improvement) over each variant's baseline (the study's, or its own ``vs``); with
+    two or more ``attacked`` levels, success and P(improvement) get a column for each
+    seed's worst attacked level (the robust-RL papers' worst case over attacks)."""
     blocks = [header]
     for split, g in table.groupby("split", sort=False):
         levels = list(dict.fromkeys(g["level"]))
+        gw, extra = with_worst(g, attacked or [])
         metrics = ["success", "collision"] + (["phantom_contact"] if split == "suite" else [])
         for m in metrics:
-            blocks.append(f"### {split} seeds: {m.replace('_', ' ')} %\n\n"
-                          + "\n".join(_metric_table(g, levels, m)))
+            blocks.append(f"### {split} seeds: {m.replace('_', ' ')} %\n\n" + "\n".join(
+                _metric_table(gw, levels + extra, m) if m == "success"
+                else _metric_table(g, levels, m)))
         blocks.append(f"### {split} seeds: P(success > baseline)\n\n"
-                      + "\n".join(_poi_table(g, levels, study)))
+                      + "\n".join(_poi_table(gw, levels + extra, study)))
     return "\n\n".join(blocks) + "\n"
 
 
@@ -271,12 +288,14 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
               "phantom contact (episodes that touched a phantom) in %, IQM over training "
               "seeds [bootstrap 95 % CI over seeds]; P(level > baseline): probability "
               "that a seed of the variant beats a seed of its "
-              f"baseline (`{study['baseline']}` unless named) [95 % CI].")
+              f"baseline (`{study['baseline']}` unless named) [95 % CI]. With two or more "
+              f"attacked levels, `{WORST}` is each seed's lowest success over them.")
     made = load_manifest(run_dir).get("git_dirty_code")
     if made:  # episodes from uncommitted code: say so, loudly
         header = (f"**Not reproducible from a commit: made with uncommitted changes to "
                   f"{', '.join(made[:5])}.**\n\n" + header)
-    (out / f"{name}.md").write_text(study_md(table, study, header))
+    attacked = [lv.label for lv in suite.levels if lv.attack_name]
+    (out / f"{name}.md").write_text(study_md(table, study, header, attacked))
     written = [f"{name}.csv", f"{name}.md"]
     suite_part = table[table["split"] == "suite"]
     cells = (suite_part.groupby(["variant", "level"], sort=False)["success"]
