@@ -51,6 +51,9 @@ def test_iqm_and_probability_of_improvement():
     m, lo, hi = iqm_ci(np.array([0.2, 0.5, 0.9, 1.0]))
     assert m == pytest.approx(0.7) and lo <= m <= hi
     assert iqm_ci(np.array([0.4, 0.4])) == (0.4, 0.4, 0.4)
+    m, lo, hi = iqm_ci(np.array([0.7]))  # one seed: a point, no interval to print
+    assert m == 0.7 and np.isnan(lo) and np.isnan(hi)
+    assert np.isnan(poi(np.array([0.9]), np.array([0.1, 0.2]))[1])
     assert poi(np.array([0.9, 0.8, 0.95]), np.array([0.1, 0.2, 0.3]))[0] == 1.0
     p, lo, hi = poi(np.array([0.1, 0.5, 0.9]), np.array([0.1, 0.5, 0.9]))
     assert p == 0.5 and lo < 0.5 < hi
@@ -69,6 +72,8 @@ def test_worst_attacked_level_is_each_seeds_own_minimum():
     assert with_worst(g, ["x"])[1] == []  # one attacked level: that column is the worst
     md = study_md(g, {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"])
     assert f"| clean | x | y | {WORST} |" in md and "| a | 2 | 15 [10, 20] |" in md
+    md = study_md(g[g["seed"] == 0], {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"])
+    assert "| a | 1 | 10 | 90 | 40 | 40 |" in md  # one seed: the point, no [lo, hi]
 
 
 def test_study_trains_variants_and_reports_every_seed(tmp_path):

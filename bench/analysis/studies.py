@@ -172,10 +172,12 @@ def _row(study: dict[str, Any], v: str, spec: dict[str, Any], sf: Path, card: di
 
 
 def iqm_ci(x: np.ndarray) -> tuple[float, float, float]:
-    """IQM over seeds and its bootstrap 95 % interval (one seed: no interval)."""
+    """IQM over seeds and its bootstrap 95 % interval (one seed: none, NaN bounds)."""
     x = np.asarray(x, dtype=float)
     m = float(trim_mean(x, 0.25))
-    if len(x) < 2 or np.all(x == x[0]):
+    if len(x) < 2:
+        return m, np.nan, np.nan
+    if np.all(x == x[0]):
         return m, m, m
     r = bootstrap((x,), lambda a, axis: trim_mean(a, 0.25, axis=axis), n_resamples=RESAMPLES,
                   method="percentile", random_state=np.random.default_rng(SEED))
@@ -191,7 +193,9 @@ def poi(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
 
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     p = float(stat(x, y))
-    if min(len(x), len(y)) < 2 or np.all(np.concatenate([x, y]) == x[0]):
+    if min(len(x), len(y)) < 2:
+        return p, np.nan, np.nan  # one seed on a side: no interval over seeds
+    if np.all(np.concatenate([x, y]) == x[0]):
         return p, p, p
     r = bootstrap((x, y), stat, n_resamples=RESAMPLES, method="percentile", vectorized=True,
                   random_state=np.random.default_rng(SEED))
@@ -200,7 +204,12 @@ def poi(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
 
 def _pct(t: tuple[float, float, float]) -> str:
     m, lo, hi = t
-    return f"{100 * m:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]"
+    return f"{100 * m:.0f}" if np.isnan(lo) else f"{100 * m:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def _prob(t: tuple[float, float, float]) -> str:
+    p, lo, hi = t
+    return f"{p:.2f}" if np.isnan(lo) else f"{p:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
 def _metric_table(g: pd.DataFrame, levels: list[str], metric: str) -> list[str]:
@@ -225,7 +234,7 @@ def _poi_table(g: pd.DataFrame, levels: list[str], study: dict[str, Any]) -> lis
             x = gv[gv["level"] == lv]["success"].to_numpy()
             y = g[(g["variant"] == vs) & (g["level"] == lv)]["success"].to_numpy()
             p = poi(x, y) if len(x) and len(y) else None
-            cells.append("–" if p is None else f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}]")
+            cells.append("–" if p is None else _prob(p))
         lines.append(f"| {v} | {vs} | " + " | ".join(cells) + " |")
     return lines
 
@@ -290,6 +299,9 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
               "that a seed of the variant beats a seed of its "
               f"baseline (`{study['baseline']}` unless named) [95 % CI]. With two or more "
               f"attacked levels, `{WORST}` is each seed's lowest success over them.")
+    if (table.groupby("variant")["seed"].nunique() < 2).any():
+        header += (" A variant with one training seed has no interval over seeds: its "
+                   "cells (and any P(improvement) against it) are the point alone.")
     made = load_manifest(run_dir).get("git_dirty_code")
     if made:  # episodes from uncommitted code: say so, loudly
         header = (f"**Not reproducible from a commit: made with uncommitted changes to "
