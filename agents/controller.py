@@ -1,7 +1,8 @@
 """``ddpg``, ``eddpg`` and ``eddpg-motion`` as controllers: shipped actor weights,
 deterministic actions.
 
-With ``checkpoint_seed="all"`` (default) every shipped training seed is loaded and an
+With ``checkpoint_seed="all"`` (default) every finished training seed is loaded (a seed
+folder still training, or interrupted, is left out: ``finished``) and an
 episode uses seed ``episode_seed % n_seeds``, so a suite's success rate averages over the
 training seeds (paired: the same episode always meets the same actor).
 """
@@ -9,19 +10,29 @@ training seeds (paired: the same episode always meets the same actor).
 from __future__ import annotations
 
 import hashlib
+import json
 from collections import deque
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
+from agents.checkpoint import ACTOR_FILE, CARD_FILE, LoadedActor, load_checkpoint, shipped_dir
 from agents.motion import MotionTracker
 from bench.env.config import SensorConfig
 from bench.env.perception import Perception, obs_size
 from bench.errors import BenchError
 
 TRAIN_EPISODES = "train_episodes.csv"  # the log a training run leaves (agents.train)
+
+
+def finished(folder: Path) -> bool:
+    """A seed folder that ``checkpoint_seed="all"`` loads: weights and a card saying the
+    training run finished (a run still training, or interrupted, is not an agent yet)."""
+    if not ((folder / ACTOR_FILE).exists() and (folder / CARD_FILE).exists()):
+        return False
+    card = json.loads((folder / CARD_FILE).read_text())
+    return bool(card.get("complete")) and not card.get("interrupted")
 
 
 @lru_cache(maxsize=32)
@@ -62,7 +73,7 @@ class _ActorController:
         root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(cls.agent)
         if checkpoint_seed != "all":
             return [root / f"seed{int(checkpoint_seed)}"]
-        folders = sorted((p for p in root.glob("seed*") if p.is_dir()),
+        folders = sorted((p for p in root.glob("seed*") if p.is_dir() and finished(p)),
                          key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
         return folders or ([root] if (root / ACTOR_FILE).exists() else [])
 

@@ -76,7 +76,7 @@ def test_worst_attacked_level_is_each_seeds_own_minimum():
     assert "| a | 1 | 10 | 90 | 40 | 40 |" in md  # one seed: the point, no [lo, hi]
 
 
-def test_study_trains_variants_and_reports_every_seed(tmp_path):
+def test_study_trains_variants_and_reports_every_seed(tmp_path, capsys):
     root = tmp_path / "runs"
     jobs = study_jobs("ablation", [0, 1], root, steps=300, variants=["eddpg", "no-per"],
                       extra=TINY)
@@ -104,17 +104,20 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path):
     assert "### suite seeds: P(success > baseline)" in md
     assert "| no-per | eddpg | " in md
     assert (tmp_path / "paper" / "ablation.png").exists()
-    # a seed still training (or interrupted) is refused, not reported as an agent
+    # a seed still training (or interrupted) is not an agent yet: left out, and named
     seed2 = root / "ablation" / "no-per" / "seed2"
-    for card in (None, {"complete": False, "steps": 200},
+    seed2.mkdir()
+    for f in ("actor.safetensors", "card.json"):
+        (seed2 / f).write_bytes((root / "ablation" / "no-per" / "seed1" / f).read_bytes())
+    for card in ({"complete": False, "steps": 200},
                  {"complete": True, "interrupted": True, "steps": 200}):
-        seed2.mkdir(exist_ok=True)
-        if card is not None:
-            (seed2 / "card.json").write_text(json.dumps(card))
-        with pytest.raises(BenchError, match="seed2 is not a finished training run"):
-            make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper",
-                       run_dir=tmp_path / "run2", workers=1, force=False, progress=False,
-                       allow_dirty=True)
+        (seed2 / "card.json").write_text(json.dumps(card))
+        make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper2",
+                   run_dir=tmp_path / "run2", workers=1, force=True, progress=False,
+                   allow_dirty=True)
+        again = pd.read_csv(tmp_path / "paper2" / "ablation.csv")
+        assert set(again[again["variant"] == "no-per"]["seed"]) == {0, 1}
+        assert "no-per: left out seed2 (training not finished" in capsys.readouterr().err
 
 
 def test_a_reused_variant_is_not_retrained_and_reads_the_other_study(tmp_path):

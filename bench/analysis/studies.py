@@ -83,20 +83,14 @@ def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
     return [sf for sf in _seed_folders(study, folder, v) if (sf / "card.json").exists()]
 
 
-def _refuse_unfinished(study: dict[str, Any], folder: Path, v: str) -> None:
-    """A seed folder still training (or interrupted) would be loaded by the controller and
-    reported as an agent: refuse it, naming the folder and how to finish it."""
-    if study["variants"][v].get("shipped"):
-        return
-    for sf in _seed_folders(study, folder, v):
-        card = json.loads((sf / "card.json").read_text()) if (sf / "card.json").exists() else {}
-        if not card.get("complete") or card.get("interrupted"):
-            state = (f"its card at {card.get('steps', 0):,} steps" if card else "no card yet")
-            owner = (study["variants"][v].get("from") or study["study"]).split("/")[0]
-            raise BenchError(f"study {study['study']} variant {v}: {sf} is not a finished "
-                             f"training run ({state}; still training, or interrupted): let it "
-                             f"finish, train it again (bench train --study {owner} --seeds ...), "
-                             "or move the folder away")
+def _unfinished(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
+    """Seed folders of the variant that its controller leaves out (still training, or
+    interrupted: ``training_seed_names`` lists finished runs only), to name them."""
+    vdir, _ = variant_dir(study, folder, v)
+    if vdir is None or study["variants"][v].get("shipped") or not vdir.is_dir():
+        return []
+    loaded = set(_seed_folders(study, folder, v))
+    return sorted(p for p in vdir.glob("seed*") if p.is_dir() and p not in loaded)
 
 
 def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
@@ -109,7 +103,10 @@ def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
                          f"{', '.join(sorted(pool))}")
     ctrls, empty = [], []
     for v, spec in study["variants"].items():
-        _refuse_unfinished(study, folder, v)
+        skipped = _unfinished(study, folder, v)
+        if skipped:
+            print(f"bench paper --study: {v}: left out {', '.join(p.name for p in skipped)} "
+                  f"(training not finished: still running, or interrupted)", file=sys.stderr)
         if not _variant_seeds(study, folder, v):
             empty.append(v)
             continue
