@@ -27,12 +27,17 @@ TRAIN_EPISODES = "train_episodes.csv"  # the log a training run leaves (agents.t
 
 
 def finished(folder: Path) -> bool:
-    """A seed folder that ``checkpoint_seed="all"`` loads: weights and a card saying the
-    training run finished (a run still training, or interrupted, is not an agent yet)."""
-    if not ((folder / ACTOR_FILE).exists() and (folder / CARD_FILE).exists()):
-        return False
-    card = json.loads((folder / CARD_FILE).read_text())
-    return bool(card.get("complete")) and not card.get("interrupted")
+    """A seed folder that ``checkpoint_seed="all"`` loads: one whose training card does not
+    say the run is unfinished (still training, or interrupted: not an agent yet). A folder
+    without a card counts if it holds weights; the loader then says what is missing."""
+    card = folder / CARD_FILE
+    if not card.exists():
+        return (folder / ACTOR_FILE).exists()
+    try:
+        c = json.loads(card.read_text())
+    except ValueError:
+        return True  # a corrupt card: the loader reports it
+    return bool(c.get("complete", True)) and not c.get("interrupted", False)
 
 
 @lru_cache(maxsize=32)
