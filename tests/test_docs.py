@@ -25,6 +25,15 @@ def test_the_main_readme_quotes_the_reference_run():
     assert "aoi-full" not in text  # a run no clone has
 
 
+def test_the_paper_readme_quotes_every_study_and_the_robustness_summary():
+    """Issue 14's evidence lives in paper/README.md: one quoted table per study and the
+    per-agent robustness summary (an edit once dropped the latter unnoticed)."""
+    text = (ROOT / "paper" / "README.md").read_text()
+    for tag in ("study:recipe", "study:motion", "study:ablation", "study:transfer"):
+        assert f"<!--ref-table:paper|{tag}-->" in text, tag
+    assert "<!--ref-table:results/reference/aoi|robustness-->" in text
+
+
 def _commands(text: str) -> list[list[str]]:
     """``bench ...`` lines of the fenced shell blocks (continuations joined)."""
     out = []
