@@ -96,7 +96,7 @@ def _count(n: int, word: str) -> str:
 
 def _study(args: argparse.Namespace) -> int:
     from agents.multiseed import parse_seeds, train_jobs
-    from agents.studies import DEFAULT_ROOT, study_jobs, write_manifest
+    from agents.studies import DEFAULT_ROOT, load_study, study_jobs, write_manifest
 
     if args.seeds is None:
         raise BenchError("--study needs --seeds (e.g. --seeds 0-2)")
@@ -114,6 +114,11 @@ def _study(args: argparse.Namespace) -> int:
     n = len(jobs) // len(seeds)
     print(f"bench train --study {args.study}: {_count(len(jobs), 'run')} ({_count(n, 'variant')} "
           f"x {_count(len(seeds), 'seed')}) into {manifest.parent}", flush=True)
+    elsewhere = [f"{v} ({'shipped' if spec.get('shipped') else 'from ' + spec['from']})"
+                 for v, spec in load_study(args.study)["variants"].items()
+                 if spec.get("shipped") or spec.get("from")]
+    if elsewhere:
+        print(f"  not trained here: {', '.join(elsewhere)}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,
                          address=args.address, force=args.force)
     print(json.dumps({"out": str(manifest.parent), "trained": [r["out"] for r in results]}))

@@ -32,7 +32,7 @@ motion:
   baseline: eddpg-8env             # eddpg-motion's recipe without the motion features
   variants:
     eddpg-motion: {agent: eddpg-motion, shipped: true}   # agents/checkpoints/eddpg-motion (8 envs)
-    eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"]}
+    eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"], from: recipe/eddpg-8env}
     eddpg: {agent: eddpg, shipped: true}   # the shipped eddpg (4 envs)
     ddpg: {agent: ddpg, shipped: true}
 recipe:

@@ -146,13 +146,21 @@ def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):
     from agents.studies import load_study as load_definition
     from bench.analysis.studies import variant_dir
 
-    labels = [j["label"] for j in study_jobs("motion", [0], tmp_path)]
-    assert labels == ["eddpg-8env seed 0"]  # the other variants are shipped checkpoints
+    assert study_jobs("motion", [0], tmp_path) == []  # shipped, or the recipe study's runs
+    labels = [j["label"] for j in study_jobs("recipe", [0], tmp_path)]
+    assert labels == ["ddpg-8env seed 0", "eddpg-8env seed 0", "eddpg-600k seed 0"]
     study = load_definition("motion")
     folder, params = variant_dir(study, tmp_path, "eddpg-motion")
     assert folder == shipped_dir("eddpg-motion") and params == {}
-    folder, params = variant_dir(study, tmp_path, "eddpg-8env")
-    assert params == {"checkpoint_dir": str(tmp_path.resolve() / "motion" / "eddpg-8env")}
+    folder, params = variant_dir(study, tmp_path, "eddpg-8env")  # from: recipe/eddpg-8env
+    assert params == {"checkpoint_dir": str(tmp_path.resolve() / "recipe" / "eddpg-8env")}
+
+
+def test_a_study_with_nothing_to_train_says_where_its_variants_come_from(tmp_path, capsys):
+    assert main(["train", "--study", "motion", "--seeds", "0", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "0 runs" in out and "eddpg-8env (from recipe/eddpg-8env)" in out
+    assert "eddpg-motion (shipped)" in out
 
 
 def test_study_report_refuses_uncommitted_code(monkeypatch, tmp_path):
