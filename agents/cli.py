@@ -96,7 +96,13 @@ def _count(n: int, word: str) -> str:
 
 def _study(args: argparse.Namespace) -> int:
     from agents.multiseed import parse_seeds, train_jobs
-    from agents.studies import DEFAULT_ROOT, load_study, study_jobs, write_manifest
+    from agents.studies import (
+        DEFAULT_ROOT,
+        load_study,
+        study_jobs,
+        trained_elsewhere,
+        write_manifest,
+    )
 
     if args.seeds is None:
         raise BenchError("--study needs --seeds (e.g. --seeds 0-2)")
@@ -114,9 +120,8 @@ def _study(args: argparse.Namespace) -> int:
     n = len(jobs) // len(seeds)
     print(f"bench train --study {args.study}: {_count(len(jobs), 'run')} ({_count(n, 'variant')} "
           f"x {_count(len(seeds), 'seed')}) into {manifest.parent}", flush=True)
-    elsewhere = [f"{v} ({'shipped' if spec.get('shipped') else 'from ' + spec['from']})"
-                 for v, spec in load_study(args.study)["variants"].items()
-                 if spec.get("shipped") or spec.get("from")]
+    elsewhere = [f"{v} ({src})" for v, spec in load_study(args.study)["variants"].items()
+                 if (src := trained_elsewhere(spec))]
     if elsewhere:
         print(f"  not trained here: {', '.join(elsewhere)}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,

@@ -68,6 +68,14 @@ def _check_from(known: dict[str, Any], name: str, v: str, spec: dict[str, Any]) 
         raise BenchError(f"{where} is another recipe (agent and set must be the same)")
 
 
+def trained_elsewhere(spec: dict[str, Any]) -> str | None:
+    """Where a variant's seeds come from when its study does not train them: ``shipped``
+    (the agent's shipped checkpoints) or ``from STUDY/VARIANT``; None: the study trains it."""
+    if spec.get("shipped"):
+        return "shipped"
+    return f"from {spec['from']}" if spec.get("from") else None
+
+
 def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None,
                threads: int = 1, variants: list[str] | None = None,
                extra: list[str] | None = None) -> list[dict[str, Any]]:
@@ -80,8 +88,7 @@ def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None
                          f"{', '.join(study['variants'])}")
     jobs = []
     for v, spec in study["variants"].items():
-        if (variants is not None and v not in variants) or spec.get("shipped") \
-                or spec.get("from"):
+        if (variants is not None and v not in variants) or trained_elsewhere(spec):
             continue  # shipped (agents/checkpoints/<agent>) or another study's: trained already
         for s in seeds:
             jobs.append({"label": f"{v} seed {s}", "agent": spec["agent"], "seed": s,
