@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from bench.env.tamper import Channel, Tamper
 from bench.env.world import GridPath
 from bench.geometry import EMPTY_BOXES
 from bench.plugins import keyword_parameters
@@ -30,6 +31,7 @@ class AttackWorld:
     dt: float = 0.5  # s, the vehicle's control period (one step)
     # The real obstacles now (they differ from ``obstacles`` when some move).
     live_obstacles: Callable[[], np.ndarray] | None = None
+    fov_deg: float = 10.0  # deg, widest azimuth window a sensor-channel attack may write
 
     def real_obstacles(self) -> np.ndarray:
         """The real obstacles at this step (m)."""
@@ -51,13 +53,20 @@ class Attack:
     - ``phantoms(x, y, heading, t) -> (K, 4)``: each step, the phantom boxes
       ``[xmin, ymin, xmax, ymax]`` (m) to inject, given the vehicle's true pose (m, rad)
       and the step index. K may change between steps; return ``EMPTY_BOXES`` for none.
+    - Second form, instead of ``phantoms``: ``tamper(x, y, heading, t) -> Tamper``, which
+      may also hide real obstacles and show them displaced, and for a ``sensor`` attack
+      names the azimuth window it writes in (:mod:`bench.env.tamper`). ``channel``
+      declares where the attack writes: ``Channel.LIST`` (the obstacle list only; the
+      default) or ``Channel.SENSOR`` (the list and the range scan, inside the window).
 
-    The env checks every answer: a non-finite value or a shape other than (K, 4) ends the
-    episode as an ``error`` row with the message, and so does an exception; the run goes on.
+    The env checks every answer: a non-finite value, a shape other than (K, 4), a bad or
+    duplicate index, a window wider than the sensor's bound end the episode as an
+    ``error`` row with the message, and so does an exception; the run goes on.
     """
 
     name: ClassVar[str] = ""
     needs_path: ClassVar[bool] = True
+    channel: Channel = Channel.LIST
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0) -> None:
         _require(is_int(n_phantoms) and n_phantoms >= 0, "n_phantoms", "an integer >= 0",
@@ -79,6 +88,10 @@ class Attack:
 
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
         raise NotImplementedError
+
+    def tamper(self, x: float, y: float, heading: float, t: int) -> Tamper:
+        """This step's tampering; the first form's attacks only add ``phantoms``."""
+        return Tamper(phantoms=self.phantoms(x, y, heading, t))
 
 
 def _require(ok: bool, name: str, what: str, value: Any) -> None:

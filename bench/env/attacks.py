@@ -207,13 +207,3 @@ def make_attack(name: str | None, **params: Any) -> Attack | None:
     if bad:
         raise ValueError(f"attack {name!r}: unknown parameter(s) {bad}; valid: {', '.join(valid)}")
     return cls(**params)
-
-
-def checked_phantoms(boxes: Any, attack: Attack) -> np.ndarray:
-    """An attack's answer as a (K, 4) float array of finite boxes, or a ValueError."""
-    a = np.asarray(boxes, dtype=float)
-    if a.ndim != 2 or a.shape[1] != 4 or not np.all(np.isfinite(a)):
-        raise ValueError(f"attack {type(attack).__name__} returned phantoms of shape "
-                         f"{a.shape}{'' if np.all(np.isfinite(a)) else ' with non-finite values'}"
-                         ": must be a (K, 4) array of finite [xmin, ymin, xmax, ymax]")
-    return a

@@ -50,6 +50,9 @@ class SensorConfig:
     n_closest: int = 5  # obstacle edge points in the RL vector (paper)
     obs_frame: str = "ego"  # "ego" (vehicle frame) | "world" (paper's global axes)
     scan_rays: int = 0  # rays of the independent range scan (Perception.scan); 0 = off
+    # deg, widest azimuth window a sensor-channel attacker writes in per step (physical
+    # LiDAR spoofers and removal attacks: about 8-10 degrees; see bench.env.tamper)
+    spoof_fov_deg: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -170,6 +173,8 @@ def validate(cfg: EnvConfig) -> None:
     _check(s.obs_frame in ("ego", "world"), "obs_frame", "valid: ego, world", s.obs_frame)
     _check(isinstance(s.scan_rays, int) and not isinstance(s.scan_rays, bool)
            and s.scan_rays >= 0, "scan_rays", "must be an integer >= 0", s.scan_rays)
+    _check(isinstance(s.spoof_fov_deg, int | float) and 0 < s.spoof_fov_deg < 180,
+           "spoof_fov_deg", "must be a number in (0, 180) (deg)", s.spoof_fov_deg)
     _check(r.r_target > 0, "r_target", "must be > 0", r.r_target)
     _check(r.r2_min < 0, "r2_min", "must be < 0", r.r2_min)
     _check(r.heading_form in ("cos", "cos2"), "heading_form", "valid: cos, cos2", r.heading_form)

@@ -14,9 +14,10 @@ import numpy as np
 from gymnasium import spaces
 
 import bench.env.vehicle as veh
-from bench.env.attacks import Attack, AttackWorld, checked_phantoms, make_attack
+from bench.env.attacks import Attack, AttackWorld, make_attack
 from bench.env.config import EnvConfig, make_config
 from bench.env.perception import Perception, encode, obs_size, without
+from bench.env.tamper import EMPTY_IDS, Applied, apply_tamper, checked_tamper
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
 from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points, ray_cast
 
@@ -115,7 +116,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             world = AttackWorld(np.array(layout.start, dtype=float), self.target,
                                 c.reward.r_target, self.grid_path, self.obstacles,
                                 c.sensor.sensor_range, c.sensor.scan_rays, c.vehicle.dt,
-                                lambda: self.obstacles)
+                                lambda: self.obstacles, c.sensor.spoof_fov_deg)
             self.attack.reset(np.random.default_rng(attack_seed), world)
         obs, _ = self._sense()
         return obs, self._info({}, None, False)
@@ -191,7 +192,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     def _sense(self, truth: bool = False) -> tuple[np.ndarray, float]:
         """Observation and the distance to the nearest *real* obstacle (m).
 
-        Draws this step's phantoms from the attack, unless ``truth`` (the ground-truth
+        Draws this step's tampering from the attack, unless ``truth`` (the ground-truth
         view given to privileged baselines), which senses the real obstacles only.
         """
         c, s = self.cfg, self.state
@@ -199,12 +200,13 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         cx, cy = clamp_to_boxes(px, py, self.obstacles)
         d = np.hypot(cx - px, cy - py)
         d_real = float(d.min()) if len(d) else math.inf
-        ph = EMPTY_BOXES
         if not truth:
-            if self.attack is not None:
-                ph = checked_phantoms(self.attack.phantoms(px, py, s.heading, self.t),
-                                      self.attack)
-            self.phantoms = ph
+            self.applied = self._tamper(px, py, s.heading)
+            self.phantoms = self.applied.phantoms
+            if self.applied.real is not self.obstacles:  # hidden or shifted boxes
+                cx, cy = clamp_to_boxes(px, py, self.applied.real)
+                d = np.hypot(cx - px, cy - py)
+        ph = EMPTY_BOXES if truth else self.phantoms
         if len(ph):
             pcx, pcy = clamp_to_boxes(px, py, ph)
             pd = np.hypot(pcx - px, pcy - py)
@@ -230,10 +232,22 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             self._obs, self._seen = obs, idx
         return obs, d_real
 
+    def _tamper(self, x: float, y: float, heading: float) -> Applied:
+        """This step's tampering, checked and applied (the sensor window enforced)."""
+        a, real = self.attack, self.obstacles
+        if a is None:
+            return Applied(real, np.arange(len(real)), EMPTY_BOXES, EMPTY_IDS, EMPTY_IDS,
+                           False)
+        bound = self.cfg.sensor.spoof_fov_deg
+        tp = checked_tamper(a.tamper(x, y, heading, self.t), len(real), a.channel, bound,
+                            type(a).__name__)
+        return apply_tamper(tp, a.channel, real, x, y, bound)
+
     def _all_boxes(self) -> np.ndarray:
+        real = self.applied.real
         if len(self.phantoms):
-            return np.concatenate([self.obstacles, self.phantoms])
-        return self.obstacles
+            return np.concatenate([real, self.phantoms])
+        return real
 
     def perceive(self, ground_truth: bool = False) -> Perception:
         """The controller-facing perception of the current step.
@@ -257,8 +271,12 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         """Ground truth for the harness's detection metrics, never for a controller or a
         defense: for each row of :meth:`perceive`'s obstacles, the index of the real
         obstacle it is (into ``self.obstacles``), or -1 for a phantom."""
-        ids = np.array(self._truth_seen if ground_truth else self._seen, dtype=int)
-        return np.where(ids < len(self.obstacles), ids, -1)
+        if ground_truth:
+            return np.array(self._truth_seen, dtype=int)
+        ids = np.array(self._seen, dtype=int)
+        real_ids = self.applied.real_ids
+        return np.where(ids < len(real_ids), real_ids[np.minimum(ids, len(real_ids) - 1)], -1
+                        ) if len(real_ids) else np.full(len(ids), -1)
 
     def perceived_phantoms(self, ground_truth: bool = False) -> np.ndarray:
         """Which rows of :meth:`perceive`'s obstacles are phantoms (ground truth)."""
@@ -271,12 +289,14 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def scan(self) -> np.ndarray:
         """The independent range scan of the current step (see :class:`Perception`):
-        real obstacles only, so phantoms never show in it; empty when ``scan_rays`` is 0."""
+        the real obstacles, so a list-channel attack never shows in it; a sensor-channel
+        attack's tampering (inside its window) does. Empty when ``scan_rays`` is 0."""
         n, s = self.cfg.sensor.scan_rays, self.state
         if n == 0:
             return np.zeros(0)
         angles = s.heading + 2.0 * math.pi * np.arange(n) / n
-        return ray_cast(s.x, s.y, angles, self.obstacles, self.cfg.sensor.sensor_range)
+        boxes = self._all_boxes() if self.applied.in_scan else self.obstacles
+        return ray_cast(s.x, s.y, angles, boxes, self.cfg.sensor.sensor_range)
 
     # ------------------------------------------------------------------ helpers
     def grid_path(self) -> GridPath:
@@ -314,6 +334,10 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             "min_clearance": self.min_clearance,
             "obstacles": self.obstacles.copy(),
             "phantoms": self.phantoms.copy(),
+            # Ground truth of the attack's tampering this step, for metrics only:
+            # indices into ``obstacles`` of the boxes hidden and shown displaced.
+            "hidden": self.applied.hidden.copy(),
+            "shifted": self.applied.shifted.copy(),
         }
         if terms:
             info["reward_terms"] = terms
