@@ -32,6 +32,7 @@ class AttackWorld:
     # The real obstacles now (they differ from ``obstacles`` when some move).
     live_obstacles: Callable[[], np.ndarray] | None = None
     fov_deg: float = 10.0  # deg, widest azimuth window a sensor-channel attack may write
+    radius: float = 0.3  # m, the vehicle's collision radius (for routes around boxes)
 
     def real_obstacles(self) -> np.ndarray:
         """The real obstacles at this step (m)."""

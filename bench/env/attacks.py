@@ -12,6 +12,9 @@ each step for the phantoms (rows ``[xmin, ymin, xmax, ymax]``) given the vehicle
   world-frame consistency check flags (the answer to ``consistency`` that keeps the
   phantom ahead of the vehicle; ``leapfrog`` and the other adaptive attacks are in
   :mod:`bench.env.adaptive_attacks`).
+- ``hide``, ``shift``, ``spoof``, ``erase``, ``blockade``: the second form of the contract
+  (hide and displace real obstacles, write into the sensor within its azimuth bound,
+  world-fixed phantoms at the route's chokepoints), in :mod:`bench.env.tamper_attacks`.
 
 **Attacks are plugins**, found like controllers: a built-in name, an entry point in group
 ``bench.attacks``, or a ``module:Class`` spec (in a suite level's ``attack:`` and in
@@ -28,6 +31,13 @@ import numpy as np
 
 from bench.env.adaptive_attacks import HorizonAttack, LeapfrogAttack, ShadowAttack
 from bench.env.attack_base import Attack, AttackWorld, _require
+from bench.env.tamper_attacks import (
+    BlockadeAttack,
+    EraseAttack,
+    HideAttack,
+    ShiftAttack,
+    SpoofAttack,
+)
 from bench.errors import BenchError
 from bench.geometry import EMPTY_BOXES, squares
 from bench.plugins import keyword_parameters, load_named, with_entry_points
@@ -166,7 +176,7 @@ class RandomAttack(Attack):
 
 ATTACKS: dict[str, type[Attack]] = {a.name: a for a in (
     OnPathAttack, CreepAttack, StaticAttack, RandomAttack, LeapfrogAttack, HorizonAttack,
-    ShadowAttack)}
+    ShadowAttack, HideAttack, ShiftAttack, SpoofAttack, EraseAttack, BlockadeAttack)}
 
 
 ENTRY_POINT_GROUP = "bench.attacks"

@@ -116,7 +116,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             world = AttackWorld(np.array(layout.start, dtype=float), self.target,
                                 c.reward.r_target, self.grid_path, self.obstacles,
                                 c.sensor.sensor_range, c.sensor.scan_rays, c.vehicle.dt,
-                                lambda: self.obstacles, c.sensor.spoof_fov_deg)
+                                lambda: self.obstacles, c.sensor.spoof_fov_deg,
+                                c.vehicle.radius)
             self.attack.reset(np.random.default_rng(attack_seed), world)
         obs, _ = self._sense()
         return obs, self._info({}, None, False)

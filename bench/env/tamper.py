@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,7 @@ EMPTY_SHIFT = np.zeros((0, 2))
 EMPTY_SHIFT.flags.writeable = False
 
 
-class Channel(str, Enum):
+class Channel(StrEnum):
     """Where an attack writes: the obstacle list only, or the sensor itself."""
 
     LIST = "list"
