@@ -69,6 +69,14 @@ def squares(centers: np.ndarray, size: float) -> np.ndarray:
     return np.concatenate([c - h, c + h], axis=1)
 
 
+def overlaps(a: np.ndarray, b: np.ndarray, tol: float = 0.0) -> np.ndarray:
+    """(J, N) whether box ``a[j]`` and box ``b[n]`` overlap or lie within ``tol`` m of
+    each other (per axis: closed boxes grown by ``tol``)."""
+    a, b = np.asarray(a, dtype=float).reshape(-1, 4), np.asarray(b, dtype=float).reshape(-1, 4)
+    return ((a[:, None, 0] <= b[None, :, 2] + tol) & (b[None, :, 0] <= a[:, None, 2] + tol)
+            & (a[:, None, 1] <= b[None, :, 3] + tol) & (b[None, :, 1] <= a[:, None, 3] + tol))
+
+
 # ---------------------------------------------------------------------------- planning
 def planning_boxes(boxes: np.ndarray, x: float, y: float, inflation: float,
                    eps: float = 0.05) -> np.ndarray:

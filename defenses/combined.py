@@ -1,4 +1,5 @@
-"""``all``: the three built-in checks at once, each box scored by the largest of them."""
+"""``all``: the three built-in list checks at once, each box scored by the largest of
+them, with the scan's recovery."""
 
 from __future__ import annotations
 
@@ -19,12 +20,13 @@ class AllDefense(Defense):
     needs_scan = True
 
     def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
-                 resolution: float = 0.25, margin: float = 0.5, tol: float = 0.05) -> None:
+                 resolution: float = 0.25, margin: float = 0.5, tol: float = 0.05,
+                 recovery: bool = True) -> None:
         super().__init__(threshold)
         self.parts: list[Defense] = [
             ConsistencyDefense(threshold, max_speed=max_speed, gate=gate),
             PopInDefense(threshold, resolution=resolution, margin=margin, gate=gate),
-            ScanDefense(threshold, tol=tol)]
+            ScanDefense(threshold, tol=tol, recovery=recovery)]
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -40,3 +42,6 @@ class AllDefense(Defense):
     def assess(self, perception: Perception) -> np.ndarray:
         scores = [d.assess(perception) for d in self.parts]
         return np.max(np.stack(scores), axis=0) if scores else np.zeros(0)
+
+    def recover(self, perception: Perception) -> np.ndarray:
+        return np.concatenate([d.recover(perception) for d in self.parts])

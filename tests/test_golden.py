@@ -1,8 +1,8 @@
 """No change of results: a small suite over every built-in controller and attack kind (and
 a moving-obstacle world) reproduces, row for row, the ``episodes.csv`` recorded before the
-layout change of issue 10 (wall-clock columns excepted; the defense columns added since
-are checked to hold their no-defense values). The ``ddpg`` and ``eddpg`` rows were
-re-recorded twice, when actor inference became exact fixed point (``agents/exact.py``)
+layout change of issue 10 (wall-clock columns excepted; the defense and tamper columns
+added since are checked to hold their no-defense values). The ``ddpg`` and ``eddpg`` rows
+were re-recorded twice, when actor inference became exact fixed point (``agents/exact.py``)
 and when the shipped agents went from 3 seeds to 5 (issue 14); every other row is still
 the issue-10 recording."""
 
@@ -15,7 +15,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from bench.harness.rows import DETECTION_COLUMNS, NO_DEFENSE, TIMING_COLUMNS
+from bench.harness.rows import (
+    DETECTION_COLUMNS,
+    NO_DEFENSE,
+    NO_TAMPER,
+    TAMPER_COLUMNS,
+    TIMING_COLUMNS,
+)
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -31,11 +37,13 @@ def test_rows_match_the_recorded_run(tmp_path: Path, suite: str) -> None:
     got = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
     want = pd.read_csv(DATA / f"{suite}_episodes.csv", keep_default_na=False, na_values=[""])
     got = got.drop(columns=list(TIMING_COLUMNS))
-    # Columns added since the recording (the defense's): the no-defense values.
+    # Columns added since the recording (the defense's, the tampering's): the values of
+    # a run without a defense and without hidden or shifted obstacles.
     added = [c for c in got.columns if c not in want.columns]
-    assert added == [c for c in DETECTION_COLUMNS if c not in TIMING_COLUMNS]
+    assert added == [*(c for c in DETECTION_COLUMNS if c not in TIMING_COLUMNS),
+                     *TAMPER_COLUMNS]
     for c in added:
-        v = NO_DEFENSE[c]
+        v = {**NO_DEFENSE, **NO_TAMPER}[c]
         assert (got[c].isna().all() if v != v else (got[c] == v).all()), c
     assert [c for c in got.columns if c in want.columns] == list(want.columns)
     pd.testing.assert_frame_equal(got[list(want.columns)], want, check_exact=True)

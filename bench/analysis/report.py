@@ -26,7 +26,7 @@ from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
 from bench.harness.controllers import resolve
-from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE
+from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
 from bench.harness.store import EPISODES_CSV, MANIFEST
 
 if TYPE_CHECKING:
@@ -46,9 +46,10 @@ def load_episodes(out: Path) -> pd.DataFrame:
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             OSError) as e:
         raise BenchError(f"{csv} is damaged: {' '.join(str(e).split())[:200]}") from e
-    for col in DETECTION_COLUMNS:  # a run from before defenses existed had none
+    # A run from before defenses, or before attacks could hide and shift, had none.
+    for col, v in [*((c, NO_DEFENSE[c]) for c in DETECTION_COLUMNS), *NO_TAMPER.items()]:
         if col not in df.columns:
-            df[col] = NO_DEFENSE[col]
+            df[col] = v
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
         more = f" and {len(missing) - 4} more" if len(missing) > 4 else ""

@@ -51,7 +51,8 @@ class Perception:
     vehicle: VehicleConfig  # public vehicle parameters (wheelbase, limits, radius)
     # Independent range scan (env config scan_rays = N): (N,) ranges in m, ray k at angle
     # heading + 2 pi k / N counter-clockwise, at most sensor_range, cast against the REAL
-    # obstacles only (the attacker writes into the obstacle list, not into the scan).
+    # obstacles (a list-channel attacker never writes into it; a sensor-channel one does,
+    # inside its azimuth window: bench.env.tamper).
     scan: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
@@ -96,7 +97,22 @@ def without(p: Perception, drop: np.ndarray, cfg: EnvConfig) -> Perception:
     drop = np.asarray(drop, dtype=bool)
     if not drop.any():
         return p
-    kept = p.obstacles[~drop]
+    return _rebuilt(p, p.obstacles[~drop], cfg)
+
+
+def with_added(p: Perception, boxes: np.ndarray, cfg: EnvConfig) -> Perception:
+    """``p`` with ``boxes`` (J, 4) added (a defense's recovered obstacles), the list
+    re-sorted nearest first and the RL vector rebuilt."""
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    if not len(boxes):
+        return p
+    merged = np.concatenate([p.obstacles, boxes])
+    cx, cy = clamp_to_boxes(p.x, p.y, merged)
+    order = np.argsort(np.hypot(cx - p.x, cy - p.y), kind="stable")
+    return _rebuilt(p, merged[order], cfg)
+
+
+def _rebuilt(p: Perception, kept: np.ndarray, cfg: EnvConfig) -> Perception:
     near = kept[: cfg.sensor.n_closest]
     cx, cy = clamp_to_boxes(p.x, p.y, near)
     ex, ey = cx.tolist(), cy.tolist()
@@ -106,6 +122,7 @@ def without(p: Perception, drop: np.ndarray, cfg: EnvConfig) -> Perception:
         for j, k in enumerate(np.flatnonzero(inside)):
             ex[k], ey[k] = float(fix[j, 0]), float(fix[j, 1])
     vec = encode(p.x, p.y, p.heading, p.speed, p.target, ex, ey, cfg)
+    kept = np.array(kept)  # own copy: the caller's array stays writable for it
     for a in (kept, vec):
         a.flags.writeable = False
     return replace(p, obstacles=kept, vector=vec)

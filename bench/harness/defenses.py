@@ -18,6 +18,7 @@ import numpy as np
 
 from bench.env.perception import Perception
 from bench.errors import BenchError
+from bench.geometry import EMPTY_BOXES
 from bench.plugins import keyword_parameters, load_named, with_entry_points
 from bench.validation import check, is_number
 
@@ -44,11 +45,17 @@ class Defense:
     - ``assess(perception) -> (M,)``: each step, one score in [0, 1] per row of
       ``perception.obstacles`` (the likelihood that the box is a phantom). Rows scoring
       ``>= threshold`` are removed before the controller sees the perception.
+    - ``recover(perception) -> (J, 4)`` (optional, second form): boxes the list lacks,
+      e.g. from scan returns that no listed box explains (an obstacle the attacker hid or
+      displaced). Called after ``assess`` on the same perception; the harness adds them
+      (the RL vector rebuilt). A recovered box where nothing real stands is a false alarm,
+      counted in ``recovered_false``. None by default.
 
     ``needs_scan = True`` declares that the defense reads ``perception.scan``: a suite
     that runs it without ``scan_rays`` is refused before anything runs. The harness
-    checks every answer: NaN, a value outside [0, 1], a wrong shape or an exception ends
-    the episode as an ``error`` row with the message; the run goes on.
+    checks every answer: NaN, a value outside [0, 1], a wrong shape, a recovered box with NaN or
+    of a shape other than (J, 4), or an exception ends the episode as an ``error`` row with
+    the message; the run goes on.
     """
 
     name: ClassVar[str] = ""
@@ -71,6 +78,10 @@ class Defense:
 
     def assess(self, perception: Perception) -> np.ndarray:
         raise NotImplementedError
+
+    def recover(self, perception: Perception) -> np.ndarray:
+        """Obstacles to add (J, 4) that the perceived list lacks; none by default."""
+        return EMPTY_BOXES
 
 
 def available_defenses() -> dict[str, str]:
@@ -122,4 +133,23 @@ def checked_scores(scores: Any, m: int, defense: Defense) -> np.ndarray:
                          "per perceived box")
     if not np.all(np.isfinite(a)) or np.any((a < 0) | (a > 1)):
         raise ValueError(f"{who} returned scores outside [0, 1] (or NaN): {a[:6].tolist()}")
+    return a
+
+
+def checked_recovered(boxes: Any, defense: Defense) -> np.ndarray:
+    """A defense's recovered boxes as a (J, 4) float array of finite, non-inverted boxes,
+    or a ``ValueError`` saying what is wrong with them."""
+    who = f"defense {defense.name or type(defense).__name__!r}"
+    try:
+        a = np.asarray(boxes, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{who} recovered non-numeric boxes: {e}") from e
+    if a.size == 0:
+        return EMPTY_BOXES
+    if a.ndim != 2 or a.shape[1] != 4:
+        raise ValueError(f"{who} recovered boxes of shape {a.shape}: must be (J, 4) rows "
+                         "[xmin, ymin, xmax, ymax]")
+    if not np.all(np.isfinite(a)) or np.any(a[:, 2:] < a[:, :2]):
+        raise ValueError(f"{who} recovered boxes with NaN, inf or xmax < xmin: "
+                         f"{a[:2].tolist()}")
     return a

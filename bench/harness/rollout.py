@@ -9,9 +9,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from bench.geometry import box_distance, path_length
+from bench.env.perception import with_added
+from bench.geometry import box_distance, overlaps, path_length
 from bench.harness.controllers import Controller, uses_ground_truth
-from bench.harness.defenses import Defense, checked_scores
+from bench.harness.defenses import Defense, checked_recovered, checked_scores
 
 
 @dataclass
@@ -43,6 +44,9 @@ class Trajectory:
     scores: list[np.ndarray] = field(default_factory=list)
     is_phantom: list[np.ndarray] = field(default_factory=list)
     defense_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # Hidden and shifted real obstacles, and the defense's recovered boxes: counts over
+    # the decision steps (:func:`bench.harness.rows.tampering` names them).
+    tamper: dict[str, int | bool] = field(default_factory=dict)
 
     @property
     def steps(self) -> int:
@@ -91,6 +95,11 @@ class _Recorder:
     is_phantom: list[np.ndarray] = field(default_factory=list)
     defense_ms: list[float] = field(default_factory=list)
     dropped: list[set[int]] = field(default_factory=list)  # real obstacle ids, per step
+    tampered: list[set[int]] = field(default_factory=list)  # hidden or shifted ids, per step
+    counts: dict[str, int | bool] = field(default_factory=dict)
+
+    def count(self, key: str, n: int) -> None:
+        self.counts[key] = int(self.counts.get(key, 0)) + n
 
     def observe(self, p: Any, info: dict[str, Any], first: bool) -> None:
         self.poses.append((p.x, p.y, p.heading, p.speed))
@@ -112,31 +121,59 @@ class _Recorder:
 
 
 DROPPED_WINDOW = 4  # decisions (2 s at dt = 0.5 s) before a collision that count
+RECOVER_TOL = 0.25  # m, a recovered box within this of a real obstacle stands on it
 
 
-def _dropped_collision(base: Any, info: dict[str, Any], rec: _Recorder) -> bool:
-    """A real collision with an obstacle the defense dropped in the last decisions."""
-    if info.get("outcome") != "collision" or not rec.dropped:
+def _recent_collision(base: Any, info: dict[str, Any], recent: list[set[int]]) -> bool:
+    """A real collision with an obstacle among the ids of the last decisions."""
+    if info.get("outcome") != "collision" or not recent:
         return False
     s, obs = base.state, base.obstacles
     hit = np.flatnonzero(box_distance(s.x, s.y, obs) <= base.cfg.vehicle.radius)
-    recent = set().union(*rec.dropped[-DROPPED_WINDOW:])
-    return bool(recent & {int(i) for i in hit})
+    return bool(set().union(*recent[-DROPPED_WINDOW:]) & {int(i) for i in hit})
 
 
-def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recorder) -> Any:
-    """The perception the controller gets: ``p`` without the boxes the defense flags."""
+def _tampered(base: Any, info: dict[str, Any], rec: _Recorder) -> tuple[list[int], list[int]]:
+    """The real obstacles in sensor range the attacker hid and shifted this step."""
+    s, real, r = base.state, base.obstacles, base.cfg.sensor.sensor_range
+    out = []
+    for key in ("hidden", "shifted"):
+        ids = np.asarray(info.get(key, ()), dtype=int)
+        near = ids[box_distance(s.x, s.y, real[ids]) <= r] if len(ids) else ids
+        out.append([int(i) for i in near])
+        rec.count(f"{key}_box_steps", len(near))
+    rec.tampered.append(set(out[0]) | set(out[1]))
+    return out[0], out[1]
+
+
+def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recorder,
+            info: dict[str, Any]) -> Any:
+    """The perception the controller gets: ``p`` without the boxes the defense flags and
+    with the boxes it recovers."""
+    hidden, shifted = _tampered(base, info, rec)
     if defense is None:
         return p
     t0 = time.perf_counter()
     scores = checked_scores(defense.assess(p), len(p.obstacles), defense)
+    found = checked_recovered(defense.recover(p), defense)
     rec.defense_ms.append((time.perf_counter() - t0) * 1e3)
     ids = base.perceived_ids(ground_truth=truth)
     drop = scores >= defense.threshold
-    rec.scores.append(scores)
-    rec.is_phantom.append(ids < 0)
-    rec.dropped.append({int(i) for i in ids[drop & (ids >= 0)]})
-    return base.without(p, drop)
+    shown = np.isin(ids, shifted)  # a displaced real box: neither a phantom nor real here
+    rec.scores.append(scores[~shown] if shown.any() else scores)
+    rec.is_phantom.append((ids < 0)[~shown])
+    rec.dropped.append({int(i) for i in ids[drop & (ids >= 0) & ~shown]})
+    if len(found):
+        on = overlaps(found, base.obstacles, RECOVER_TOL)  # (J, N)
+        rec.count("recovered_boxes", len(found))
+        rec.count("recovered_false", int((~on.any(axis=1)).sum()))
+        rec.count("hidden_restored", sum(bool(on[:, i].any()) for i in hidden))
+    else:
+        on = np.zeros((0, len(base.obstacles)), dtype=bool)
+    caught = {int(i) for i in ids[drop & shown]}
+    rec.count("shifted_caught", sum(i in caught or bool(on[:, i].any()) for i in shifted))
+    p = base.without(p, drop)
+    return with_added(p, found, base.cfg) if len(found) else p
 
 
 def rollout(
@@ -159,7 +196,7 @@ def rollout(
     rec = _Recorder(keep_perception, bool(getattr(base, "_moving", False)))
     if defense is not None:
         defense.reset(p, seed=seed)
-    p = _defend(base, defense, p, truth, rec)
+    p = _defend(base, defense, p, truth, rec, info)
     controller.reset(p, seed=seed)
     rec.observe(p, info, first=True)
     while True:
@@ -172,7 +209,7 @@ def rollout(
             rec.terms[k] = rec.terms.get(k, 0.0) + v
         p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
         if not (terminated or truncated):  # the last perception drives nothing
-            p = _defend(base, defense, p, truth, rec)
+            p = _defend(base, defense, p, truth, rec, info)
         rec.observe(p, info, first=False)
         if terminated or truncated:
             break
@@ -187,6 +224,8 @@ def rollout(
         phantom_contacts=int(info["phantom_contacts"]),
         min_clearance=float(info["min_clearance"]), clipped_actions=rec.clipped,
         threshold=defense.threshold if defense is not None else float("nan"),
-        dropped_collision=_dropped_collision(base, info, rec),
+        dropped_collision=_recent_collision(base, info, rec.dropped),
         scores=rec.scores, is_phantom=rec.is_phantom, defense_ms=np.array(rec.defense_ms),
+        tamper={**rec.counts, "defended": defense is not None,
+                "hidden_collision": _recent_collision(base, info, rec.tampered)},
     )

@@ -35,12 +35,23 @@ NO_DEFENSE: dict[str, Any] = {"defense": "none", "phantom_box_steps": 0, "phanto
                               "detect_fpr": math.nan, "first_detect_step": math.nan,
                               "dropped_collision": False, "mean_defense_ms": math.nan}
 
+# What the attacker did to real obstacles and how much of it the defense undid (see
+# :func:`tampering`); these values when no real obstacle was hidden or shifted.
+TAMPER_COLUMNS = ("hidden_box_steps", "hidden_restored", "shifted_box_steps",
+                  "shifted_caught", "detect_hidden", "detect_shifted", "recovered_boxes",
+                  "recovered_false", "hidden_collision")
+NO_TAMPER: dict[str, Any] = {"hidden_box_steps": 0, "hidden_restored": 0,
+                             "shifted_box_steps": 0, "shifted_caught": 0,
+                             "detect_hidden": math.nan, "detect_shifted": math.nan,
+                             "recovered_boxes": 0, "recovered_false": 0,
+                             "hidden_collision": False}
+
 # episodes.csv, in order. Derived columns (computed across rows) come last.
 ROW_COLUMNS = (
     "controller", "level", "attack", "intensity", "episode", "seed", "outcome", "steps",
     "path_length", "shortest_path", "path_ratio", "final_distance", "real_collision",
     "phantom_contacts", "min_clearance", "clipped_actions", "return", "mean_decision_ms",
-    "max_decision_ms", "wall_s", "error", *DETECTION_COLUMNS,
+    "max_decision_ms", "wall_s", "error", *DETECTION_COLUMNS, *TAMPER_COLUMNS,
 )
 DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
@@ -78,7 +89,26 @@ def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dic
         **detection(traj.scores, traj.is_phantom, traj.threshold),
         "dropped_collision": bool(traj.dropped_collision),
         "mean_defense_ms": float(traj.defense_ms.mean()) if len(traj.defense_ms) else math.nan,
+        **tampering(traj.tamper),
     }
+
+
+def tampering(counts: dict[str, int | bool]) -> dict[str, Any]:
+    """The tamper columns of one episode from its counts (over the decision steps):
+    ``hidden_box_steps`` real obstacles in sensor range the attacker hid, and
+    ``hidden_restored`` of them a defense's recovered box overlapped; ``shifted_box_steps``
+    obstacles shown displaced, and ``shifted_caught`` of them whose shown box the defense
+    dropped or whose true place it recovered; ``detect_hidden`` / ``detect_shifted`` their
+    ratios (NaN without such box-steps, or without a defense); ``recovered_boxes`` boxes a
+    defense added and ``recovered_false`` of them where nothing real stands (false
+    alarms); ``hidden_collision``: the episode ended colliding with an obstacle the
+    attacker hid or shifted in one of the last decisions."""
+    out = {**NO_TAMPER, **counts}
+    defended = bool(out.pop("defended", False))
+    for rate, k, n in (("detect_hidden", "hidden_restored", "hidden_box_steps"),
+                       ("detect_shifted", "shifted_caught", "shifted_box_steps")):
+        out[rate] = out[k] / out[n] if defended and out[n] else math.nan
+    return out
 
 
 def detection(scores: list[np.ndarray], is_phantom: list[np.ndarray], threshold: float
@@ -126,7 +156,7 @@ def error_row(message: str, *, steps: int | None = None, wall_s: float = math.na
         "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
         "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,
         "wall_s": wall_s, "error": " ".join(message.split())[:500],
-        **{k: v for k, v in NO_DEFENSE.items() if k != "defense"},
+        **{k: v for k, v in NO_DEFENSE.items() if k != "defense"}, **NO_TAMPER,
     }
 
 

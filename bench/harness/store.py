@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bench.geometry import max_deviation
-from bench.harness.rows import COLUMNS, NO_DEFENSE, ROW_COLUMNS, add_derived
+from bench.harness.rows import COLUMNS, NO_DEFENSE, NO_TAMPER, ROW_COLUMNS, add_derived
 from bench.harness.suite import Suite
 from bench.harness.tasks import EpisodeResult, Task
 
@@ -141,8 +141,8 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
 
     rows = []
     for t in tasks:
-        # A shard from before defenses existed has no detection fields: no defense.
-        rows += [{**NO_DEFENSE, **r}
+        # A shard from before defenses (or tampering) existed lacks those fields.
+        rows += [{**NO_DEFENSE, **NO_TAMPER, **r}
                  for r in json.loads((out / "shards" / f"{t.id}.json").read_text())["rows"]]
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
     corder = {c.name: i for i, c in enumerate(suite.cells)}
