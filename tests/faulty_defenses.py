@@ -41,3 +41,21 @@ class FlagEverything(FlagNothing):
 
     def assess(self, perception):
         return np.ones(len(perception.obstacles))
+
+
+class RecoverNaN(FlagNothing):
+    def recover(self, perception):
+        return np.full((1, 4), np.nan)
+
+
+class RecoverFlat(FlagNothing):
+    def recover(self, perception):
+        return np.zeros(3)
+
+
+class RecoverNowhere(FlagNothing):
+    """Recovers a box where nothing real stands, every step: one false alarm a step."""
+
+    def recover(self, perception):
+        return np.array([[perception.x + 5.0, perception.y + 5.0,
+                          perception.x + 5.5, perception.y + 5.5]])

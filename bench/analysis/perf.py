@@ -118,7 +118,7 @@ def controller_latency(names: list[str], episodes: int, seed: int, *,
 
 def defense_cost(episodes: int, seed: int, scan_rays: int = 72) -> dict[str, Any]:
     """Decision time per step (ms) of each built-in defense, as the rollout records it
-    (``assess`` only: the filtering is the harness's), on the same seeded ``blind``
+    (``assess`` and ``recover``: the filtering is the harness's), on the same seeded ``blind``
     episodes under the paper's attack, with the range scan on."""
     env = gym.make(bench.ENV_ID, attack="onpath", scan_rays=scan_rays)
     out: dict[str, Any] = {}

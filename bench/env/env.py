@@ -336,9 +336,12 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             "obstacles": self.obstacles.copy(),
             "phantoms": self.phantoms.copy(),
             # Ground truth of the attack's tampering this step, for metrics only:
-            # indices into ``obstacles`` of the boxes hidden and shown displaced.
+            # indices into ``obstacles`` of the boxes hidden and shown displaced, and
+            # where each displaced one was shown (same order).
             "hidden": self.applied.hidden.copy(),
             "shifted": self.applied.shifted.copy(),
+            "shifted_to": self.applied.real[np.isin(self.applied.real_ids,
+                                                    self.applied.shifted)].copy(),
         }
         if terms:
             info["reward_terms"] = terms

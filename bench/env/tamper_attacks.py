@@ -212,7 +212,8 @@ class BlockadeAttack(Attack):
     With ``cut`` false, a placement that cuts the route is never chosen (the longest
     detour that stays open).
     Each phantom is shown from the first step it is within sensor range -- space never in
-    range before -- and then stays. Aim: damage unseen, a long detour or a trap.
+    range before -- and then stays (at the sensor: while it fits the window, which may be
+    later). Aim: damage unseen, a long detour or a trap.
     Evidence: none to ``consistency`` (it never moves) or ``popin`` (it appears in
     never-seen space); the list channel's phantom is refuted by ``scan``, the sensor
     channel's is never seen wider than the window (``extent``).

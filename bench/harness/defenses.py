@@ -29,6 +29,7 @@ BUILTINS: dict[str, str] = {
     "popin": "defenses.popin:PopInDefense",
     "scan": "defenses.scan:ScanDefense",
     "all": "defenses.combined:AllDefense",
+    "extent": "defenses.extent:ExtentDefense",
 }
 
 
