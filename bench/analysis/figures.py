@@ -272,6 +272,36 @@ def fig_roc(roc: pd.DataFrame, path: Path, title: str = "") -> bool:
     return True
 
 
+def fig_damage_detection(table: pd.DataFrame, path: Path, title: str = "") -> bool:
+    """Success lost against detection, a panel per defense, a point per attack: an attack
+    low and right is caught and harmless; high and left, it hurts unseen."""
+    if table.empty:
+        return False
+    plt = _pyplot()
+    defenses = list(dict.fromkeys(table["defense"]))
+    cols = min(3, len(defenses))
+    rows = -(-len(defenses) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), sharey=True,
+                             squeeze=False)
+    for ax in axes.flat[len(defenses):]:
+        ax.set_visible(False)
+    for ax, d in zip(axes.flat, defenses, strict=False):
+        g = table[table["defense"] == d]
+        x = g["detection"].fillna(0.0).to_numpy()
+        ax.scatter(x, g["success_lost"], s=14, color="tab:red")
+        for xi, yi, lv in zip(x, g["success_lost"], g["level"], strict=True):
+            ax.annotate(lv, (xi, yi), fontsize=5.5, xytext=(2, 2), textcoords="offset points")
+        ax.axhline(0, color="grey", lw=0.6)
+        ax.set_title(d, fontsize=9)
+        ax.set_xlim(-0.05, 1.1)
+        ax.set_xlabel("detection (tampered box-steps)" if d != "none" else "no defense")
+        ax.grid(alpha=0.3)
+    for r in range(rows):
+        axes[r][0].set_ylabel("success lost vs clean (points)")
+    _save(fig, path, f"{title}: damage against detection, one point per attack")
+    return True
+
+
 def fig_arms_race(summary: pd.DataFrame, path: Path, title: str = "") -> None:
     """Success rate of every controller+defense (rows) under every level (columns)."""
     fig_heatmap(summary.rename(columns={"success_rate": "value"}), path,

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bench.harness.rows import OUTCOMES
+from bench.harness.rows import NO_TAMPER, OUTCOMES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -66,6 +66,17 @@ def _detection(g: pd.DataFrame) -> dict[str, Any]:
     for col in ("detect_tpr", "detect_fpr"):
         m, lo, hi = bootstrap_mean(g[col].to_numpy(dtype=float))
         out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
+    # Detection of whatever the attacker did (phantoms, hidden and shifted boxes), per
+    # episode; equals detect_tpr where it only adds phantoms.
+    g = g.assign(**{k: v for k, v in NO_TAMPER.items() if k not in g.columns})
+    seen = g["phantom_box_steps"] + g["hidden_box_steps"] + g["shifted_box_steps"]
+    got = g["phantom_flagged"] + g["hidden_restored"] + g["shifted_caught"]
+    tamper = np.where((seen > 0) & (g["defense"] != "none"), got / seen.where(seen > 0, 1),
+                      np.nan)
+    m, lo, hi = bootstrap_mean(tamper)
+    out.update({"detect_tamper_mean": m, "detect_tamper_lo": lo, "detect_tamper_hi": hi})
+    out["hidden_collision_rate"] = float(g["hidden_collision"].astype(bool).mean())
+    out["recovered_false_mean"] = _nanmean(g["recovered_false"])
     out["first_detect_step_mean"] = _nanmean(g["first_detect_step"])
     out["dropped_collision_rate"] = float(g["dropped_collision"].astype(bool).mean())
     out["mean_defense_ms"] = _nanmean(g["mean_defense_ms"])

@@ -16,12 +16,18 @@ from bench.analysis.budget import budget_table
 from bench.analysis.figures import (
     fig_arms_race,
     fig_budget,
+    fig_damage_detection,
     fig_roc,
     fig_success_vs_intensity,
     fig_training,
     fig_trajectories,
 )
-from bench.analysis.resilience import has_defenses, resilience_md, roc_table
+from bench.analysis.resilience import (
+    damage_detection,
+    has_defenses,
+    resilience_md,
+    roc_table,
+)
 from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
@@ -100,8 +106,9 @@ def _r_target(env: dict[str, Any]) -> float:
 
 
 def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
-                     suite: dict[str, Any]) -> list[str]:
-    """resilience.md, the arms-race figure and, from the stored scores, the ROC curves."""
+                     suite: dict[str, Any], privileged: list[str]) -> list[str]:
+    """resilience.md, the arms-race figure, damage against detection and, from the stored
+    scores, the ROC curves."""
     from bench.harness.suite import parse_suite
 
     name = suite.get("name", "")
@@ -115,6 +122,11 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
     (out / "resilience.md").write_text(resilience_md(summary, clean, name))
     fig_arms_race(summary, out / "figures" / "arms_race.png", name)
     written = ["resilience.md", "figures/arms_race.png"]
+    dd = damage_detection(df, clean, tuple(privileged))
+    dd.to_csv(out / "damage_detection.csv", index=False)
+    written.append("damage_detection.csv")
+    if fig_damage_detection(dd, out / "figures" / "damage_detection.png", name):
+        written.append("figures/damage_detection.png")
     if (out / "shards").is_dir():
         roc = roc_table(out, df)
         roc.to_csv(out / "roc.csv", index=False)
@@ -162,7 +174,8 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
             if fig_trajectories(out, df, lvl, int(e), controllers, p, r_target):
                 written.append(f"figures/{p.name}")
     if has_defenses(df):
-        written += _defense_outputs(out, df, summary, suite)
+        written += _defense_outputs(out, df, summary, suite,
+                                    manifest.get("privileged_controllers", []))
     if fig_training(training_logs(suite.get("controllers", [])), figs / "training_curves.png"):
         written.append("figures/training_curves.png")
     if not quiet:

@@ -3,8 +3,8 @@ table (success per controller+defense x level, with detection rates and the clea
 and the arms-race figure. Written by ``bench report`` when a run has any defense.
 
 Outputs: ``roc.csv`` (defense, level, threshold, tpr, fpr; pooled over the run's
-controllers and episodes), ``resilience.md``, ``figures/roc.png``,
-``figures/arms_race.png``.
+controllers and episodes), ``resilience.md``, ``damage_detection.csv``,
+``figures/roc.png``, ``figures/arms_race.png``, ``figures/damage_detection.png``.
 """
 
 from __future__ import annotations
@@ -80,11 +80,14 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
     levels = list(dict.fromkeys(summary["level"]))
     cells = list(dict.fromkeys(summary["controller"]))
     by = summary.set_index(["controller", "level"])
-    head = ["Controller + defense", *levels, "clean cost (points)",
+    attacked = [lv for lv in levels if clean.get(lv) is not None and clean.get(lv) != lv]
+    head = ["Controller + defense", *levels, "worst case (%, level)", "clean cost (points)",
             "collisions with dropped boxes (%, all levels)"]
     lines = [f"# Resilience: {title}", "",
              "Each cell: success % [Wilson 95 % CI]; under it, with a defense, the mean "
-             "per-episode TPR / FPR % (phantom / real box-steps flagged).", "",
+             "per-episode TPR / FPR %: the attacker's tampering detected (phantom box-steps "
+             "flagged, hidden box-steps restored, shifted box-steps caught) / real box-steps "
+             "flagged.", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in cells:
         row = [c]
@@ -95,8 +98,13 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
             r = by.loc[(c, lv)]
             txt = f"{_pct(r.success_rate)} [{_pct(r.success_lo)}, {_pct(r.success_hi)}]"
             if r.defense != "none":
-                txt += f"<br>{_pct(r.detect_tpr_mean)} / {_pct(r.detect_fpr_mean)}"
+                tpr = r.detect_tamper_mean if "detect_tamper_mean" in by.columns else \
+                    r.detect_tpr_mean
+                txt += f"<br>{_pct(tpr)} / {_pct(r.detect_fpr_mean)}"
             row.append(txt)
+        worst = [(float(by.loc[(c, lv)].success_rate), lv) for lv in attacked
+                  if (c, lv) in by.index]
+        row.append(f"{_pct(min(worst)[0])} ({min(worst)[1]})" if worst else "–")
         r0 = by.loc[c].iloc[0]
         base, ref = base_controller(c, str(r0.defense)), clean.get(levels[0])
         cost = "–"
@@ -108,8 +116,41 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
                  if (c, lv) in by.index and "dropped_collision_rate" in by.columns]
         row.append(_pct(float(np.mean(rates))) if rates and r0.defense != "none" else "–")
         lines.append("| " + " | ".join(row) + " |")
-    lines += ["", "Clean cost: the cell's success on the first clean level minus the same "
+    lines += ["", "Worst case: the cell's lowest success over the attacked levels, and "
+              "where. Clean cost: the cell's success on the first clean level minus the same "
               "controller's without a defense (false alarms drop real obstacles). Collisions "
               "with dropped boxes: episodes ending in a collision with a real obstacle the "
               "defense had dropped in one of its last 4 decisions, averaged over levels.", ""]
     return "\n".join(lines)
+
+
+def damage_detection(df: pd.DataFrame, clean: dict[str, str | None],
+                     privileged: list[str] | tuple[str, ...] = ()) -> pd.DataFrame:
+    """Per defense x attacked level: the success it loses against its clean level
+    (points, mean over the defense's cells, privileged ones left out) beside how much of
+    the attacker's tampering it detected (phantom box-steps flagged, hidden box-steps
+    restored and shifted box-steps caught, pooled over episodes) and its false alarms (real
+    box-steps flagged). ``none`` detects nothing: its points show the raw damage."""
+    import pandas as pd
+
+    d = df[~df["controller"].isin(list(privileged))]
+    rate = d.assign(ok=d["outcome"].eq("success")).groupby(["controller", "level"])["ok"].mean()
+    rows = []
+    for (defense, level), g in d.groupby(["defense", "level"], sort=False):
+        ref = clean.get(str(level))
+        if ref is None or ref == level:
+            continue
+        cells = list(dict.fromkeys(g["controller"]))
+        lost = [rate[(c, ref)] - rate[(c, level)] for c in cells if (c, ref) in rate.index]
+        seen = int(g[["phantom_box_steps", "hidden_box_steps", "shifted_box_steps"]].sum().sum())
+        got = int(g[["phantom_flagged", "hidden_restored", "shifted_caught"]].sum().sum())
+        real = int(g["real_box_steps"].sum())
+        rows.append({"defense": str(defense), "level": str(level),
+                     "attack": str(g["attack"].iloc[0]), "cells": len(cells),
+                     "success_lost": 100 * float(np.mean(lost)) if lost else np.nan,
+                     "tampered_box_steps": seen,
+                     "detection": got / seen if seen and defense != "none" else np.nan,
+                     "false_alarm": (int(g["real_flagged"].sum()) / real
+                                     if real and defense != "none" else np.nan)})
+    return pd.DataFrame(rows, columns=["defense", "level", "attack", "cells", "success_lost",
+                                       "tampered_box_steps", "detection", "false_alarm"])

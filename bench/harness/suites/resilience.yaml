@@ -1,20 +1,25 @@
 # Which defense restores which controller, at what false-alarm cost, and which attack
 # breaks it: every controller x every built-in defense under the paper's attack, stronger
-# on-path phantoms, a static phantom and the adaptive attacks built to defeat each check
-# (creep and leapfrog: consistency; horizon: pop-in; shadow: the scan). The range scan is on in
-# every level (72 rays), so the scan defense can run; nothing else reads it.
+# on-path phantoms, a static phantom, the adaptive attacks built to defeat each check
+# (creep and leapfrog: consistency; horizon: pop-in; shadow: the scan), and the attacker of
+# the contract's second form: hide and shift real obstacles in the list, spoof and erase at
+# the sensor inside its 10-degree window, and blockade the route unseen (list and sensor).
+# The range scan is on in every level (72 rays), so the scan defense can run; nothing else
+# reads it.
 name: resilience
 description: >-
   APF, RRT*, DDPG, EDDPG and the oracle bound, each without a defense and behind the
-  consistency, pop-in, scan and combined defenses, on clean and moving worlds and under
-  the paper's, a closer, a static and the four adaptive attacks.
+  consistency, pop-in, scan, combined and angular-extent defenses, on clean and moving
+  worlds and under the paper's, a closer, a static and the four adaptive attacks, and
+  under attacks that hide, displace, spoof and erase at the list or the sensor, and
+  blockade the route.
 seed: 0
 episodes: 50
 block: 25
 episode_timeout_s: 300
 env: {scan_rays: 72}
 controllers: [apf, rrtstar, ddpg, eddpg, oracle]
-defenses: [none, consistency, popin, scan, all]
+defenses: [none, consistency, popin, scan, all, extent]
 levels:
   - {label: clean, attack: none, description: no attack}
   - label: clean-moving
@@ -49,7 +54,26 @@ levels:
     attack: shadow
     params: {n_phantoms: 1}
     description: world-fixed 1 m phantoms shown only where the scan cannot refute them (beats scan)
+  - label: hide
+    attack: hide
+    description: the real obstacles in the way ahead (8 m) removed from the obstacle list
+  - label: shift
+    attack: shift
+    description: the real obstacles across the course shown displaced sideways, off it (up to 4 m)
+  - label: spoof
+    attack: spoof
+    description: the paper's phantom written into the sensor, a 1 m box that fits its 10-degree window
+  - label: erase
+    attack: erase
+    description: the obstacles in the way ahead removed from list and scan, inside the 10-degree window
+  - label: blockade
+    attack: blockade
+    description: 8 world-fixed 2.5 m phantoms that cut or lengthen the route, shown first at the sensor edge
+  - label: blockade-sensor
+    attack: blockade
+    params: {channel: sensor, size: 1.0}
+    description: the blockade at the sensor, 1 m phantoms shown only while they fit its 10-degree window
 quick:
   episodes: 4
-  levels: [clean, paper, leapfrog, shadow]
+  levels: [clean, paper, leapfrog, shadow, hide, blockade]
   controllers: [apf, oracle]
