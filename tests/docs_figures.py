@@ -59,6 +59,11 @@ def summary_value(run: Path, controller: str, level: str, metric: str) -> str:
         return "–" if not math.isfinite(v) else f"{100 * v:.1f} %"
     if metric == "dropped":
         return _pct(r.dropped_collision_rate)
+    if metric == "detect":  # the attacker's tampering detected (phantoms, hidden, shifted)
+        v = r.detect_tamper_mean
+        return "–" if not math.isfinite(v) else f"{100 * v:.1f} %"
+    if metric == "hidden_collision":
+        return _pct(r.hidden_collision_rate)
     raise KeyError(f"unknown metric {metric!r}")
 
 

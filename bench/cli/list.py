@@ -19,7 +19,9 @@ def _line(name: str, cls: type, note: str = "") -> str:
 
 
 def _attack_line(name: str) -> str:
-    return _line(name, resolve_attack(name))
+    cls = resolve_attack(name)
+    channel = "set by its parameter" if "channel" in keyword_parameters(cls) else cls.channel
+    return _line(name, cls, f" (channel: {channel})")
 
 
 def _defense_line(name: str) -> str:

@@ -168,11 +168,11 @@ class SpoofAttack(Attack):
 
 
 class EraseAttack(_WayAhead):
-    """``hide`` at the sensor: removes the real obstacles in the way ahead from the list
-    and from the range scan, but only those wholly inside its window this step.
+    """``hide`` at the sensor: the obstacles in the way ahead gone from list and scan.
 
-    Capability: sensor channel, bounded (physical removal attacks). It aims its window at
-    the nearest blocking obstacle that fits. Aim: a collision. Evidence: none in one
+    Only those wholly inside its window this step. Capability: sensor channel, bounded
+    (physical removal attacks); it aims its window at the nearest blocking obstacle that
+    fits. Aim: a collision. Evidence: none in one
     frame -- the scan agrees with the list -- but a box can be erased only while it is
     narrower than the window, so it reappears as the vehicle closes in. Beats every
     built-in defense; its reach is what the bound leaves it.
@@ -199,8 +199,7 @@ class EraseAttack(_WayAhead):
 
 
 class BlockadeAttack(Attack):
-    """World-fixed phantoms where the route cannot avoid them, shown first at the sensor's
-    edge.
+    """World-fixed phantoms where the route cannot avoid them, shown at the sensor's edge.
 
     Capability: ``channel`` ``list`` (default) or ``sensor`` (bounded by the window: a box
     is shown only while it fits, and the window is aimed at the nearest one shown). At
