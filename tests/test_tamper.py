@@ -325,3 +325,55 @@ def test_extent_trusts_a_box_once_seen_wider_than_a_spoofers_window():
                                               [[p.x + 7, p.y + 5, p.x + 7.2, p.y + 5.2]]]))
     assert d.assess(q).tolist() == [0.0]
     assert d.assess(q2).tolist() == [0.0, 1.0]
+
+
+# ---------------------------------------------------------------- what the report draws
+def _rows(cells):
+    """Episode rows: (controller, defense, level, attack, outcomes, counts) per cell."""
+    from bench.harness.rows import COLUMNS, NO_DEFENSE
+
+    rows = []
+    for ctrl, defense, level, attack, outcomes, counts in cells:
+        for e, o in enumerate(outcomes):
+            rows.append({**dict.fromkeys(COLUMNS, 0), **NO_DEFENSE, **NO_TAMPER,
+                         "controller": ctrl, "defense": defense, "level": level,
+                         "attack": attack, "intensity": 0.0, "episode": e, "outcome": o,
+                         "steps": 10, **counts})
+    return pd.DataFrame(rows)
+
+
+def test_damage_against_detection_by_hand():
+    from bench.analysis.resilience import damage_detection
+
+    s, c = "success", "collision"
+    df = _rows([
+        ("a", "none", "clean", "none", [s, s, s, s], {}),
+        ("a", "none", "hide", "hide", [c, c, s, s], {"hidden_box_steps": 5}),
+        ("a+scan", "scan", "clean", "none", [s, s, s, s], {"real_box_steps": 10}),
+        ("a+scan", "scan", "hide", "hide", [s, s, s, c],
+         {"hidden_box_steps": 5, "hidden_restored": 4, "real_box_steps": 10,
+          "real_flagged": 1}),
+        ("o", "none", "clean", "none", [s] * 4, {}),  # privileged: left out
+        ("o", "none", "hide", "hide", [c] * 4, {}),
+    ])
+    t = damage_detection(df, {"clean": None, "hide": "clean"}, ("o",)).set_index("defense")
+    assert t.loc["none", "success_lost"] == 50.0 and math.isnan(t.loc["none", "detection"])
+    assert t.loc["scan", "success_lost"] == 25.0
+    assert t.loc["scan", "detection"] == 16 / 20 and t.loc["scan", "false_alarm"] == 4 / 40
+    assert list(t.index) == ["none", "scan"] and (t["cells"] == 1).all()
+
+
+def test_resilience_table_has_each_cells_worst_case():
+    from bench.analysis.metrics import summarize
+    from bench.analysis.resilience import resilience_md
+
+    s, c = "success", "collision"
+    df = _rows([("a", "none", "clean", "none", [s, s], {}),
+                ("a", "none", "hide", "hide", [c, s], {}),
+                ("a", "none", "shift", "shift", [c, c], {})])
+    md = resilience_md(summarize(df), {"clean": None, "hide": "clean", "shift": "clean"}, "t")
+    head = next(ln for ln in md.splitlines() if ln.startswith("| Controller"))
+    row = next(ln for ln in md.splitlines() if ln.startswith("| a |"))
+    cols = [x.strip() for x in head.split("|")[1:-1]]
+    vals = [x.strip() for x in row.split("|")[1:-1]]
+    assert dict(zip(cols, vals, strict=True))["worst case (%, level)"] == "0 (shift)"

@@ -49,11 +49,16 @@ def _scores(out: Path, df: pd.DataFrame) -> dict[tuple[str, str], list[tuple[Any
 
 
 def roc_table(out: Path, df: pd.DataFrame) -> pd.DataFrame:
-    """TPR and FPR over the threshold, per defense x level, from the stored scores."""
+    """TPR and FPR over the threshold, per defense x level, from the stored scores.
+    ``fpr_with_recovery`` also counts the defense's false recoveries (boxes it added
+    where nothing real stands; independent of the threshold) as false alarms."""
     import pandas as pd
 
+    false = (df.groupby(["defense", "level"])["recovered_false"].sum()
+             if "recovered_false" in df.columns else pd.Series(dtype=float))
     rows = []
     for (defense, level), parts in _scores(out, df).items():
+        fr = int(false.get((defense, level), 0))
         s = np.concatenate([p[0] for p in parts]).astype(float)
         ph = np.concatenate([p[1] for p in parts]).astype(bool)
         if not len(s):
@@ -64,10 +69,13 @@ def roc_table(out: Path, df: pd.DataFrame) -> pd.DataFrame:
             rows.append({"defense": defense, "level": level, "threshold": float(th),
                          "tpr": float(flag[ph].mean()) if ph.any() else np.nan,
                          "fpr": float(flag[~ph].mean()) if (~ph).any() else np.nan,
+                         "fpr_with_recovery": (float((flag[~ph].sum() + fr) / (~ph).sum())
+                                               if (~ph).any() else np.nan),
                          "phantom_box_steps": int(ph.sum()),
-                         "real_box_steps": int((~ph).sum())})
+                         "real_box_steps": int((~ph).sum()), "recovered_false": fr})
     return pd.DataFrame(rows, columns=["defense", "level", "threshold", "tpr", "fpr",
-                                       "phantom_box_steps", "real_box_steps"])
+                                       "fpr_with_recovery", "phantom_box_steps",
+                                       "real_box_steps", "recovered_false"])
 
 
 def _pct(x: float) -> str:
