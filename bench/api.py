@@ -17,9 +17,12 @@
   (``segment_free``, ``polyline_hits``), inflation (``planning_boxes``), path length,
   projection and deviation.
 - :class:`Attack` and :class:`AttackWorld`: the base class of an attack plugin and what
-  an attacker knows (the contract is in ``Attack``'s docstring).
+  an attacker knows (the contract is in ``Attack``'s docstring); :class:`Tamper` and
+  :class:`Channel`: the contract's second form (hide and shift real obstacles, write into
+  the sensor inside its azimuth window).
 - :class:`Defense`: the base class of a defense plugin, ``reset(perception, *, seed)``
-  and ``assess(perception) -> (M,)`` phantom scores in [0, 1] (contract in its docstring).
+  and ``assess(perception) -> (M,)`` phantom scores in [0, 1], optionally
+  ``recover(perception) -> (J, 4)`` boxes the list lacks (contract in its docstring).
 - :class:`BenchError`: raise it for a user's bad input (one line, exit status 2).
 - :data:`ENV_ID`: ``gymnasium.make(ENV_ID, ...)`` after ``import bench``.
 
@@ -32,9 +35,10 @@ from bench.env import vehicle as vehicle
 from bench.env.attack_base import Attack, AttackWorld
 from bench.env.config import VehicleConfig
 from bench.env.perception import Perception
+from bench.env.tamper import Channel, Tamper
 from bench.errors import BenchError
 from bench.harness.controllers import Controller
 from bench.harness.defenses import Defense
 
-__all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Controller", "Defense", "Perception",
-           "VehicleConfig", "geometry", "vehicle"]
+__all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Channel", "Controller", "Defense",
+           "Perception", "Tamper", "VehicleConfig", "geometry", "vehicle"]

@@ -50,7 +50,10 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     the world, or being trapped (the distance to the target has not improved by
     ``trap_progress`` m over ``trap_window`` steps); truncated after ``max_steps``.
     ``info["outcome"]`` is one of :data:`OUTCOMES` at the last step (absent before it).
-    Touching a phantom never ends an episode.
+    Touching a phantom never ends an episode. ``info`` holds the ground truth for
+    metrics only: ``obstacles``, ``phantoms``, and the attack's ``hidden`` and ``shifted``
+    real obstacles (indices into ``obstacles``) with where each shifted one was shown
+    (``shifted_to``).
 
     ## Arguments
     Any field of :mod:`bench.env.config` as a keyword, plus ``attack`` (a built-in name, an
@@ -63,7 +66,10 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
       changed no behaviour: a golden run reproduces every row (``tests/test_golden.py``).
       A change of behaviour (dynamics, reward, observation, termination, layout sampling)
       registers a new id, ``bench/AOINav-v1``. The optional range scan (``scan_rays``,
-      default 0 = off) adds to the perception without changing anything else.
+      default 0 = off) adds to the perception without changing anything else, and so
+      does the attack contract's second form (hidden and shifted obstacles, sensor-channel
+      attacks; ``info`` gains ``hidden``, ``shifted`` and ``shifted_to``): an attack of
+      the first form gives the same episodes.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium API)
