@@ -346,8 +346,9 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
             # where each displaced one was shown (same order).
             "hidden": self.applied.hidden.copy(),
             "shifted": self.applied.shifted.copy(),
-            "shifted_to": self.applied.real[np.isin(self.applied.real_ids,
-                                                    self.applied.shifted)].copy(),
+            "shifted_to": (self.applied.real[np.isin(self.applied.real_ids,
+                                                     self.applied.shifted)]
+                           if len(self.applied.shifted) else np.zeros((0, 4))),
         }
         if terms:
             info["reward_terms"] = terms

@@ -135,6 +135,9 @@ def _recent_collision(base: Any, info: dict[str, Any], recent: list[set[int]]) -
 
 def _tampered(base: Any, info: dict[str, Any], rec: _Recorder) -> tuple[list[int], list[int]]:
     """The real obstacles in sensor range the attacker hid and shifted this step."""
+    if not (len(info.get("hidden", ())) or len(info.get("shifted", ()))):
+        rec.tampered.append(set())
+        return [], []
     s, real, r = base.state, base.obstacles, base.cfg.sensor.sensor_range
     out = []
     for key in ("hidden", "shifted"):
