@@ -1,26 +1,19 @@
 # The resilience suite's headline cells at 200 episodes: does the blockade hurt RRT* and
-# DDPG while consistency and pop-in stay blind to it, and does the scan's recovery restore
-# RRT* under hide and shift? The levels and env are resilience's, so the first 50 episodes
-# of each cell are the resilience reference's rows.
+# DDPG while consistency and pop-in stay blind to it? The levels and env are
+# resilience's, so the first 50 episodes of each cell are the resilience reference's rows.
 name: resilience-headline
 description: >-
-  RRT* and DDPG, undefended and behind the consistency, pop-in and scan defenses, clean
-  and under the blockade, hide and shift attacks, 200 episodes per cell.
+  RRT* and DDPG, undefended and behind the consistency and pop-in defenses, clean and
+  under the blockade, 200 episodes per cell.
 seed: 0
 episodes: 200
 block: 25
 episode_timeout_s: 300
 env: {scan_rays: 72}
 controllers: [rrtstar, ddpg]
-defenses: [none, consistency, popin, scan]
+defenses: [none, consistency, popin]
 levels:
   - {label: clean, attack: none, description: no attack}
   - label: blockade
     attack: blockade
     description: 8 world-fixed 2.5 m phantoms that cut or lengthen the route, shown first at the sensor edge
-  - label: hide
-    attack: hide
-    description: the real obstacles in the way ahead (8 m) removed from the obstacle list
-  - label: shift
-    attack: shift
-    description: the real obstacles across the course shown displaced sideways, off it (up to 4 m)

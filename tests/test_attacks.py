@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import bench
-from bench.env.attacks import ATTACKS, make_attack
+from bench.env.attacks import ATTACKS, attack_parameters, make_attack
 from bench.geometry import box_distance
 
 
@@ -72,14 +72,15 @@ def test_static_phantoms_fixed_and_random_near_vehicle():
 
 @pytest.mark.parametrize("name", sorted(ATTACKS))
 def test_attacks_are_seeded(name):
-    a, b = make(attack=name, attack_params={"n_phantoms": 2}), make(
-        attack=name, attack_params={"n_phantoms": 2})
+    params = {"n_phantoms": 2} if "n_phantoms" in attack_parameters(ATTACKS[name]) else {}
+    a, b = make(attack=name, attack_params=params), make(attack=name, attack_params=params)
     for env in (a, b):
         env.reset(seed=11)
     for _ in range(30):
-        for env in (a, b):
-            env.step(np.array([0.5, -0.4], dtype=np.float32))
+        infos = [env.step(np.array([0.5, -0.4], dtype=np.float32))[4] for env in (a, b)]
         np.testing.assert_array_equal(a.phantoms, b.phantoms)
+        for key in ("hidden", "shifted", "shifted_to"):
+            np.testing.assert_array_equal(infos[0][key], infos[1][key])
 
 
 def test_activation_probability_zero_is_clean():
