@@ -377,3 +377,21 @@ def test_resilience_table_has_each_cells_worst_case():
     cols = [x.strip() for x in head.split("|")[1:-1]]
     vals = [x.strip() for x in row.split("|")[1:-1]]
     assert dict(zip(cols, vals, strict=True))["worst case (%, level)"] == "0 (shift)"
+
+
+def test_the_report_a_run_writes_pairs_each_level_with_its_own_clean_level(tmp_path):
+    """The run's own report (from the in-memory manifest) and a later ``bench report``
+    agree: a moving clean level is a clean level, never an attacked one."""
+    from bench.analysis.report import generate
+
+    s = parse_suite({"name": "pairs", "episodes": 1, "env": {"scan_rays": 8, "max_steps": 30},
+                     "controllers": ["apf"], "defenses": ["none", "consistency"],
+                     "levels": [{"label": "clean"},
+                                {"label": "clean-moving", "env": {"n_moving": 3}},
+                                {"label": "paper", "attack": "onpath"}]})
+    res = run_suite(s, tmp_path / "out", workers=1, progress=False)
+    generate(res.out, df=res.df, manifest=res.manifest, quiet=True)
+    in_run = (res.out / "damage_detection.csv").read_text()
+    assert set(pd.read_csv(res.out / "damage_detection.csv")["level"]) == {"paper"}
+    generate(res.out, quiet=True)
+    assert (res.out / "damage_detection.csv").read_text() == in_run

@@ -112,8 +112,8 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
     from bench.harness.suite import parse_suite
 
     name = suite.get("name", "")
-    try:
-        s = parse_suite(suite)
+    try:  # as written to disk: an in-memory manifest holds tuples where JSON has lists
+        s = parse_suite(json.loads(json.dumps(suite)))
         clean = {lv.label: s.clean_of(lv) for lv in s.levels}
     except BenchError:  # a manifest this installation cannot read: first clean level
         first = next((lv["label"] for lv in suite.get("levels", [])
