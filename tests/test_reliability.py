@@ -205,11 +205,14 @@ def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
 
 
 # ---------------------------------------------------------------------------- faults
+# The episode time limit: the hanging controller sleeps an hour, so any limit catches it;
+# 6 s leaves a good episode's first step in a fresh (Ray) worker room on a loaded 2-core
+# machine, where 2 s timed good episodes out.
 FAULTY = """\
 name: faulty
 episodes: {n}
 block: {n}
-episode_timeout_s: 2
+episode_timeout_s: 6
 env: {env}
 controllers:
   - {{name: raises, spec: 'faulty_controllers:Raises', params: {{bad_seeds: [1]}}}}
@@ -240,7 +243,7 @@ def _check_faults(out: Path, backend_names: set[str]) -> pd.DataFrame:
     err = df.set_index(["controller", "episode"])["error"]
     assert err[("raises", 1)] == "RuntimeError: planner exploded on purpose"
     assert "action must be 2 finite numbers" in err[("nan", 0)]
-    assert err[("hangs", 1)].startswith("timeout: episode exceeded the wall-time limit of 2 s")
+    assert err[("hangs", 1)].startswith("timeout: episode exceeded the wall-time limit of 6 s")
     assert "died" in err[("exits", 0)]
     # The good episodes of a faulty controller are those of any other: same homing policy.
     good = df[~df.apply(lambda r: (r.controller, r.episode) in bad, axis=1)]
