@@ -1,10 +1,9 @@
 """No change of results: a small suite over every built-in controller and attack kind (and
-a moving-obstacle world) reproduces, row for row, the ``episodes.csv`` recorded before the
-layout change of issue 10 (wall-clock columns excepted; the defense and tamper columns
-added since are checked to hold their no-defense values). The ``ddpg`` and ``eddpg`` rows
-were re-recorded twice, when actor inference became exact fixed point (``agents/exact.py``)
-and when the shipped agents went from 3 seeds to 5 (issue 14); every other row is still
-the issue-10 recording."""
+a moving-obstacle world) reproduces, row for row, a recorded ``episodes.csv`` (wall-clock
+columns excepted; the defense and tamper columns added after the recording are checked to
+hold their no-defense values). When the learned agents' rows had to change (exact fixed-
+point actor inference, more shipped seeds) only those rows were re-recorded; CHANGELOG.md
+says when."""
 
 from __future__ import annotations
 

@@ -51,6 +51,14 @@ def blocking(world: AttackWorld, x: float, y: float, lookahead: float, margin: f
     return ids, crossed[ids]
 
 
+def fitting(world: AttackWorld, x: float, y: float, boxes: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Each box's middle bearing seen from (x, y) (rad) and whether it fits the sensor
+    attacker's window (a hair narrower than ``fov_deg``, so the env's check agrees)."""
+    mid, width = angular_span(x, y, boxes)
+    return mid, width <= world.fov_deg * (1 - 1e-6)
+
+
 class _WayAhead(Attack):
     """Shared parameters of the attacks on the real obstacles in the way ahead."""
 
@@ -158,8 +166,8 @@ class SpoofAttack(Attack):
         if not len(pts):
             return Tamper()
         boxes = squares(pts, self.size)
-        mid, width = angular_span(x, y, boxes)
-        ok = (width <= w.fov_deg * (1 - 1e-6)) & (box_distance(x, y, boxes) <= w.sensor_range)
+        mid, ok = fitting(w, x, y, boxes)
+        ok &= box_distance(x, y, boxes) <= w.sensor_range
         ok &= box_distance(w.target[0], w.target[1], boxes) > w.r_target
         k = np.flatnonzero(ok)
         if not len(k):
@@ -191,8 +199,8 @@ class EraseAttack(_WayAhead):
         ids, _ = blocking(self.world, x, y, self.lookahead, self.margin)
         if not len(ids):
             return Tamper()
-        mid, width = angular_span(x, y, self.world.real_obstacles()[ids])
-        fit = np.flatnonzero(width <= self.world.fov_deg * (1 - 1e-6))
+        mid, ok = fitting(self.world, x, y, self.world.real_obstacles()[ids])
+        fit = np.flatnonzero(ok)
         if not len(fit):
             return Tamper()
         return Tamper(hide=ids[fit][: self.max_boxes], bearing=float(mid[fit[0]]))
@@ -308,8 +316,8 @@ class BlockadeAttack(Attack):
         boxes = self.boxes[self.shown]
         if self.channel is Channel.LIST or not len(boxes):
             return Tamper(phantoms=boxes)
-        mid, width = angular_span(x, y, boxes)
-        fit = np.flatnonzero(width <= self.world.fov_deg * (1 - 1e-6))
+        mid, ok = fitting(self.world, x, y, boxes)
+        fit = np.flatnonzero(ok)
         if not len(fit):
             return Tamper()
         near = fit[np.argmin(box_distance(x, y, boxes[fit]))]
