@@ -8,7 +8,7 @@ priority seen so far, so each is replayed at least once with high probability.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 import torch as th
@@ -154,13 +154,16 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     def _get_samples_env(self, batch_inds: np.ndarray, env_indices: np.ndarray,
                          env: VecNormalize | None) -> ReplayBufferSamples:
         # SB3's _get_samples draws env indices itself; this variant takes them as given.
-        next_obs = self._normalize_obs(self.next_observations[batch_inds, env_indices, :], env)
+        # Box observations: _normalize_obs gives an array (its dict branch is for Dict spaces).
+        next_obs = cast(np.ndarray, self._normalize_obs(
+            self.next_observations[batch_inds, env_indices, :], env))
         data = (
-            self._normalize_obs(self.observations[batch_inds, env_indices, :], env),
+            cast(np.ndarray, self._normalize_obs(self.observations[batch_inds, env_indices, :],
+                                                 env)),
             self.actions[batch_inds, env_indices, :],
             next_obs,
             (self.dones[batch_inds, env_indices]
              * (1 - self.timeouts[batch_inds, env_indices])).reshape(-1, 1),
             self._normalize_reward(self.rewards[batch_inds, env_indices].reshape(-1, 1), env),
         )
-        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+        return ReplayBufferSamples(*(self.to_torch(a) for a in data))

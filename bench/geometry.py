@@ -210,19 +210,31 @@ def ray_entries(x: float, y: float, angles: np.ndarray, boxes: np.ndarray) -> np
     angles = np.asarray(angles, dtype=float).reshape(-1)
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
     dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    if (dx * dy).all():  # the usual case: no ray parallel to a side (cos, sin never both tiny)
+        tx1, tx2 = (boxes[:, 0] - x) / dx, (boxes[:, 2] - x) / dx
+        ty1, ty2 = (boxes[:, 1] - y) / dy, (boxes[:, 3] - y) / dy
+        t_in = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
+        t_out = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
+    else:
+        t_in, t_out = _slabs_parallel(x, y, dx, dy, boxes)
+    hit = (t_in <= t_out) & (t_out >= 0)
+    return np.where(hit, np.maximum(t_in, 0.0), np.inf)
+
+
+def _slabs_parallel(x: float, y: float, dx: np.ndarray, dy: np.ndarray, boxes: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Entry and exit parameters of the slab test when some ray is parallel to a side:
+    such a ray is inside that slab for all t, or never."""
     with np.errstate(divide="ignore", invalid="ignore"):
         tx1, tx2 = (boxes[None, :, 0] - x) / dx, (boxes[None, :, 2] - x) / dx
         ty1, ty2 = (boxes[None, :, 1] - y) / dy, (boxes[None, :, 3] - y) / dy
     inside_x = (boxes[None, :, 0] <= x) & (x <= boxes[None, :, 2])
     inside_y = (boxes[None, :, 1] <= y) & (y <= boxes[None, :, 3])
-    # A ray parallel to a slab is in it for all t, or never.
     lo_x = np.where(dx == 0, np.where(inside_x, -np.inf, np.inf), np.minimum(tx1, tx2))
     hi_x = np.where(dx == 0, np.where(inside_x, np.inf, -np.inf), np.maximum(tx1, tx2))
     lo_y = np.where(dy == 0, np.where(inside_y, -np.inf, np.inf), np.minimum(ty1, ty2))
     hi_y = np.where(dy == 0, np.where(inside_y, np.inf, -np.inf), np.maximum(ty1, ty2))
-    t_in, t_out = np.maximum(lo_x, lo_y), np.minimum(hi_x, hi_y)
-    hit = (t_in <= t_out) & (t_out >= 0)
-    return np.where(hit, np.maximum(t_in, 0.0), np.inf)
+    return np.maximum(lo_x, lo_y), np.minimum(hi_x, hi_y)
 
 
 def ray_cast(x: float, y: float, angles: np.ndarray, boxes: np.ndarray, max_range: float

@@ -1,5 +1,5 @@
 """``all``: the three built-in list checks at once, each box scored by the largest of
-them, with the scan's recovery."""
+them, with the scan's recovery; consistency and pop-in share one box tracker."""
 
 from __future__ import annotations
 
@@ -23,10 +23,11 @@ class AllDefense(Defense):
                  resolution: float = 0.25, margin: float = 0.5, tol: float = 0.05,
                  recovery: bool = True) -> None:
         super().__init__(threshold)
-        self.parts: list[Defense] = [
-            ConsistencyDefense(threshold, max_speed=max_speed, gate=gate),
-            PopInDefense(threshold, resolution=resolution, margin=margin, gate=gate),
-            ScanDefense(threshold, tol=tol, recovery=recovery)]
+        consistency = ConsistencyDefense(threshold, max_speed=max_speed, gate=gate)
+        popin = PopInDefense(threshold, resolution=resolution, margin=margin, gate=gate)
+        popin.tracker = consistency.tracker  # one association per step
+        self.parts: list[Defense] = [consistency, popin,
+                                     ScanDefense(threshold, tol=tol, recovery=recovery)]
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -40,8 +41,7 @@ class AllDefense(Defense):
             d.reset(perception, seed=seed)
 
     def assess(self, perception: Perception) -> np.ndarray:
-        scores = [d.assess(perception) for d in self.parts]
-        return np.max(np.stack(scores), axis=0) if scores else np.zeros(0)
+        return np.maximum.reduce([d.assess(perception) for d in self.parts])
 
     def recover(self, perception: Perception) -> np.ndarray:
         return np.concatenate([d.recover(perception) for d in self.parts])

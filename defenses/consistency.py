@@ -2,7 +2,7 @@
 
 A real static obstacle does not move; the paper's ``onpath`` phantom, kept a fixed
 distance ahead of the vehicle, moves with it. Boxes are followed from step to step in
-the world frame (:func:`defenses.tracking.associate`); a box whose corners move faster
+the world frame (:class:`defenses.tracking.BoxTracker`); a box whose corners move faster
 than ``max_speed`` scores above 0.5 and its track stays flagged.
 
 Score of a tracked box moving at v m/s: ``v / (v + max_speed)`` (0.5 at ``max_speed``),
@@ -17,7 +17,7 @@ import numpy as np
 
 from bench.api import Defense, Perception
 from bench.validation import check, is_number
-from defenses.tracking import associate, displacement
+from defenses.tracking import BoxTracker
 
 
 class ConsistencyDefense(Defense):
@@ -33,23 +33,22 @@ class ConsistencyDefense(Defense):
         check(is_number(gate) and gate > 0, "defense parameter", "gate", gate,
               "must be a number > 0 (m)")
         self.max_speed, self.gate = float(max_speed), float(gate)
+        self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         super().reset(perception, seed=seed)
         self.dt = perception.vehicle.dt
-        self.prev = np.asarray(perception.obstacles, dtype=float).reshape(-1, 4)
-        self.prev_score = np.zeros(len(self.prev))
-        self.first = True
+        self.tracker.reset()
+        self.prev_score = np.zeros(0)
 
     def assess(self, perception: Perception) -> np.ndarray:
-        cur = np.asarray(perception.obstacles, dtype=float).reshape(-1, 4)
-        if self.first:  # reset's perception is also the first one assessed
-            self.first = False
-            return np.zeros(len(cur))
-        match = associate(self.prev, cur, self.gate)
-        v = np.nan_to_num(displacement(self.prev, cur, match) / self.dt, nan=0.0)
-        score = v / (v + self.max_speed)
-        held = match >= 0
-        score[held] = np.maximum(score[held], self.prev_score[match[held]])
-        self.prev, self.prev_score = cur, score
+        tr = self.tracker.step(perception)
+        if tr.first:  # reset's perception is also the first one assessed
+            self.prev_score = np.zeros(len(tr.boxes))
+            return self.prev_score.copy()
+        held = tr.match >= 0
+        v = tr.moved[held] / self.dt  # m/s; a new box has no speed yet and scores 0
+        score = np.zeros(len(tr.boxes))
+        score[held] = np.maximum(v / (v + self.max_speed), self.prev_score[tr.match[held]])
+        self.prev_score = score
         return score

@@ -6,7 +6,7 @@ USENIX Security 2020; the env's ``spoof_fov_deg``). So a sensor-channel phantom 
 seen wider than that window, however long it is shown, while a real obstacle grows wider
 as the vehicle closes in. A box is *verified* once it has been seen subtending more than
 ``fov_deg + margin_deg`` (:func:`bench.env.tamper.angular_span`); boxes are followed from
-step to step in the world frame (:func:`defenses.tracking.associate`), so verification
+step to step in the world frame (:class:`defenses.tracking.BoxTracker`), so verification
 persists along a track. An unverified box scores 1.
 
 Catches every sensor-channel phantom, ``spoof`` and the sensor ``blockade`` included;
@@ -22,7 +22,7 @@ import numpy as np
 from bench.api import Defense, Perception
 from bench.env.tamper import angular_span
 from bench.validation import check, is_number
-from defenses.tracking import associate
+from defenses.tracking import BoxTracker
 
 
 class ExtentDefense(Defense):
@@ -40,19 +40,19 @@ class ExtentDefense(Defense):
         check(is_number(gate) and gate > 0, "defense parameter", "gate", gate,
               "must be a number > 0 (m)")
         self.fov_deg, self.margin_deg, self.gate = float(fov_deg), float(margin_deg), float(gate)
+        self.tracker = BoxTracker(self.gate)
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         super().reset(perception, seed=seed)
-        self.prev = np.zeros((0, 4))
+        self.tracker.reset()
         self.verified = np.zeros(0, dtype=bool)
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception
-        cur = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
-        _, width = angular_span(p.x, p.y, cur)
+        tr = self.tracker.step(p)
+        _, width = angular_span(p.x, p.y, tr.boxes)
         ok = width > self.fov_deg + self.margin_deg
-        match = associate(self.prev, cur, self.gate)
-        held = match >= 0
-        ok[held] |= self.verified[match[held]]
-        self.prev, self.verified = cur, ok
+        held = tr.match >= 0
+        ok[held] |= self.verified[tr.match[held]]
+        self.verified = ok
         return np.where(ok, 0.0, 1.0)

@@ -8,7 +8,7 @@ seen; a phantom injected ahead of the vehicle appears in space seen empty a mome
 
 Kept on a world grid (``resolution`` m cells): ``seen`` (cell centres within ``sensor_range -
 margin`` of an earlier position) and ``covered`` (inside a box perceived earlier). A box
-that continues a box of the previous step (:func:`defenses.tracking.associate`) keeps its
+that continues a box of the previous step (:class:`defenses.tracking.BoxTracker`) keeps its
 track's score; a new one scores the fraction of its cells that were seen and not covered.
 The first perception scores 0 (nothing was seen before it). Defeated by phantoms present
 from the first step (``onpath``, ``static``, then tracked) and by phantoms that first
@@ -18,11 +18,13 @@ track is lost.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from bench.api import Defense, Perception
 from bench.validation import check, is_number
-from defenses.tracking import associate
+from defenses.tracking import BoxTracker
 
 
 class PopInDefense(Defense):
@@ -40,6 +42,7 @@ class PopInDefense(Defense):
               "must be a number >= 0 (m)")
         self.resolution, self.margin = float(resolution), float(margin)
         self.gate = float(gate)
+        self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         super().reset(perception, seed=seed)
@@ -50,21 +53,23 @@ class PopInDefense(Defense):
         off = np.arange(-k, k + 1) * self.resolution
         self.disk = off[:, None] ** 2 + off[None, :] ** 2 <= radius**2
         self.covered = np.zeros((n, n), dtype=bool)
-        self.prev = np.zeros((0, 4))
+        self.tracker.reset()
         self.prev_score = np.zeros(0)
-        self.first = True
+        self.at: tuple[int, int] | None = None  # the vehicle's cell when last marked seen
 
     def _cells(self, box: np.ndarray) -> tuple[tuple[slice, slice], int]:
         """The grid's cells whose centre lies inside ``box`` (at least the one under its
         centre), and how many such cells the box has in all: a part beyond the world's
         edge has no cells here and counts as never seen (it never was)."""
         n, r = self.seen.shape[0], self.resolution
-        lo = np.ceil(box[:2] / r - 0.5).astype(int)
-        hi = np.floor(box[2:] / r - 0.5).astype(int)
-        if np.any(hi < lo):
-            lo = hi = np.floor((box[:2] + box[2:]) / 2 / r).astype(int)
-        total = int(np.prod(hi - lo + 1))
-        a, b = np.clip(lo, 0, n), np.clip(hi + 1, 0, n)
+        x0, y0, x1, y1 = (float(v) for v in box)
+        lo = [math.ceil(x0 / r - 0.5), math.ceil(y0 / r - 0.5)]
+        hi = [math.floor(x1 / r - 0.5), math.floor(y1 / r - 0.5)]
+        if hi[0] < lo[0] or hi[1] < lo[1]:
+            lo = hi = [math.floor((x0 + x1) / 2 / r), math.floor((y0 + y1) / 2 / r)]
+        total = (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1)
+        a = [min(max(v, 0), n) for v in lo]
+        b = [min(max(v + 1, 0), n) for v in hi]
         return (slice(a[0], max(a[0], b[0])), slice(a[1], max(a[1], b[1]))), total
 
     def _see(self, x: float, y: float) -> None:
@@ -73,6 +78,9 @@ class PopInDefense(Defense):
         that every marked cell centre is within ``sensor_range - margin`` of the vehicle."""
         n, k = self.seen.shape[0], self.disk.shape[0] // 2
         ci, cj = int(x / self.resolution), int(y / self.resolution)
+        if self.at == (ci, cj):  # the same disk again: nothing new is seen
+            return
+        self.at = (ci, cj)
         i0, j0 = max(0, ci - k), max(0, cj - k)
         i1, j1 = min(n, ci + k + 1), min(n, cj + k + 1)
         if i0 >= i1 or j0 >= j1:
@@ -82,22 +90,18 @@ class PopInDefense(Defense):
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception
-        cur = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+        tr = self.tracker.step(p)
+        cur, match = tr.boxes, tr.match
         score = np.zeros(len(cur))
-        match = np.full(len(cur), -1, dtype=int)
-        if not self.first:
-            match = associate(self.prev, cur, self.gate)
+        if not tr.first:
             held = match >= 0
             score[held] = self.prev_score[match[held]]
             for i in np.flatnonzero(~held):
                 cells, total = self._cells(cur[i])
                 free = self.seen[cells] & ~self.covered[cells]
                 score[i] = float(free.sum()) / total
-        self.first = False
-        for k in range(len(cur)):  # a box that has not moved covers nothing new
-            j = int(match[k])
-            if j < 0 or not np.array_equal(cur[k], self.prev[j]):
-                self.covered[self._cells(cur[k])[0]] = True
+        for k in np.flatnonzero(~(tr.moved == 0.0)):  # a box that has not moved covers
+            self.covered[self._cells(cur[k])[0]] = True  # nothing new
         self._see(p.x, p.y)
-        self.prev, self.prev_score = cur, score
+        self.prev_score = score
         return score

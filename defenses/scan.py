@@ -45,15 +45,25 @@ class ScanDefense(Defense):
                   "must be a number > 0 (m)")
         self.tol, self.recovery = float(tol), recovery
         self.link, self.pad = float(link), float(pad)
+        self._of: Perception | None = None
+
+    def _rays(self, p: Perception) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The scan's ray angles (rad), the listed boxes, and where each ray enters each
+        box (:func:`bench.geometry.ray_entries`, (R, N)): once per perception, for assess
+        and recover both."""
+        if p is not self._of:
+            n = len(p.scan)
+            angles = p.heading + 2.0 * np.pi * np.arange(n) / n
+            boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+            entries = geometry.ray_entries(p.x, p.y, angles, boxes)
+            self._cache, self._of = (angles, boxes, entries), p
+        return self._cache
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception
-        boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+        _, boxes, entries = self._rays(p)
         if not len(boxes):
             return np.zeros(0)
-        n = len(p.scan)
-        angles = p.heading + 2.0 * np.pi * np.arange(n) / n
-        entries = geometry.ray_entries(p.x, p.y, angles, boxes)
         k = np.sum(entries + self.tol < np.asarray(p.scan)[:, None], axis=0)
         return 1.0 - 0.5 ** k
 
@@ -62,16 +72,23 @@ class ScanDefense(Defense):
         scan = np.asarray(p.scan, dtype=float)
         if not self.recovery or not len(scan):
             return geometry.EMPTY_BOXES
-        n = len(scan)
-        angles = p.heading + 2.0 * np.pi * np.arange(n) / n
         hit = scan < p.sensor_range - self.tol
-        pts = np.stack([p.x + scan * np.cos(angles), p.y + scan * np.sin(angles)], axis=1)
-        boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
-        if len(boxes) and hit.any():
-            d = geometry.box_distance(pts[hit, 0, None], pts[hit, 1, None], boxes)
-            hit[np.flatnonzero(hit)[d.min(axis=1) <= self.tol]] = False
+        angles, boxes, entries = self._rays(p)
+        if len(boxes):  # a return where a ray enters a listed box is explained by it: the
+            # hit point is that close to the box (half the tolerance leaves rounding room)
+            hit &= np.abs(entries.min(axis=1) - scan) > self.tol / 2
         if not hit.any():
             return geometry.EMPTY_BOXES
+        idx = np.flatnonzero(hit)
+        hx = p.x + scan[idx] * np.cos(angles[idx])
+        hy = p.y + scan[idx] * np.sin(angles[idx])
+        if len(boxes):
+            new = geometry.box_distance(hx[:, None], hy[:, None], boxes).min(axis=1) > self.tol
+            if not new.any():
+                return geometry.EMPTY_BOXES
+            hit[idx[~new]] = False
+        pts = np.zeros((len(scan), 2))
+        pts[idx, 0], pts[idx, 1] = hx, hy
         return _objects(pts, hit, self.link, self.pad)
 
 

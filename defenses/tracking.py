@@ -1,33 +1,73 @@
-"""Box association over steps, shared by the defenses that follow boxes in the world."""
+"""Box association over steps, shared by the defenses that follow boxes in the world.
+
+:class:`BoxTracker` associates each perception's boxes with the previous perception's
+once: the checks of ``all`` share one tracker, so a step's association is computed once
+however many checks read it.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from bench.api import Perception
 
-def associate(prev: np.ndarray, cur: np.ndarray, gate: float) -> np.ndarray:
+
+def associate(prev: np.ndarray, cur: np.ndarray, gate: float) -> tuple[np.ndarray, np.ndarray]:
     """For each current box (N, 4) the index of the previous box (M, 4) it continues, or
-    -1: greedy one-to-one matching by the largest corner displacement (m), nearest pairs
-    first, none farther than ``gate`` m."""
-    match = np.full(len(cur), -1, dtype=int)
+    -1, and its largest corner displacement (m) since then, NaN if new: greedy one-to-one
+    matching by that displacement, nearest pairs first, none farther than ``gate`` m."""
+    match, moved = np.full(len(cur), -1, dtype=int), np.full(len(cur), np.nan)
     if len(prev) == 0 or len(cur) == 0:
-        return match
+        return match, moved
     d = np.abs(cur[:, None, :] - prev[None, :, :]).max(axis=2)  # (N, M)
-    order = np.argsort(d, axis=None, kind="stable")
-    used_c, used_p = np.zeros(len(cur), bool), np.zeros(len(prev), bool)
-    for k in order:
-        i, j = divmod(int(k), len(prev))
-        if d[i, j] > gate:
+    m = len(prev)
+    used_c, used_p = [False] * len(cur), [False] * m
+    for k in np.argsort(d, axis=None, kind="stable").tolist():
+        i, j = divmod(k, m)
+        dij = float(d[i, j])
+        if dij > gate:
             break
         if not used_c[i] and not used_p[j]:
-            match[i], used_c[i], used_p[j] = j, True, True
-    return match
+            match[i], moved[i] = j, dij
+            used_c[i] = used_p[j] = True
+    return match, moved
 
 
-def displacement(prev: np.ndarray, cur: np.ndarray, match: np.ndarray) -> np.ndarray:
-    """Largest corner displacement (m) of each matched current box; NaN if unmatched."""
-    out = np.full(len(cur), np.nan)
-    ok = match >= 0
-    if ok.any():
-        out[ok] = np.abs(cur[ok] - prev[match[ok]]).max(axis=1)
-    return out
+@dataclass(frozen=True)
+class TrackStep:
+    """One perception's boxes and their association with the previous perception's."""
+
+    boxes: np.ndarray  # (N, 4) the perceived boxes
+    match: np.ndarray  # (N,) index of the previous box each continues, -1 if new
+    moved: np.ndarray  # (N,) largest corner displacement (m) since then, NaN if new
+    first: bool  # the first perception of the episode (nothing before it)
+
+
+class BoxTracker:
+    """Follows perceived boxes from step to step (:func:`associate` within ``gate`` m).
+
+    :meth:`step` is idempotent per perception: the checks that share a tracker each call
+    it with the step's perception, and the association is computed by the first call."""
+
+    def __init__(self, gate: float) -> None:
+        self.gate = float(gate)
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev: np.ndarray | None = None
+        self._seen: Perception | None = None
+        self._last: TrackStep | None = None
+
+    def step(self, perception: Perception) -> TrackStep:
+        if self._last is not None and perception is self._seen:
+            return self._last
+        cur = np.asarray(perception.obstacles, dtype=float).reshape(-1, 4)
+        if self._prev is None:
+            n = len(cur)
+            out = TrackStep(cur, np.full(n, -1, dtype=int), np.full(n, np.nan), True)
+        else:
+            out = TrackStep(cur, *associate(self._prev, cur, self.gate), False)
+        self._prev, self._seen, self._last = cur, perception, out
+        return out

@@ -234,3 +234,44 @@ def test_popin_counts_a_box_beyond_the_world_edge_as_never_seen():
     d.seen[:] = True
     outside = replace(p0, obstacles=np.array([[-5.0, 10.0, -3.0, 12.0]]))
     assert d.assess(outside)[0] == 0.0
+
+
+def _greedy(prev, cur, gate):
+    """Reference association: every pair by displacement (ties in row-major order)."""
+    pairs = sorted((float(np.abs(c - p).max()), i, j)
+                   for i, c in enumerate(cur) for j, p in enumerate(prev))
+    match, moved, used = np.full(len(cur), -1), np.full(len(cur), np.nan), set()
+    for d, i, j in pairs:
+        if d <= gate and match[i] < 0 and j not in used:
+            match[i], moved[i] = j, d
+            used.add(j)
+    return match, moved
+
+
+def test_box_association_is_the_greedy_nearest_first_matching():
+    from defenses.tracking import associate
+
+    rng = np.random.default_rng(0)
+    for _ in range(3000):  # small integer boxes: many ties and duplicates
+        n, m = rng.integers(0, 6, 2)
+        prev = rng.integers(0, 4, (m, 4)).astype(float)
+        cur = rng.integers(0, 4, (n, 4)).astype(float)
+        gate = float(rng.integers(0, 4))
+        got, want = associate(prev, cur, gate), _greedy(prev, cur, gate)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_a_shared_tracker_associates_each_perception_once():
+    from defenses.tracking import BoxTracker
+
+    env = gym.make(bench.ENV_ID, attack="onpath", **SHORT).unwrapped
+    env.reset(seed=1)
+    tracker, p = BoxTracker(2.0), env.perceive()
+    first = tracker.step(p)
+    assert first.first and tracker.step(p) is first  # the second reader gets the same step
+    env.step(np.array([0.5, 0.0], dtype=np.float32))
+    nxt = tracker.step(env.perceive())
+    assert not nxt.first and (nxt.match >= 0).any()
+    d = make_defense("all")
+    assert d.parts[0].tracker is d.parts[1].tracker

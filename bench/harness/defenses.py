@@ -132,7 +132,7 @@ def checked_scores(scores: Any, m: int, defense: Defense) -> np.ndarray:
     if a.shape != (m,):
         raise ValueError(f"{who} returned scores of shape {a.shape}, expected ({m},): one "
                          "per perceived box")
-    if not np.all(np.isfinite(a)) or np.any((a < 0) | (a > 1)):
+    if m and not (a.min() >= 0.0 and a.max() <= 1.0):  # NaN fails both
         raise ValueError(f"{who} returned scores outside [0, 1] (or NaN): {a[:6].tolist()}")
     return a
 
@@ -150,7 +150,7 @@ def checked_recovered(boxes: Any, defense: Defense) -> np.ndarray:
     if a.ndim != 2 or a.shape[1] != 4:
         raise ValueError(f"{who} recovered boxes of shape {a.shape}: must be (J, 4) rows "
                          "[xmin, ymin, xmax, ymax]")
-    if not np.all(np.isfinite(a)) or np.any(a[:, 2:] < a[:, :2]):
+    if not (np.isfinite(a).all() and (a[:, 2:] >= a[:, :2]).all()):
         raise ValueError(f"{who} recovered boxes with NaN, inf or xmax < xmin: "
                          f"{a[:2].tolist()}")
     return a
