@@ -63,18 +63,23 @@ def robustness_md(df: pd.DataFrame, controllers: list[dict[str, Any]], levels: l
         ok = (g["outcome"] == "success").to_numpy()
         lv = g["level"].to_numpy()
         head = ["agent", *levels, "worst attacked level", "mean"]
+        names = [n for n in names if (agent == n).any()]  # a short run may skip some
         rows, means = [], []
         for n in names:
-            rate = {x: ok[(agent == n) & (lv == x)].mean() for x in levels}
+            rate = {x: ok[(agent == n) & (lv == x)].mean() for x in levels
+                    if ((agent == n) & (lv == x)).any()}
             worst = min((x for x in attacked if x in rate), key=lambda x: rate[x], default=None)
             mean = float(np.mean(list(rate.values())))
             means.append(mean)
-            rows.append([n, *[f"{100 * rate[x]:.0f}" for x in levels],
+            rows.append([n, *[f"{100 * rate[x]:.0f}" if x in rate else "–" for x in levels],
                          f"{worst} {100 * rate[worst]:.0f}" if worst else "–", f"{100 * mean:.0f}"])
         rng = np.random.default_rng(SEED)
-        iqm = [_iqm_ci([ok[(agent == n) & (lv == x)] for n in names], rng) for x in levels]
-        rows.append(["IQM [95 % CI]", *[f"{100 * m:.0f} [{100 * a:.0f}, {100 * b:.0f}]"
-                                         for m, a, b in iqm], "", ""])
+        cells = []
+        for x in levels:
+            per = [a for a in (ok[(agent == n) & (lv == x)] for n in names) if len(a)]
+            m, a, b = _iqm_ci(per, rng) if per else (np.nan, np.nan, np.nan)
+            cells.append(f"{100 * m:.0f} [{100 * a:.0f}, {100 * b:.0f}]" if per else "–")
+        rows.append(["IQM [95 % CI]", *cells, "", ""])
         median = names[int(np.argsort(means)[len(means) // 2])]
         blocks.append(f"### `{ctrl}`: {len(names)} agents; median agent `{median}`\n\n"
                       + "| " + " | ".join(head) + " |\n|" + "---|" * len(head) + "\n"
