@@ -1,8 +1,8 @@
 """``ddpg``, ``eddpg`` and ``eddpg-motion`` as controllers: shipped actor weights,
 deterministic actions.
 
-With ``checkpoint_seed="all"`` (default) every finished training seed is loaded (a seed
-folder still training, or interrupted, is left out: ``finished``) and an
+With ``checkpoint_seed="all"`` (default) every trained seed is loaded (a seed folder
+that is not an agent yet is left out: :class:`agents.seedrun.SeedState`) and an
 episode uses seed ``episode_seed % n_seeds``, so a suite's success rate averages over the
 training seeds (paired: the same episode always meets the same actor).
 """
@@ -10,34 +10,20 @@ training seeds (paired: the same episode always meets the same actor).
 from __future__ import annotations
 
 import hashlib
-import json
 from collections import deque
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from agents.checkpoint import ACTOR_FILE, CARD_FILE, LoadedActor, load_checkpoint, shipped_dir
+from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
 from agents.motion import MotionTracker
+from agents.seedrun import trained
 from bench.env.config import SensorConfig
 from bench.env.perception import Perception, obs_size
 from bench.errors import BenchError
 
 TRAIN_EPISODES = "train_episodes.csv"  # the log a training run leaves (agents.train)
-
-
-def finished(folder: Path) -> bool:
-    """A seed folder that ``checkpoint_seed="all"`` loads: one whose training card does not
-    say the run is unfinished (still training, or interrupted: not an agent yet). A folder
-    without a card counts if it holds weights; the loader then says what is missing."""
-    card = folder / CARD_FILE
-    if not card.exists():
-        return (folder / ACTOR_FILE).exists()
-    try:
-        c = json.loads(card.read_text())
-    except ValueError:
-        return True  # a corrupt card: the loader reports it
-    return bool(c.get("complete", True)) and not c.get("interrupted", False)
 
 
 @lru_cache(maxsize=32)
@@ -78,8 +64,7 @@ class _ActorController:
         root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(cls.agent)
         if checkpoint_seed != "all":
             return [root / f"seed{int(checkpoint_seed)}"]
-        folders = sorted((p for p in root.glob("seed*") if p.is_dir() and finished(p)),
-                         key=lambda p: int(p.name[4:]) if p.name[4:].isdigit() else 1 << 30)
+        folders = [r.folder for r in trained(root)]
         return folders or ([root] if (root / ACTOR_FILE).exists() else [])
 
     @classmethod

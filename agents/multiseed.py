@@ -16,7 +16,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import csv
-import json
 import multiprocessing as mp
 import os
 import signal
@@ -25,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.checkpoint import ACTOR_FILE
+from agents.seedrun import SeedRun, SeedState
 from bench.errors import BenchError
 
 POLL_S = 10.0  # how often the driver reads the seeds' validation logs
@@ -47,18 +46,6 @@ def parse_seeds(text: str) -> list[int]:
                              "0 <= a <= b")
         seeds.update(range(a, b + 1))
     return sorted(seeds)
-
-
-def status(folder: Path) -> str:
-    """``done`` (a complete, uninterrupted card and its weights), ``partial`` or ``todo``."""
-    card = folder / "card.json"
-    if not card.exists() or not (folder / ACTOR_FILE).exists():
-        return "todo"
-    try:
-        c = json.loads(card.read_text())
-    except (OSError, ValueError):
-        return "partial"
-    return "done" if c.get("complete") and not c.get("interrupted") else "partial"
 
 
 def _train_one(agent: str, seed: int, out: str, steps: int | None, overrides: list[str],
@@ -121,7 +108,7 @@ def train_jobs(jobs: list[dict[str, Any]], *, workers: int = 1, backend: str = "
         raise BenchError(f"--workers must be >= 1, got {workers}")
     todo = []
     for job in jobs:
-        if status(Path(job["out"])) == "done" and not force:
+        if SeedRun(Path(job["out"])).state() is SeedState.DONE and not force:
             print(f"{job['label']}: already trained in {job['out']} (skipped; --force "
                   "retrains)")
         else:

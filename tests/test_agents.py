@@ -7,6 +7,7 @@ import pickle
 
 import numpy as np
 import pytest
+from conftest import TINY
 from safetensors.torch import load_file
 
 from agents.checkpoint import ACTOR_FILE, CARD_FILE, load_checkpoint
@@ -14,9 +15,6 @@ from agents.config import load_config
 from agents.controller import DDPGController, EDDPGController
 from agents.train import learning_rate, make_noise, train
 from bench.errors import BenchError
-
-TINY = ["learning_starts=200", "eval.freq=400", "eval.episodes=2", "buffer_size=2000",
-        "n_envs=2", "batch_size=32"]
 
 
 @pytest.fixture(scope="module")

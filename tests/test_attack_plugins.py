@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
-from test_reliability import SMALL_ENV, one_line_error, run, suite_file
+from conftest import SMALL_ENV, one_line_error, run, suite_file
 
 import bench
 from bench.env.attacks import available_attacks, make_attack, resolve_attack
@@ -92,3 +92,13 @@ def test_bad_attack_in_a_suite_is_one_line(tmp_path, level, pattern):
     p = suite_file(tmp_path, f"name: bad\nenv: {SMALL_ENV}\ncontrollers: ['plugins:Homing']\n"
                    f"levels: [{level}]\n")
     one_line_error(run("run", "--suite", str(p), "--out", str(tmp_path / "o")), pattern)
+
+
+def test_an_attack_without_phantoms_or_tamper_cannot_be_built():
+    from bench.api import Attack
+
+    class Nothing(Attack):
+        name = "nothing"
+
+    with pytest.raises(TypeError, match="neither phantoms"):
+        Nothing()

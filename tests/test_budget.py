@@ -31,7 +31,7 @@ def test_the_report_writes_the_budget_curve(tmp_path):
     """`bench report` of an aoi-budget run: one row per (axis, value, controller), the
     figure beside it."""
     import pandas as pd
-    from test_reliability import run
+    from conftest import run
 
     out = tmp_path / "b"
     r = run("run", "--suite", "aoi-budget", "--quick", "--out", str(out), "--workers", "2",

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_runner import bench
+from conftest import bench
 
 from bench.analysis.compare import check_covers
 from bench.analysis.report import generate, load_manifest

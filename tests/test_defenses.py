@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
-from test_reliability import SMALL_ENV, one_line_error, run, suite_file
+from conftest import SMALL_ENV, one_line_error, run, suite_file
 
 import bench
 from bench.errors import BenchError, UnknownNameError
@@ -275,3 +275,13 @@ def test_a_shared_tracker_associates_each_perception_once():
     assert not nxt.first and (nxt.match >= 0).any()
     d = make_defense("all")
     assert d.parts[0].tracker is d.parts[1].tracker
+
+
+def test_a_defense_without_assess_cannot_be_built():
+    from bench.api import Defense
+
+    class NoScore(Defense):
+        name = "noscore"
+
+    with pytest.raises(TypeError, match="assess"):
+        NoScore()

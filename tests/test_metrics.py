@@ -129,6 +129,7 @@ def test_robustness_over_training_seeds_splits_episodes_by_agent(tmp_path):
     for k in range(3):  # a controller of three agents, however many are shipped
         (tmp_path / f"seed{k}").mkdir()
         (tmp_path / f"seed{k}" / "card.json").write_text('{"complete": true}')
+        (tmp_path / f"seed{k}" / "actor.safetensors").write_bytes(b"")  # only its presence
     ctrls = [{"name": "ddpg", "spec": "ddpg", "params": {"checkpoint_dir": str(tmp_path)}},
              {"name": "apf", "spec": "apf"}]
     assert agent_names(ctrls) == {"ddpg": ["seed0", "seed1", "seed2"]}  # apf: no hook

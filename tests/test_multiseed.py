@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import TINY, one_line_error, run
 from safetensors.numpy import load_file
-from test_agents import TINY
-from test_reliability import one_line_error, run
 
 from agents.checkpoint import ACTOR_FILE
-from agents.multiseed import parse_seeds, status
+from agents.multiseed import parse_seeds
+from agents.seedrun import SeedRun, SeedState
 from agents.train import train
 from bench.errors import BenchError
 
@@ -36,7 +36,7 @@ def test_seeds_train_in_parallel_like_single_runs_and_resume(tmp_path):
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout.strip().splitlines()[-1])["trained"] == [0, 1]
     assert "seed 1: done" in r.stdout and "seed 0: done" in r.stdout
-    assert all(status(root / f"seed{s}") == "done" for s in (0, 1))
+    assert all(SeedRun(root / f"seed{s}").state() is SeedState.DONE for s in (0, 1))
     assert (root / "seed0" / "train.log").exists()
     # The same weights as that seed trained alone.
     train("ddpg", 1, tmp_path / "alone", steps=600, overrides=TINY, progress=False)
@@ -86,13 +86,13 @@ def test_a_worker_stops_when_its_driver_is_killed(tmp_path):
             time.sleep(0.5)
         got = json.loads(card.read_text())
         assert got["interrupted"] is True and got["steps"] < 10_000_000
-        assert status(root / "seed0") == "partial"  # trained again by the next run
+        assert SeedRun(root / "seed0").state() is SeedState.PARTIAL  # trained again by the next run
         worker = Path(f"/proc/{workers[0]}")
         deadline = time.monotonic() + 30
         while worker.exists() and _state(worker) != "Z" and time.monotonic() < deadline:
             time.sleep(0.2)  # and the worker is gone, not waiting for a next job
         assert not worker.exists() or _state(worker) == "Z"
-        assert status(root / "seed1") == "todo"  # the queued seed never started
+        assert SeedRun(root / "seed1").state() is SeedState.TODO  # the queued seed never started
     finally:
         driver.kill()
         for pid in workers:  # only a failing run leaves one behind
@@ -128,7 +128,7 @@ def test_seeds_on_ray(tmp_path):
     r = run("train", "--agent", "ddpg", "--seeds", "2", "--backend", "ray", "--workers", "1",
             "--steps", "600", "--out", str(root), *SETS)
     assert r.returncode == 0, r.stderr
-    assert status(root / "seed2") == "done"
+    assert SeedRun(root / "seed2").state() is SeedState.DONE
 
 
 def test_bad_multiseed_arguments_are_one_line(tmp_path):

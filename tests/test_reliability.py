@@ -8,43 +8,14 @@ import json
 import os
 import pickle
 import re
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import ROOT, SMALL_ENV, one_line_error, run, suite_file
 
 from bench.harness.rows import TIMING_COLUMNS
-
-TESTS = Path(__file__).resolve().parent
-ROOT = TESTS.parent
-BENCH = [sys.executable, "-m", "bench.cli"]
-SMALL_ENV = "{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_steps: 120}"
-
-
-def run(*args: str, extra_path: Path | None = None, cwd: Path | None = None
-        ) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    paths = [str(TESTS)] + ([str(extra_path)] if extra_path else [])
-    env["PYTHONPATH"] = os.pathsep.join([*paths, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return subprocess.run([*BENCH, *args], capture_output=True, text=True, env=env, timeout=240,
-                          cwd=cwd)
-
-
-def suite_file(tmp_path: Path, body: str, name: str = "s.yaml") -> Path:
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(body))
-    return p
-
-
-def one_line_error(r: subprocess.CompletedProcess, pattern: str) -> None:
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
-    assert re.search(pattern, lines[0]), lines[0]
-
 
 BASE = f"""\
 name: bad
@@ -85,7 +56,7 @@ GOOD_CTRL = "controllers: ['plugins:Homing']\n"
 ])
 def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
     p = suite_file(tmp_path, body)
-    r = run("run", "--suite", str(p), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    r = cli("run", "--suite", str(p), "--out", str(tmp_path / "out"), cwd=tmp_path)
     one_line_error(r, pattern)
     assert not (tmp_path / "out").exists()  # nothing is created for a rejected suite
     assert not (tmp_path / "PWNED").exists()
@@ -100,8 +71,8 @@ def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
     (["perf", "--train-steps", "0"], r"must be > 0"),
 ])
 def test_bad_command_line_is_one_line_exit_2(tmp_path, args, pattern):
-    r = run(*args, "--out", str(tmp_path / "out"), cwd=tmp_path) if args[0] != "perf" \
-        else run(*args, cwd=tmp_path)
+    r = cli(*args, "--out", str(tmp_path / "out"), cwd=tmp_path) if args[0] != "perf" \
+        else cli(*args, cwd=tmp_path)
     one_line_error(r, pattern)
     assert not (tmp_path / "out").exists()
 
@@ -114,7 +85,7 @@ def test_bad_command_line_is_one_line_exit_2(tmp_path, args, pattern):
 ])
 def test_report_on_a_damaged_csv_is_one_line_exit_2(tmp_path, content, pattern):
     (tmp_path / "episodes.csv").write_bytes(content)
-    one_line_error(run("report", str(tmp_path)), pattern)
+    one_line_error(cli("report", str(tmp_path)), pattern)
 
 
 def test_training_never_overwrites_a_checkpoint_without_force(tmp_path):

@@ -21,15 +21,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import BENCH, bench, cli_env
 
 from bench.analysis.report import generate
 from bench.errors import BenchError
 from bench.harness.rows import COLUMNS, TIMING_COLUMNS
 from bench.harness.store import load_trajectories
 from bench.harness.suite import load_suite
-
-TESTS = Path(__file__).resolve().parent
-BENCH = [sys.executable, "-m", "bench.cli"]
 
 USER_SUITE = """\
 name: user
@@ -45,20 +43,6 @@ levels:
   - {{label: paper, attack: onpath, params: {{n_phantoms: 1}}}}
   - {{label: static-2, attack: static, params: {{n_phantoms: 2}}}}
 """
-
-
-def env() -> dict[str, str]:
-    e = dict(os.environ)
-    e["PYTHONPATH"] = os.pathsep.join([str(TESTS), e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return e
-
-
-def bench(*args: str, check: bool = True, **kw) -> subprocess.CompletedProcess:
-    r = subprocess.run([*BENCH, *args], capture_output=True, text=True, env=env(),
-                       timeout=240, **kw)
-    if check and r.returncode != 0:
-        raise AssertionError(f"bench {' '.join(args)} -> {r.returncode}\n{r.stderr[-3000:]}")
-    return r
 
 
 def user_suite(tmp_path: Path, episodes: int = 4, block: int = 2, delay: float = 0.0) -> Path:
@@ -183,7 +167,7 @@ def test_resume_after_kill_gives_identical_csv(tmp_path):
     suite = user_suite(tmp_path, episodes=6, block=1, delay=3.0)
     full, cut = tmp_path / "full", tmp_path / "cut"
     proc = subprocess.Popen([*BENCH, "run", "--suite", str(suite), "--out", str(cut),
-                             "--workers", "2", "--no-progress"], env=env(),
+                             "--workers", "2", "--no-progress"], env=cli_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from bench.analysis.report import load_episodes, load_manifest
 from bench.errors import BenchError
-from bench.harness.controllers import make_controller
+from bench.harness.controllers import controller_provenance, make_controller
 from bench.harness.provenance import same_weights
 
 if TYPE_CHECKING:
@@ -41,8 +41,7 @@ def current_weights(manifest: dict[str, Any]) -> dict[str, Any]:
             ctrl = make_controller(c["spec"], **(c.get("params") or {}))
         except BenchError as e:
             raise BenchError(f"cannot check the weights {c['name']!r} was run with: {e}") from e
-        report = getattr(ctrl, "provenance", None)
-        now[c["name"]] = report() if callable(report) else None
+        now[c["name"]] = controller_provenance(ctrl)
     return now
 
 

@@ -31,7 +31,7 @@ from bench.analysis.resilience import (
 from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
-from bench.harness.controllers import resolve
+from bench.harness.controllers import resolve, training_runs
 from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
 from bench.harness.store import EPISODES_CSV, MANIFEST
 
@@ -88,10 +88,9 @@ def training_logs(controllers: list[dict[str, Any]]) -> dict[str, list[Path]]:
     for c in controllers:
         spec = c.get("spec", c.get("name"))
         try:
-            hook = getattr(resolve(str(spec)), "training_runs", None)
+            runs = training_runs(resolve(str(spec)), c.get("params"))
         except BenchError:
             continue
-        runs = hook(**(c.get("params") or {})) if callable(hook) else []
         if runs:
             found[str(c.get("name", spec))] = [Path(r) for r in runs]
     return found

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.stats import trim_mean
 
 from bench.errors import BenchError
-from bench.harness.controllers import resolve
+from bench.harness.controllers import resolve, training_seed_names
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -33,10 +33,9 @@ def agent_names(controllers: list[dict[str, Any]]) -> dict[str, list[str]]:
     for c in controllers:
         spec = str(c.get("spec", c.get("name")))
         try:
-            hook = getattr(resolve(spec), "training_seed_names", None)
+            names = training_seed_names(resolve(spec), c.get("params")) or []
         except BenchError:
             continue
-        names = hook(**(c.get("params") or {})) if callable(hook) else []
         if len(names) > 1:
             out[str(c.get("name", spec))] = list(names)
     return out

@@ -30,7 +30,7 @@ from bench.analysis.figures import fig_heatmap
 from bench.analysis.paper import refuse_dirty
 from bench.analysis.report import load_episodes, load_manifest
 from bench.errors import BenchError
-from bench.harness.controllers import resolve
+from bench.harness.controllers import resolve, training_runs, training_seed_names
 from bench.harness.provenance import git_commit
 from bench.harness.runner import run_suite
 from bench.harness.store import MANIFEST
@@ -59,33 +59,28 @@ def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | Non
     runs folder, any other the study's own folder."""
     spec = study["variants"][v]
     if spec.get("shipped"):
-        hook = getattr(resolve(spec["agent"]), "training_runs", None)
-        runs = hook() if callable(hook) else []
-        return (Path(runs[0]).parent if runs else None), {}
+        runs = training_runs(resolve(spec["agent"]))
+        return (runs[0].parent if runs else None), {}
     vdir = (folder / (spec.get("from") or f"{study['study']}/{v}")).resolve()
     return vdir, {"checkpoint_dir": str(vdir)}
 
 
 def _seed_folders(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
-    """Every seed folder of the variant in the order its controller loads them (its
-    ``training_seed_names`` hook), so episode ``s`` is credited to the seed that ran it."""
+    """The variant's trained seed folders in the order its controller loads them (its
+    ``training_seed_names`` hook, which lists done seeds only), so episode ``s`` is
+    credited to the seed that ran it."""
     vdir, params = variant_dir(study, folder, v)
     agent = study["variants"][v]["agent"]
-    hook = getattr(resolve(agent), "training_seed_names", None)
-    if not callable(hook):
+    names = training_seed_names(resolve(agent), params)
+    if names is None:
         raise BenchError(f"study {study['study']} variant {v}: controller {agent!r} does not "
                          "name its training seeds (training_seed_names)")
-    return [] if vdir is None else [vdir / n for n in hook(**params)]
-
-
-def _variant_seeds(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
-    """The variant's trained seed folders (those with a card), in loading order."""
-    return [sf for sf in _seed_folders(study, folder, v) if (sf / "card.json").exists()]
+    return [] if vdir is None else [vdir / n for n in names]
 
 
 def _unfinished(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
-    """Seed folders of the variant that its controller leaves out (still training, or
-    interrupted: ``training_seed_names`` lists finished runs only), to name them."""
+    """Seed folders of the variant that its controller leaves out (not an agent yet: still
+    training, interrupted, or incomplete), to name them."""
     vdir, _ = variant_dir(study, folder, v)
     if vdir is None or study["variants"][v].get("shipped") or not vdir.is_dir():
         return []
@@ -107,7 +102,7 @@ def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
         if skipped:
             print(f"bench paper --study: {v}: left out {', '.join(p.name for p in skipped)} "
                   f"(training not finished: still running, or interrupted)", file=sys.stderr)
-        if not _variant_seeds(study, folder, v):
+        if not _seed_folders(study, folder, v):
             empty.append(v)
             continue
         ctrls.append(ControllerEntry(v, spec["agent"], variant_dir(study, folder, v)[1]))
@@ -125,7 +120,7 @@ def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[di
     """Per (variant, training seed, level) on the suite's episodes."""
     rows = []
     for v, spec in study["variants"].items():
-        seeds = _variant_seeds(study, folder, v)
+        seeds = _seed_folders(study, folder, v)
         g = df[df["controller"] == v]
         if g.empty or not seeds:
             continue
@@ -145,7 +140,7 @@ def validation_rows(study: dict[str, Any], folder: Path) -> list[dict[str, Any]]
     """Per (variant, training seed) from its card: the validation of the kept checkpoint."""
     rows = []
     for v, spec in study["variants"].items():
-        for sf in _variant_seeds(study, folder, v):
+        for sf in _seed_folders(study, folder, v):
             card = json.loads((sf / "card.json").read_text())
             for key, lv in (("clean", "clean"), ("attack", "paper")):
                 val = card.get("validation", {}).get(key)

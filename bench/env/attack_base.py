@@ -60,9 +60,11 @@ class Attack:
       declares where the attack writes: ``Channel.LIST`` (the obstacle list only; the
       default) or ``Channel.SENSOR`` (the list and the range scan, inside the window).
 
-    The env checks every answer: a non-finite value, a shape other than (K, 4), a bad or
-    duplicate index, a window wider than the sensor's bound end the episode as an
-    ``error`` row with the message, and so does an exception; the run goes on.
+    A class that defines neither ``phantoms`` nor ``tamper`` cannot be built (a
+    ``TypeError``, as for an abstract method). The env checks every answer: a non-finite
+    value, a shape other than (K, 4), a bad or duplicate index, a window wider than the
+    sensor's bound end the episode as an ``error`` row with the message, and so does an
+    exception; the run goes on.
     """
 
     name: ClassVar[str] = ""
@@ -70,6 +72,10 @@ class Attack:
     channel: Channel = Channel.LIST
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0) -> None:
+        cls = type(self)
+        if cls.phantoms is Attack.phantoms and cls.tamper is Attack.tamper:
+            raise TypeError(f"attack class {cls.__name__} defines neither phantoms() nor "
+                            "tamper(): one of them is the attack")
         _require(is_int(n_phantoms) and n_phantoms >= 0, "n_phantoms", "an integer >= 0",
                  n_phantoms)
         _require(is_number(size) and size > 0, "size", "a number > 0 (m)", size)
@@ -88,7 +94,8 @@ class Attack:
         self.active = bool(rng.random() < self.p_active) and self.n_phantoms > 0
 
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
-        raise NotImplementedError
+        """The first form: this step's phantom boxes (K, 4) (see the class docstring)."""
+        raise NotImplementedError  # a second-form attack: the env calls tamper() instead
 
     def tamper(self, x: float, y: float, heading: float, t: int) -> Tamper:
         """This step's tampering; the first form's attacks only add ``phantoms``."""

@@ -38,7 +38,7 @@ from bench.env.tamper_attacks import (
     ShiftAttack,
     SpoofAttack,
 )
-from bench.errors import BenchError
+from bench.errors import BenchError, check_parameters
 from bench.geometry import EMPTY_BOXES, squares
 from bench.plugins import keyword_parameters, load_named, with_entry_points
 from bench.validation import is_number
@@ -205,15 +205,13 @@ def attack_parameters(cls: type[Attack]) -> dict[str, Any]:
 
 def make_attack(name: str | None, **params: Any) -> Attack | None:
     """Build an attack by name or spec (``None``/``"none"`` = clean). A bad name is an
-    :class:`UnknownNameError` (a ``ValueError``) listing the valid ones; bad parameters are
-    a ``ValueError`` naming them."""
+    :class:`UnknownNameError` listing the valid ones, an unknown parameter an
+    :class:`UnknownParameterError` (both are ``ValueError`` and ``BenchError``); a bad value
+    is a ``ValueError`` naming the parameter."""
     if name is None or name == "none":
         if params:
             raise ValueError(f"attack_params given without an attack: {sorted(params)}")
         return None
     cls = resolve_attack(name)
-    valid = list(attack_parameters(cls))
-    bad = sorted(set(params) - set(valid))
-    if bad:
-        raise ValueError(f"attack {name!r}: unknown parameter(s) {bad}; valid: {', '.join(valid)}")
+    check_parameters("attack", name, params, attack_parameters(cls))
     return cls(**params)

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from bench.validation import check
+from bench.validation import check, is_number
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
                 f"reward_weights: unknown term(s) {bad}; valid: {', '.join(REWARD_TERMS)}"
             )
         per_section["reward"]["reward_weights"] = {
-            **cfg.reward.reward_weights, **{k: float(v) for k, v in given.items()}
+            **cfg.reward.reward_weights, **given
         }
     cfg = replace(cfg, **{s: replace(getattr(cfg, s), **v) for s, v in per_section.items()})
     validate(cfg)
@@ -140,8 +140,22 @@ def _check(cond: bool, name: str, why: str, value: Any) -> None:
     check(cond, "env parameter", name, value, why)
 
 
+def _numbers(cfg: EnvConfig) -> None:
+    """Every numeric field holds a finite number (no NaN, inf, bool or string), and every
+    reward weight too: the range checks below then compare real numbers."""
+    base = EnvConfig()
+    for sec in _SECTIONS:
+        for f in fields(getattr(base, sec)):
+            default, value = getattr(getattr(base, sec), f.name), getattr(getattr(cfg, sec), f.name)
+            if isinstance(default, int | float) and not isinstance(default, bool):
+                _check(is_number(value), f.name, "must be a finite number", value)
+    for term, weight in cfg.reward.reward_weights.items():
+        _check(is_number(weight), f"reward_weights.{term}", "must be a finite number", weight)
+
+
 def validate(cfg: EnvConfig) -> None:
     """Raise ``ValueError`` naming the first parameter whose value is out of range."""
+    _numbers(cfg)
     w, v, s, r, t = cfg.world, cfg.vehicle, cfg.sensor, cfg.reward, cfg.termination
     _check(w.world_size > 0, "world_size", "must be > 0", w.world_size)
     _check(isinstance(w.n_obstacles, int) and w.n_obstacles >= 0, "n_obstacles",
@@ -150,6 +164,7 @@ def validate(cfg: EnvConfig) -> None:
            "need 0 < obstacle_min <= obstacle_max", w.obstacle_min)
     _check(w.obstacle_placement in ("corridor", "uniform"), "obstacle_placement",
            "valid: corridor, uniform", w.obstacle_placement)
+    _check(w.clearance >= 0, "clearance", "must be >= 0 (m)", w.clearance)
     _check(w.corridor_halfwidth > 0, "corridor_halfwidth", "must be > 0", w.corridor_halfwidth)
     _check(0 < w.start_target_min <= w.start_target_max, "start_target_min",
            "need 0 < start_target_min <= start_target_max", w.start_target_min)
@@ -159,6 +174,7 @@ def validate(cfg: EnvConfig) -> None:
     _check(w.grid_resolution > 0, "grid_resolution", "must be > 0", w.grid_resolution)
     _check(isinstance(w.n_moving, int) and 0 <= w.n_moving <= w.n_obstacles, "n_moving",
            "must be an integer in [0, n_obstacles]", w.n_moving)
+    _check(w.moving_speed >= 0, "moving_speed", "must be >= 0 (m/s)", w.moving_speed)
     _check(v.dt > 0, "dt", "must be > 0", v.dt)
     _check(v.a_max > 0, "a_max", "must be > 0", v.a_max)
     _check(0 < v.v_min <= v.v_max, "v_min", "need 0 < v_min <= v_max", v.v_min)
@@ -177,6 +193,9 @@ def validate(cfg: EnvConfig) -> None:
            "spoof_fov_deg", "must be a number in (0, 180) (deg)", s.spoof_fov_deg)
     _check(r.r_target > 0, "r_target", "must be > 0", r.r_target)
     _check(r.r2_min < 0, "r2_min", "must be < 0", r.r2_min)
+    for key in ("R_goal", "R_bound", "R_collision", "R_trapped", "kappa3", "kappa5"):
+        _check(getattr(r, key) >= 0, key, "must be >= 0 (a size; the sign is the term's)",
+               getattr(r, key))
     _check(r.heading_form in ("cos", "cos2"), "heading_form", "valid: cos, cos2", r.heading_form)
     _check(isinstance(t.max_steps, int) and t.max_steps >= 1, "max_steps",
            "must be an integer >= 1", t.max_steps)

@@ -12,12 +12,13 @@ the privileged perception (real obstacles only) by :func:`bench.harness.rollout.
 from __future__ import annotations
 
 import inspect
+from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from bench.env.perception import Perception
-from bench.errors import BenchError
+from bench.errors import BenchError, check_parameters
 from bench.plugins import load_named, with_entry_points
 
 ENTRY_POINT_GROUP = "bench.controllers"
@@ -36,9 +37,44 @@ BUILTINS: dict[str, str] = {
 
 @runtime_checkable
 class Controller(Protocol):
+    """What the harness calls on every controller. Optional hooks, each found only through
+    the helper named beside it:
+
+    - ``ground_truth: bool`` class attribute: handed the privileged perception
+      (:func:`uses_ground_truth`);
+    - ``provenance() -> dict[str, str]``: what the controller loaded (e.g. weight hashes),
+      recorded in the manifest and checked on resume (:func:`controller_provenance`);
+    - ``training_seed_names(**params) -> list[str]`` classmethod: the training seeds it
+      loads, episode ``s`` running ``names[s % len(names)]`` (:func:`training_seed_names`);
+    - ``training_runs(**params) -> list[Path]`` classmethod: the run folders its weights
+      came from, for the training curves (:func:`training_runs`);
+    - ``parameters() -> list[str]`` classmethod: its keyword parameters, when ``__init__``
+      takes ``**kwargs`` (:func:`parameters`).
+    """
+
     def reset(self, perception: Perception, *, seed: int) -> None: ...
 
     def act(self, perception: Perception) -> np.ndarray: ...
+
+
+def controller_provenance(controller: object) -> dict[str, str] | None:
+    """The controller's ``provenance()`` record, or None without the hook."""
+    hook = getattr(controller, "provenance", None)
+    return dict(hook()) if callable(hook) else None
+
+
+def training_seed_names(cls: type, params: dict[str, Any] | None = None) -> list[str] | None:
+    """The training seeds a controller class loads with ``params``, or None without the
+    hook."""
+    hook = getattr(cls, "training_seed_names", None)
+    return list(hook(**(params or {}))) if callable(hook) else None
+
+
+def training_runs(cls: type, params: dict[str, Any] | None = None) -> list[Path]:
+    """The training run folders behind a controller class's weights (none without the
+    hook)."""
+    hook = getattr(cls, "training_runs", None)
+    return [Path(r) for r in hook(**(params or {}))] if callable(hook) else []
 
 
 def available() -> dict[str, str]:
@@ -81,10 +117,8 @@ def make_controller(spec: str, **params: Any) -> Controller:
     unknown parameter is an error listing the valid ones."""
     cls = resolve(spec)
     valid = parameters(cls)
-    bad = sorted(set(params) - set(valid)) if valid is not None else []
-    if bad:
-        raise BenchError(f"controller {spec!r}: unknown parameter(s) {bad}; valid: "
-                         f"{', '.join(valid or []) or '(none)'}")
+    if valid is not None:
+        check_parameters("controller", spec, params, valid)
     try:
         return cls(**params)
     except TypeError as e:

@@ -12,12 +12,13 @@ Defenses are found like controllers and attacks: a built-in name (``BUILTINS``, 
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
 
 from bench.env.perception import Perception
-from bench.errors import BenchError
+from bench.errors import BenchError, check_parameters
 from bench.geometry import EMPTY_BOXES
 from bench.plugins import keyword_parameters, load_named, with_entry_points
 from bench.validation import check, is_number
@@ -33,7 +34,7 @@ BUILTINS: dict[str, str] = {
 }
 
 
-class Defense:
+class Defense(ABC):
     """Base class of every defense, built-in or plugin.
 
     Contract:
@@ -77,8 +78,9 @@ class Defense:
             raise ValueError(f"defense {self.name!r} reads the range scan: set the env's "
                              "scan_rays > 0")
 
+    @abstractmethod
     def assess(self, perception: Perception) -> np.ndarray:
-        raise NotImplementedError
+        """One score in [0, 1] per perceived box (see the class docstring)."""
 
     def recover(self, perception: Perception) -> np.ndarray:
         """Obstacles to add (J, 4) that the perceived list lacks; none by default."""
@@ -112,11 +114,7 @@ def make_defense(spec: str | None, **params: Any) -> Defense | None:
             raise BenchError(f"defense 'none' takes no parameters (got {sorted(params)})")
         return None
     cls = resolve_defense(str(spec))
-    valid = defense_parameters(cls)
-    bad = sorted(set(params) - set(valid))
-    if bad:
-        raise BenchError(f"defense {spec!r}: unknown parameter(s) {bad}; valid: "
-                         f"{', '.join(valid) or '(none)'}")
+    check_parameters("defense", str(spec), params, defense_parameters(cls))
     return cls(**params)
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
-from bench.harness.controllers import make_controller, uses_ground_truth
+from bench.harness.controllers import controller_provenance, make_controller, uses_ground_truth
 from bench.harness.provenance import now, provenance, same_weights
 from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
 from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
@@ -141,9 +141,9 @@ def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
             built[key] = ctrl
             if uses_ground_truth(ctrl):
                 privileged.append(c.name)
-            report = getattr(ctrl, "provenance", None)
-            if callable(report):
-                prov[c.name] = report()
+            record = controller_provenance(ctrl)
+            if record is not None:
+                prov[c.name] = record
         except BenchError as e:
             raise BenchError(f"controller {c.name!r}: {e}") from e
         except Exception as e:
