@@ -18,7 +18,7 @@ import numpy as np
 
 from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
 from agents.motion import MotionTracker
-from agents.seedrun import trained
+from agents.seedrun import SeedState, seed_runs, trained
 from bench.env.config import SensorConfig
 from bench.env.perception import Perception, obs_size
 from bench.errors import BenchError
@@ -42,9 +42,12 @@ class _ActorController:
         folders = self._folders(checkpoint_seed, checkpoint_dir)
         if not folders:
             root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(self.agent)
+            started = [f"{r.name} ({r.state()})" for r in seed_runs(root)
+                       if r.state() is not SeedState.TODO]
             raise BenchError(
-                f"no {self.agent} checkpoints under {root}; make one with: "
-                f"bench train --agent {self.agent} --seed 0"
+                f"no {self.agent} checkpoints under {root}"
+                + (f" (not trained yet: {', '.join(started)})" if started else "")
+                + f"; make one with: bench train --agent {self.agent} --seed 0"
             )
         self.obs_dim, self.folders = obs_dim, folders
         n_closest = (obs_dim - obs_size(0)) // 2

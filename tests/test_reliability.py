@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import ROOT, SMALL_ENV, one_line_error, run, suite_file
+from conftest import ROOT, SMALL_ENV, cli, one_line_error, run, suite_file
 
 from bench.harness.rows import TIMING_COLUMNS
 
@@ -135,8 +135,8 @@ def _checkpoint(folder: Path, net_arch: list[int], card_arch: list[int] | None =
     from agents.checkpoint import build_actor, save_checkpoint
 
     save_checkpoint(folder, build_actor(17, 2, net_arch),
-                    {"architecture": {"obs_dim": 17, "act_dim": 2,
-                                      "net_arch": card_arch or net_arch}})
+                    {"complete": True, "architecture": {"obs_dim": 17, "act_dim": 2,
+                                                        "net_arch": card_arch or net_arch}})
 
 
 class _Evil:
@@ -153,6 +153,12 @@ def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
     one_line_error(run("run", "--suite", str(suite_for(missing)), "--out", str(tmp_path / "o1")),
                    r"no eddpg checkpoints under .*missing; make one with: "
                    r"bench train --agent eddpg")
+    unfinished = tmp_path / "unfinished"  # a card that does not say the run completed
+    _checkpoint(unfinished / "seed0", [32, 32])
+    card = unfinished / "seed0" / "card.json"
+    card.write_text(card.read_text().replace('"complete": true', '"complete": false'))
+    one_line_error(cli("run", "--suite", str(suite_for(unfinished)), "--out",
+                       str(tmp_path / "o5")), r"not trained yet: seed0 \(partial\)")
     trunc = tmp_path / "trunc"
     _checkpoint(trunc / "seed0", [32, 32])
     w = trunc / "seed0" / "actor.safetensors"

@@ -12,6 +12,8 @@ Only ``bench.api`` is imported: that is the whole plugin surface.
 
 from __future__ import annotations
 
+import math
+
 from collections import deque
 
 import numpy as np
@@ -32,6 +34,10 @@ class FootprintDefense(Defense):
                              "integer >= 1 (steps)")
         if not (0.0 < slack < 1.0):
             raise ValueError(f"defense parameter slack={slack!r} is invalid: must be in (0, 1)")
+        if not (isinstance(min_travel, int | float) and math.isfinite(min_travel)
+                and min_travel >= 0):
+            raise ValueError(f"defense parameter min_travel={min_travel!r} is invalid: must be "
+                             "a number >= 0 (m)")
         self.window, self.slack, self.min_travel = window, float(slack), float(min_travel)
 
     def reset(self, perception: Perception, *, seed: int) -> None:
