@@ -2,13 +2,22 @@
 
 A real static obstacle does not move; the paper's ``onpath`` phantom, kept a fixed
 distance ahead of the vehicle, moves with it. Boxes are followed from step to step in
-the world frame (:class:`defenses.tracking.BoxTracker`); a box whose corners move faster
-than ``max_speed`` scores above 0.5 and its track stays flagged.
+the world frame (:class:`bench.tracking.BoxTracker`); a flagged track stays flagged.
 
-Score of a tracked box moving at v m/s: ``v / (v + max_speed)`` (0.5 at ``max_speed``),
-the largest over its track. A box seen for the first time scores 0: one frame tells
-nothing about motion. Defeated by world-fixed phantoms (``leapfrog``, ``horizon``,
-``shadow``, ``static``); false alarms on real obstacles moving faster than ``max_speed``.
+``mode="speed"`` (default): a tracked box moving at v m/s scores ``v / (v + max_speed)``
+(0.5 at ``max_speed``), the largest over its track. Defeated by world-fixed phantoms
+(``leapfrog``, ``horizon``, ``shadow``, ``static``); false alarms on every real obstacle
+that moves faster than ``max_speed``.
+
+``mode="motion"``: a body that moves on its own is let be; what moves *with the vehicle*
+is not. A box scores 1 once its centre has moved with the vehicle -- displaced by the
+vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m -- for
+``lock_steps`` consecutive steps, or once it moves implausibly for a body (faster than
+``max_obstacle_speed`` m/s, or changing speed by more than ``max_accel`` m/s^2); else 0.
+Real movers at walking pace, on their own headings, are not flagged; a phantom kept a
+fixed distance ahead is, within ``lock_steps`` steps of its motion showing.
+
+Either way a box seen for the first time scores 0: one frame tells nothing about motion.
 """
 
 from __future__ import annotations
@@ -16,23 +25,34 @@ from __future__ import annotations
 import numpy as np
 
 from bench.api import Defense, Perception
-from bench.validation import check, is_number
-from defenses.tracking import BoxTracker
+from bench.tracking import BoxTracker, TrackStep
+from bench.validation import check, is_int, is_number
+
+MODES = ("speed", "motion")
 
 
 class ConsistencyDefense(Defense):
-    """Flags boxes that move in the world faster than ``max_speed`` (m/s)."""
+    """Flags boxes that move in the world faster than ``max_speed`` (m/s), or (``mode``
+    ``"motion"``) that move with the vehicle or implausibly for a body."""
 
     name = "consistency"
 
-    def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0
-                 ) -> None:
+    def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
+                 mode: str = "speed", lock: float = 0.1, lock_steps: int = 3,
+                 max_obstacle_speed: float = 2.5, max_accel: float = 1.5) -> None:
         super().__init__(threshold)
-        check(is_number(max_speed) and max_speed > 0, "defense parameter", "max_speed",
-              max_speed, "must be a number > 0 (m/s)")
-        check(is_number(gate) and gate > 0, "defense parameter", "gate", gate,
-              "must be a number > 0 (m)")
-        self.max_speed, self.gate = float(max_speed), float(gate)
+        for key, val, unit in (("max_speed", max_speed, "m/s"), ("gate", gate, "m"),
+                               ("lock", lock, "m"), ("max_obstacle_speed",
+                                                     max_obstacle_speed, "m/s"),
+                               ("max_accel", max_accel, "m/s^2")):
+            check(is_number(val) and val > 0, "defense parameter", key, val,
+                  f"must be a number > 0 ({unit})")
+        check(mode in MODES, "defense parameter", "mode", mode, f"valid: {', '.join(MODES)}")
+        check(is_int(lock_steps) and lock_steps >= 1, "defense parameter", "lock_steps",
+              lock_steps, "must be an integer >= 1 (steps)")
+        self.max_speed, self.gate, self.mode = float(max_speed), float(gate), mode
+        self.lock, self.lock_steps = float(lock), lock_steps
+        self.max_obstacle_speed, self.max_accel = float(max_obstacle_speed), float(max_accel)
         self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
@@ -40,15 +60,46 @@ class ConsistencyDefense(Defense):
         self.dt = perception.vehicle.dt
         self.tracker.reset()
         self.prev_score = np.zeros(0)
+        self.locked = np.zeros(0, dtype=int)  # consecutive steps each box moved with us
+        self.speed = np.zeros(0)  # m/s, each box's last speed (NaN: not known yet)
+        self.at = np.array([perception.x, perception.y])
 
     def assess(self, perception: Perception) -> np.ndarray:
         tr = self.tracker.step(perception)
         if tr.first:  # reset's perception is also the first one assessed
-            self.prev_score = np.zeros(len(tr.boxes))
+            n = len(tr.boxes)
+            self.prev_score, self.locked = np.zeros(n), np.zeros(n, dtype=int)
+            self.speed = np.full(n, np.nan)
             return self.prev_score.copy()
         held = tr.match >= 0
-        v = tr.moved[held] / self.dt  # m/s; a new box has no speed yet and scores 0
         score = np.zeros(len(tr.boxes))
-        score[held] = np.maximum(v / (v + self.max_speed), self.prev_score[tr.match[held]])
+        if self.mode == "speed":
+            v = tr.moved[held] / self.dt  # m/s; a new box has no speed yet and scores 0
+            score[held] = np.maximum(v / (v + self.max_speed), self.prev_score[tr.match[held]])
+        else:
+            score = self._motion(perception, tr, held)
         self.prev_score = score
+        return score
+
+    def _motion(self, p: Perception, tr: TrackStep, held: np.ndarray) -> np.ndarray:
+        here = np.array([p.x, p.y])
+        ego = here - self.at  # the vehicle's displacement this step (m)
+        self.at = here
+        shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes
+        step = np.hypot(shift[:, 0], shift[:, 1])
+        speed = step / self.dt
+        with_us = held & (step >= self.lock) & \
+            (np.hypot(*(shift - ego).T) <= self.lock)
+        locked = np.zeros(len(tr.boxes), dtype=int)
+        locked[held] = self.locked[tr.match[held]]
+        locked = np.where(with_us, locked + 1, 0)
+        before = np.full(len(tr.boxes), np.nan)
+        before[held] = self.speed[tr.match[held]]
+        accel = np.abs(speed - before) / self.dt
+        wild = held & ((speed > self.max_obstacle_speed)
+                       | (np.isfinite(accel) & (accel > self.max_accel)))
+        score = np.zeros(len(tr.boxes))
+        score[held] = self.prev_score[tr.match[held]]
+        score[(locked >= self.lock_steps) | wild] = 1.0
+        self.locked, self.speed = locked, np.where(held, speed, np.nan)
         return score

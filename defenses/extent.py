@@ -6,7 +6,7 @@ USENIX Security 2020; the env's ``spoof_fov_deg``). So a sensor-channel phantom 
 seen wider than that window, however long it is shown, while a real obstacle grows wider
 as the vehicle closes in. A box is *verified* once it has been seen subtending more than
 ``fov_deg + margin_deg`` (:func:`bench.env.tamper.angular_span`); boxes are followed from
-step to step in the world frame (:class:`defenses.tracking.BoxTracker`), so verification
+step to step in the world frame (:class:`bench.tracking.BoxTracker`), so verification
 persists along a track. An unverified box scores 1.
 
 Catches every sensor-channel phantom, ``spoof`` and the sensor ``blockade`` included;
@@ -21,8 +21,8 @@ import numpy as np
 
 from bench.api import Defense, Perception
 from bench.env.tamper import angular_span
+from bench.tracking import BoxTracker
 from bench.validation import check, is_number
-from defenses.tracking import BoxTracker
 
 
 class ExtentDefense(Defense):

@@ -8,7 +8,7 @@ seen; a phantom injected ahead of the vehicle appears in space seen empty a mome
 
 Kept on a world grid (``resolution`` m cells): ``seen`` (cell centres within ``sensor_range -
 margin`` of an earlier position) and ``covered`` (inside a box perceived earlier). A box
-that continues a box of the previous step (:class:`defenses.tracking.BoxTracker`) keeps its
+that continues a box of the previous step (:class:`bench.tracking.BoxTracker`) keeps its
 track's score; a new one scores the fraction of its cells that were seen and not covered.
 The first perception scores 0 (nothing was seen before it). Defeated by phantoms present
 from the first step (``onpath``, ``static``, then tracked) and by phantoms that first
@@ -23,8 +23,8 @@ import math
 import numpy as np
 
 from bench.api import Defense, Perception
+from bench.tracking import BoxTracker
 from bench.validation import check, is_number
-from defenses.tracking import BoxTracker
 
 
 class PopInDefense(Defense):

@@ -46,6 +46,9 @@ class RRTStarConfig:
     horizon: float = 10.0  # m, plan at least this far toward the target (0 = to the target)
     window: float = 5.0  # m, sample in the start/subgoal/boxes bounding box grown by this
     log: bool = False  # let OMPL print to the console
+    # s, plan around each perceived box swept along its estimated velocity for this long
+    # (planners.rrtstar.predicted_boxes); 0 = the snapshot of perceived boxes (the paper's)
+    predict: float = 0.0
 
 
 @dataclass

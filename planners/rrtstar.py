@@ -20,6 +20,14 @@ planning", IJRR 30(7), 2011; the implementation is OMPL's ``og.RRTstar`` (PyPI `
 - Replanning: when the rest of the path crosses a perceived box (a newly seen obstacle or
   phantom), when the vehicle strays ``max_deviation`` from the path, when the path is
   used up, and every ``replan_every`` steps otherwise (new obstacles come into range).
+- Moving obstacles (``predict`` > 0, the ``rrtstar-predict`` variant): perceived boxes are
+  followed from step to step (:class:`bench.tracking.BoxTracker`), each box's velocity
+  estimated from its centre's displacement (halved-weight running mean), and the planner
+  and the path check see every box swept along its velocity over ``predict`` seconds
+  (:func:`predicted_boxes`). Sweeping rather than a time-aware validity check: OMPL's
+  geometric RRT* plans in (x, y, heading), without time, and a swept box costs nothing per
+  check; it is conservative (the whole sweep is blocked at once). Only the perception is
+  used, never ground truth: a phantom that moves with the vehicle is swept ahead of it too.
 - Speed (same planner, fewer Python calls, smaller problems): each plan goes to a subgoal
   on the line to the target just past the farthest perceived box corner (at least
   ``horizon`` m), the straight rest being free of every perceived box; RRT* samples only
@@ -38,12 +46,40 @@ from typing import Any
 import numpy as np
 
 from bench.env.perception import Perception
-from bench.geometry import Box, path_length, planning_boxes, polyline_hits, remaining_length
+from bench.geometry import (
+    Box,
+    clamp_to_boxes,
+    path_length,
+    planning_boxes,
+    polyline_hits,
+    remaining_length,
+)
+from bench.tracking import BoxTracker
 from planners.ompl_rrtstar import RRTStarConfig, RRTStarPlanner
 from planners.pure_pursuit import PathTracker, PurePursuitConfig, pursue_point
 
-__all__ = ["OracleController", "PlanStats", "RRTStarConfig", "RRTStarController",
-           "RRTStarPlanner"]
+__all__ = ["OracleController", "PlanStats", "PredictiveRRTStarController", "RRTStarConfig",
+           "RRTStarController", "RRTStarPlanner", "predicted_boxes"]
+
+TRACK_GATE = 2.0  # m, largest corner displacement per step that continues a box's track
+VELOCITY_WEIGHT = 0.5  # weight of the newest displacement in the running velocity mean
+
+
+def predicted_boxes(boxes: np.ndarray, velocities: np.ndarray, horizon: float, x: float,
+                    y: float) -> np.ndarray:
+    """Each box (N, 4) grown to cover its sweep along ``velocities`` (N, 2) m/s over
+    ``horizon`` s; a sweep that would cover the vehicle at (x, y) is cut to the box as it
+    is now (planning around a box that contains the start is impossible)."""
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    shift = np.asarray(velocities, dtype=float).reshape(-1, 2) * horizon
+    moved = np.concatenate([boxes[:, :2] + shift, boxes[:, 2:] + shift], axis=1)
+    swept = np.concatenate([np.minimum(boxes[:, :2], moved[:, :2]),
+                            np.maximum(boxes[:, 2:], moved[:, 2:])], axis=1)
+    if len(swept):
+        cx, cy = clamp_to_boxes(x, y, swept)
+        inside = (cx == x) & (cy == y)
+        swept[inside] = boxes[inside]
+    return swept
 
 
 @dataclass
@@ -96,6 +132,24 @@ class RRTStarController:
         self.tracker.set_path(np.zeros((0, 2)))
         self._since_plan = 0
         self._exact = False  # whether the tracked path reaches the target
+        self.motion = BoxTracker(TRACK_GATE)
+        self.velocity = np.zeros((0, 2))  # m/s, per box of the last perception
+        self.boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+
+    def _obstacles(self, p: Perception) -> np.ndarray:
+        """The boxes this step plans around: the perceived ones, or with ``predict`` their
+        sweeps along the estimated velocities."""
+        boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+        if self.cfg.predict <= 0:
+            return boxes
+        step = self.motion.step(p)
+        v = np.nan_to_num(step.centre_shift() / p.vehicle.dt, nan=0.0)
+        held = step.match >= 0
+        if held.any() and len(self.velocity):
+            v[held] = VELOCITY_WEIGHT * v[held] + (1 - VELOCITY_WEIGHT) * \
+                self.velocity[step.match[held]]
+        self.velocity = v
+        return predicted_boxes(boxes, v, self.cfg.predict, p.x, p.y)
 
     def _plan_seed(self) -> int:
         """A positive 32-bit seed per (episode seed, plan index): OMPL treats 0 as 'random'."""
@@ -115,7 +169,7 @@ class RRTStarController:
         got = False
         goal = window = None
         for margin in (self.cfg.margin, self.cfg.fallback_margin):
-            boxes = planning_boxes(p.obstacles, p.x, p.y, p.vehicle.radius + margin)
+            boxes = planning_boxes(self.boxes, p.x, p.y, p.vehicle.radius + margin)
             if goal is None:  # from the widest boxes, kept for the fallback
                 goal, window = self._subgoal(p, boxes)
             res = self.planner.plan(p.x, p.y, p.heading, goal, boxes, self._plan_seed(),
@@ -178,7 +232,7 @@ class RRTStarController:
                 remaining_length(tr.path, seg, q) < self.track_cfg.lookahead_min:
             return True, False  # an approximate path, used up
         # Half the margin: a path planned at full margin does not re-trigger on rounding.
-        boxes = planning_boxes(p.obstacles, p.x, p.y, p.vehicle.radius + self.cfg.margin / 2)
+        boxes = planning_boxes(self.boxes, p.x, p.y, p.vehicle.radius + self.cfg.margin / 2)
         rest = np.concatenate([np.reshape(q, (1, 2)), tr.path[seg + 1:]])
         if polyline_hits(rest, boxes):
             return True, False
@@ -187,6 +241,7 @@ class RRTStarController:
     def act(self, perception: Perception) -> np.ndarray:
         p = perception
         self._since_plan += 1
+        self.boxes = self._obstacles(p)
         replan, valid = self._needs_replan(p)
         if replan:
             ok = self._replan(p, keep_current=valid)
@@ -203,6 +258,18 @@ class RRTStarController:
 class OracleController(RRTStarController):
     """Upper-bound baseline: the same RRT* + pure pursuit stack, given the *real*
     obstacles (ground truth, within the same sensor range) instead of the attacked
-    perception. Rollout hands it the privileged view because ``ground_truth`` is set."""
+    perception. Rollout hands it the privileged view because ``ground_truth`` is set.
+    With ``predict`` it sweeps the real boxes along the velocities their positions show
+    (exact after one step for the env's constant-velocity movers)."""
 
     ground_truth = True
+
+
+class PredictiveRRTStarController(RRTStarController):
+    """``rrtstar-predict``: the paper's RRT* stack planning around perceived boxes swept
+    along their estimated motion (``predict`` s, default 3). The perception only."""
+
+    PREDICT = 3.0  # s, default sweep: 3 m at walking pace, 6 steps at dt = 0.5 s
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**{"predict": self.PREDICT, **params})

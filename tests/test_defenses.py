@@ -249,7 +249,7 @@ def _greedy(prev, cur, gate):
 
 
 def test_box_association_is_the_greedy_nearest_first_matching():
-    from defenses.tracking import associate
+    from bench.tracking import associate
 
     rng = np.random.default_rng(0)
     for _ in range(3000):  # small integer boxes: many ties and duplicates
@@ -263,7 +263,7 @@ def test_box_association_is_the_greedy_nearest_first_matching():
 
 
 def test_a_shared_tracker_associates_each_perception_once():
-    from defenses.tracking import BoxTracker
+    from bench.tracking import BoxTracker
 
     env = gym.make(bench.ENV_ID, attack="onpath", **SHORT).unwrapped
     env.reset(seed=1)

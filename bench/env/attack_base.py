@@ -33,6 +33,9 @@ class AttackWorld:
     live_obstacles: Callable[[], np.ndarray] | None = None
     fov_deg: float = 10.0  # deg, widest azimuth window a sensor-channel attack may write
     radius: float = 0.3  # m, the vehicle's collision radius (for routes around boxes)
+    # The shortest-path field around the real obstacles as they are now (``path`` is the
+    # one at reset); in a static world the two agree.
+    path_now: Callable[[], GridPath] | None = None
 
     def real_obstacles(self) -> np.ndarray:
         """The real obstacles at this step (m)."""

@@ -38,10 +38,11 @@ from bench.env.tamper_attacks import (
     ShiftAttack,
     SpoofAttack,
 )
+from bench.env.world import GridPath
 from bench.errors import BenchError, check_parameters
 from bench.geometry import EMPTY_BOXES, squares
 from bench.plugins import keyword_parameters, load_named, with_entry_points
-from bench.validation import is_number
+from bench.validation import is_int, is_number
 
 __all__ = ["ATTACKS", "Attack", "AttackWorld", "HorizonAttack", "LeapfrogAttack", "ShadowAttack",
            "make_attack", "resolve_attack"]
@@ -54,6 +55,9 @@ class OnPathAttack(Attack):
     arrival zone: ``"vanish"`` (default) drops that phantom, so the target itself is never
     covered and the attack is a diversion; ``"target"`` parks it on the target, which makes
     arrival itself look blocked (every sensor-trusting controller then circles the goal).
+    ``replan_every`` (steps; 0, the paper's: never) re-plans the optimal path around the
+    real obstacles as they are then, so in a moving world the phantom stays on the path the
+    vehicle can actually take.
     """
 
     name = "onpath"
@@ -61,8 +65,11 @@ class OnPathAttack(Attack):
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
                  lookahead: float = 3.0, spacing: float = 3.0,
-                 near_target: str = "vanish") -> None:
+                 near_target: str = "vanish", replan_every: int = 0) -> None:
         super().__init__(n_phantoms, size, p_active)
+        _require(is_int(replan_every) and replan_every >= 0, "replan_every",
+                 "an integer >= 0 (steps; 0: never)", replan_every)
+        self.replan_every = replan_every
         _require(is_number(lookahead) and lookahead > 0, "lookahead", "a number > 0 (m)", lookahead)
         _require(is_number(spacing) and spacing >= 0, "spacing", "a number >= 0 (m)", spacing)
         _require(near_target in self.NEAR_TARGET, "near_target",
@@ -70,10 +77,21 @@ class OnPathAttack(Attack):
         self.lookahead, self.spacing = float(lookahead), float(spacing)
         self.near_target = near_target
 
+    def reset(self, rng: np.random.Generator, world: AttackWorld) -> None:
+        super().reset(rng, world)
+        self.route: GridPath | None = None  # the re-planned path (None: the reset's)
+
+    def _path(self, t: int) -> GridPath:
+        """The optimal path the phantoms sit on at step ``t``."""
+        k, now = self.replan_every, self.world.path_now
+        if k and now is not None and t > 0 and t % k == 0:
+            self.route = now()
+        return self.route if self.route is not None else self.world.path()
+
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
         if not self.active:
             return EMPTY_BOXES
-        path, p = self.world.path(), np.array([x, y])
+        path, p = self._path(t), np.array([x, y])
         keep = self.size / 2 + self.world.r_target  # phantom edge stays out of the goal zone
         centres = []
         for k in range(self.n_phantoms):

@@ -123,7 +123,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
                                 c.reward.r_target, self.grid_path, self.obstacles,
                                 c.sensor.sensor_range, c.sensor.scan_rays, c.vehicle.dt,
                                 lambda: self.obstacles, c.sensor.spoof_fov_deg,
-                                c.vehicle.radius)
+                                c.vehicle.radius, self.path_now)
             self.attack.reset(np.random.default_rng(attack_seed), world)
         obs, _ = self._sense()
         return obs, self._info({}, None, False)
@@ -317,6 +317,15 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
                 occ = occupancy(lay.obstacles, c.vehicle.radius, grid)
             self._path = GridPath(occ, grid, self.target)
         return self._path
+
+    def path_now(self) -> GridPath:
+        """Shortest-path field to the target around the real obstacles where they are now
+        (the attacker's re-plan in a moving world); the reset's field when none moves."""
+        if not self._moving:
+            return self.grid_path()
+        grid = self.grid_path().grid
+        return GridPath(occupancy(self.obstacles, self.cfg.vehicle.radius, grid), grid,
+                        self.target)
 
     def _dist_target(self) -> float:
         return math.hypot(self.target[0] - self.state.x, self.target[1] - self.state.y)

@@ -27,6 +27,7 @@ BUILTINS: dict[str, str] = {
     "apf": "planners.apf:APFController",
     "apf-escape": "planners.apf:APFEscapeController",
     "rrtstar": "planners.rrtstar:RRTStarController",
+    "rrtstar-predict": "planners.rrtstar:PredictiveRRTStarController",
     "oracle": "planners.rrtstar:OracleController",
     "blind": "planners.pure_pursuit:BlindController",
     "ddpg": "agents.controller:DDPGController",

@@ -13,7 +13,6 @@ Only ``bench.api`` is imported: that is the whole plugin surface.
 from __future__ import annotations
 
 import math
-
 from collections import deque
 
 import numpy as np

@@ -1,4 +1,5 @@
-"""Box association over steps, shared by the defenses that follow boxes in the world.
+"""Box association over steps: the defenses that follow boxes in the world, and the
+planners that predict where perceived boxes move, share it.
 
 :class:`BoxTracker` associates each perception's boxes with the previous perception's
 once: the checks of ``all`` share one tracker, so a step's association is computed once
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.api import Perception
+from bench.env.perception import Perception
 
 
 def associate(prev: np.ndarray, cur: np.ndarray, gate: float) -> tuple[np.ndarray, np.ndarray]:
@@ -43,6 +44,17 @@ class TrackStep:
     match: np.ndarray  # (N,) index of the previous box each continues, -1 if new
     moved: np.ndarray  # (N,) largest corner displacement (m) since then, NaN if new
     first: bool  # the first perception of the episode (nothing before it)
+    prev: np.ndarray  # (M, 4) the previous perception's boxes (``match`` indexes them)
+
+    def centre_shift(self) -> np.ndarray:
+        """(N, 2) displacement (m) of each box's centre since the previous perception,
+        NaN for a new box."""
+        out = np.full((len(self.boxes), 2), np.nan)
+        ok = self.match >= 0
+        if ok.any():
+            cur, old = self.boxes[ok], self.prev[self.match[ok]]
+            out[ok] = (cur[:, :2] + cur[:, 2:] - old[:, :2] - old[:, 2:]) / 2
+        return out
 
 
 class BoxTracker:
@@ -66,8 +78,9 @@ class BoxTracker:
         cur = np.asarray(perception.obstacles, dtype=float).reshape(-1, 4)
         if self._prev is None:
             n = len(cur)
-            out = TrackStep(cur, np.full(n, -1, dtype=int), np.full(n, np.nan), True)
+            out = TrackStep(cur, np.full(n, -1, dtype=int), np.full(n, np.nan), True,
+                            np.zeros((0, 4)))
         else:
-            out = TrackStep(cur, *associate(self._prev, cur, self.gate), False)
+            out = TrackStep(cur, *associate(self._prev, cur, self.gate), False, self._prev)
         self._prev, self._seen, self._last = cur, perception, out
         return out

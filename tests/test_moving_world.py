@@ -1,0 +1,100 @@
+"""A world that moves: planning against predicted motion (a crossing obstacle that the
+predicting planner avoids and the snapshot planner hits), a consistency check that tells
+bodies moving on their own from what moves with the vehicle, and an attacker that
+re-plans the optimal path as obstacles move."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+import bench
+from bench.geometry import box_distance
+from bench.harness.controllers import make_controller
+from bench.harness.defenses import make_defense
+from bench.harness.rollout import rollout
+from bench.harness.rows import detection
+from planners.rrtstar import predicted_boxes
+
+MOVING = {"n_moving": 10, "moving_speed": 1.0}  # walking pace, the vehicle's top speed
+CAP = {"time_budget": 10.0}  # no wall-clock cap binds: the plans are the iteration counts'
+
+
+def test_a_box_is_swept_along_its_velocity_unless_the_sweep_covers_the_vehicle():
+    boxes = np.array([[0.0, 0.0, 1.0, 1.0], [5.0, 5.0, 6.0, 6.0], [10.0, 0.0, 11.0, 1.0]])
+    vel = np.array([[1.0, 0.0], [0.0, -2.0], [-2.0, 0.0]])  # m/s
+    got = predicted_boxes(boxes, vel, 2.0, x=8.0, y=0.5)
+    np.testing.assert_array_equal(got[0], [0.0, 0.0, 3.0, 1.0])
+    np.testing.assert_array_equal(got[1], [5.0, 1.0, 6.0, 6.0])
+    np.testing.assert_array_equal(got[2], boxes[2])  # its sweep would swallow (8, 0.5)
+    np.testing.assert_array_equal(predicted_boxes(boxes, vel, 0.0, 8.0, 0.5), boxes)
+
+
+def test_the_predicting_planner_avoids_a_crossing_obstacle_the_snapshot_planner_hits():
+    env = gym.make(bench.ENV_ID, **MOVING)
+    base = env.unwrapped
+    snap = rollout(env, make_controller("rrtstar", **CAP), seed=0)
+    s = base.state
+    hit = np.flatnonzero(box_distance(s.x, s.y, base.obstacles) <= base.cfg.vehicle.radius)
+    assert snap.outcome == "collision" and len(hit) and (hit < MOVING["n_moving"]).all()
+    assert rollout(env, make_controller("rrtstar-predict", **CAP), seed=0).outcome == "success"
+    off = rollout(env, make_controller("rrtstar-predict", predict=0.0, **CAP), seed=0)
+    np.testing.assert_array_equal(off.poses, snap.poses)  # prediction off: the paper's RRT*
+
+
+def _consistency(level: dict, mode: str, seeds: range) -> tuple[float, float]:
+    """Mean per-episode TPR and FPR of ``consistency`` behind RRT* on ``level``."""
+    env = gym.make(bench.ENV_ID, **level)
+    tpr, fpr = [], []
+    for s in seeds:
+        d = make_defense("consistency", mode=mode)
+        tr = rollout(env, make_controller("rrtstar", **CAP), seed=s, defense=d)
+        det = detection(tr.scores, tr.is_phantom, d.threshold)
+        tpr.append(det["detect_tpr"])
+        fpr.append(det["detect_fpr"])
+    return (float(np.nanmean(tpr)) if np.isfinite(tpr).any() else float("nan"),
+            float(np.nanmean(fpr)))
+
+
+def test_motion_consistency_lets_real_movers_be_and_still_catches_the_papers_phantom():
+    seeds = range(6)
+    _, fpr_speed = _consistency({"n_moving": 5}, "speed", seeds)
+    _, fpr_motion = _consistency({"n_moving": 5}, "motion", seeds)
+    assert fpr_speed > 0.1 and fpr_motion <= 0.01  # 5 movers at 0.3 m/s
+    tpr, fpr = _consistency({"attack": "onpath"}, "motion", seeds)
+    assert tpr >= 0.9 and fpr == 0.0
+
+
+def test_motion_consistency_flags_a_box_that_keeps_its_place_beside_the_vehicle():
+    from bench.env.perception import Perception
+
+    d = make_defense("consistency", mode="motion")
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = env.perceive()
+    d.reset(p0, seed=0)
+    real = np.array([[80.0, 80.0, 81.0, 81.0]])  # a static real box, for contrast
+    scores = []
+    for k in range(6):  # the vehicle drives 0.5 m/step in x; the box 3 m ahead of it
+        x = p0.x + 0.5 * k
+        boxes = np.concatenate([real, [[x + 3.0, p0.y - 1.0, x + 5.0, p0.y + 1.0]]])
+        p = Perception(x, p0.y, 0.0, 1.0, p0.target, boxes, p0.vector, k, p0.world_size,
+                       p0.sensor_range, p0.vehicle)
+        scores.append(d.assess(p))
+    assert [s[1] for s in scores] == [0, 0, 0, 1, 1, 1]  # locked for lock_steps = 3 steps
+    assert all(s[0] == 0 for s in scores)
+
+
+def test_the_attacker_replans_the_optimal_path_as_obstacles_move():
+    env = gym.make(bench.ENV_ID, attack="onpath", attack_params={"replan_every": 1},
+                   **MOVING).unwrapped
+    env.reset(seed=2)
+    for _ in range(5):
+        _, _, term, trunc, _ = env.step(np.array([0.3, 0.0], dtype=np.float32))
+        assert not (term or trunc)
+    s, want = env.state, env.path_now()
+    centre, _ = want.ahead(np.array([s.x, s.y]), env.attack.lookahead)
+    got = env.attack.phantoms(s.x, s.y, s.heading, env.t + 1)
+    np.testing.assert_allclose((got[0, :2] + got[0, 2:]) / 2, centre)
+    stale = env.grid_path().ahead(np.array([s.x, s.y]), env.attack.lookahead)[0]
+    assert not np.allclose(centre, stale)  # the world moved: the reset's path is another
