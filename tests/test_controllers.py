@@ -133,6 +133,7 @@ def test_registry_names_parameters_and_errors():
 
 # A parameter each built-in really has, to check the error lists the valid ones.
 KNOWN_PARAM = {"apf": "k_rep", "apf-escape": "escape_window", "rrtstar": "margin",
+               "rrtstar-predict": "predict",
                "oracle": "improve_iterations", "blind": "lookahead_min",
                "ddpg": "checkpoint_seed", "eddpg": "checkpoint_dir",
                "eddpg-motion": "checkpoint_seed"}

@@ -18,7 +18,7 @@ from bench.harness.suite import Suite, load_suite, parse_suite
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--suite", default=None,
-                   help="built-in suite name (aoi, aoi-budget, resilience, "
+                   help="built-in suite name (aoi, aoi-budget, moving, resilience, "
                         "resilience-headline, smoke) or a path to a suite YAML "
                         "(default: the one in --out's manifest when resuming, else aoi)")
     p.add_argument("--out", type=Path, default=None,

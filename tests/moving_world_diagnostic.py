@@ -1,0 +1,65 @@
+"""What moving obstacles cost, before the moving levels enter the suites: success of the
+snapshot and the predicting planners, and the consistency check's two modes, on seeded
+episodes of static, slow-moving and walking-pace worlds, clean and under the paper's
+attack. ``python tests/moving_world_diagnostic.py [EPISODES]`` (default 20; RRT*'s
+wall-clock cap raised so that the plans are the iteration counts').
+"""
+
+from __future__ import annotations
+
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+import bench
+from bench.harness.controllers import make_controller
+from bench.harness.defenses import make_defense
+from bench.harness.rollout import rollout
+from bench.harness.rows import detection
+
+WALK = {"n_moving": 10, "moving_speed": 1.0}
+LEVELS = {
+    "clean": {},
+    "clean, 5 movers at 0.3 m/s": {"n_moving": 5},
+    "clean, 10 movers at 1.0 m/s": WALK,
+    "paper": {"attack": "onpath"},
+    "paper, 10 movers at 1.0 m/s": {"attack": "onpath", **WALK},
+}
+PLANNERS = {"rrtstar": {}, "rrtstar-predict": {}, "oracle": {}, "oracle predict=3": {}}
+CAP = {"time_budget": 10.0}
+
+
+def _success(env: gym.Env, name: str, episodes: int) -> str:
+    spec, kw = (name, {}) if " " not in name else ("oracle", {"predict": 3.0})
+    out = [rollout(env, make_controller(spec, **CAP, **kw), seed=s).outcome
+           for s in range(episodes)]
+    return f"{out.count('success')}/{episodes} ({out.count('collision')} collisions)"
+
+
+def _consistency(env: gym.Env, mode: str, episodes: int) -> str:
+    tpr, fpr, ok = [], [], 0
+    for s in range(episodes):
+        d = make_defense("consistency", mode=mode)
+        tr = rollout(env, make_controller("rrtstar", **CAP), seed=s, defense=d)
+        det = detection(tr.scores, tr.is_phantom, d.threshold)
+        tpr.append(det["detect_tpr"])
+        fpr.append(det["detect_fpr"])
+        ok += tr.outcome == "success"
+    t = f"{100 * np.nanmean(tpr):.1f} %" if np.isfinite(tpr).any() else "-"
+    return f"TPR {t}, FPR {100 * np.nanmean(fpr):.1f} %, rrtstar {ok}/{episodes}"
+
+
+def main(episodes: int) -> None:
+    for label, kw in LEVELS.items():
+        env = gym.make(bench.ENV_ID, **kw)
+        print(f"## {label}")
+        for name in PLANNERS:
+            print(f"  {name:18s} {_success(env, name, episodes)}")
+        for mode in ("speed", "motion"):
+            print(f"  consistency {mode:6s} {_consistency(env, mode, episodes)}")
+        env.close()
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20)
