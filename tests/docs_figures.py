@@ -84,9 +84,9 @@ def table_value(run: Path, which: str) -> str:
     if which.startswith("study:"):  # bench paper --study NAME's NAME.md, in RUN (paper/)
         return "\n".join(ln for ln in (run / f"{which[6:]}.md").read_text().splitlines()
                          if ln.startswith(("|", "###")))
-    if which == "resilience":
-        return "\n".join(ln for ln in (run / "resilience.md").read_text().splitlines()
-                         if ln.startswith("|"))
+    if which == "resilience":  # the main table (the per-level table after it is its own)
+        text = (run / "resilience.md").read_text().split("\n## ")[0]
+        return "\n".join(ln for ln in text.splitlines() if ln.startswith("|"))
     if which != "table1":
         raise KeyError(f"unknown table {which!r}")
     lines = (run / "table1.md").read_text().splitlines()

@@ -6,6 +6,7 @@ suite and the weights of this checkout."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -75,7 +76,7 @@ def test_a_reference_that_is_not_paired_is_refused(runs, tmp_path, edit, reason)
     (bad / "manifest.json").write_text(json.dumps(man))
     r = bench("report", str(mine), "--with", str(bad), check=False)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert pytest.importorskip("re").search(reason, r.stderr), r.stderr
+    assert re.search(reason, r.stderr), r.stderr
 
 
 def test_a_reference_run_with_other_weights_is_refused(runs, tmp_path):
@@ -88,7 +89,8 @@ def test_a_reference_run_with_other_weights_is_refused(runs, tmp_path):
         check_covers(man, ref, tmp_path)
 
 
-@pytest.mark.parametrize("suite_name", ["aoi", "aoi-budget", "resilience"])
+@pytest.mark.parametrize("suite_name", ["aoi", "aoi-budget", "resilience",
+                                        "resilience-headline", "moving"])
 def test_the_committed_reference_matches_this_checkout(tmp_path, suite_name):
     """Stale reference = red test: same cells as today's suite, the installed weights,
     code committed when it ran, and tables that are what its episodes.csv gives."""
@@ -98,12 +100,17 @@ def test_the_committed_reference_matches_this_checkout(tmp_path, suite_name):
     assert man["suite_hash"] == suite.hash, f"{ref} is not today's {suite_name} suite"
     assert man.get("git_dirty_code") == [], f"{ref} was made from uncommitted code"
     check_covers({"suite": suite.to_dict()}, man, ref)
-    copy = tmp_path / "ref"
-    shutil.copytree(ref, copy)
+    copy = tmp_path / "ref"  # the run's inputs only: every table is made anew from them
+    copy.mkdir()
+    for name in ("episodes.csv", "manifest.json"):
+        shutil.copy(ref / name, copy / name)
     generate(copy, quiet=True)
-    for name in ("summary.csv", "paired.csv", "table1.md", "budget.csv", "resilience.md"):
-        if (ref / name).exists():
-            assert (copy / name).read_text() == (ref / name).read_text(), name
+    for name in ("summary.csv", "paired.csv", "table1.md", "budget.csv", "resilience.md",
+                 "roc.csv", "damage_detection.csv"):
+        made = copy / name  # what the report writes today must be committed, and equal
+        assert made.exists() == (ref / name).exists(), f"{name}: committed or not written"
+        if made.exists():
+            assert made.read_text() == (ref / name).read_text(), name
 
 
 def test_the_committed_plugin_comparison_is_what_its_runs_give(tmp_path):

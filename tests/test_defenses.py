@@ -285,3 +285,24 @@ def test_a_defense_without_assess_cannot_be_built():
 
     with pytest.raises(TypeError, match="assess"):
         NoScore()
+
+
+def test_resilience_table_costs_every_clean_level_and_lists_dropped_collisions_per_level():
+    from bench.analysis.resilience import resilience_md
+
+    rows = []
+    for cell, defense, rates in (("rrtstar", "none", (1.0, 0.96, 0.1)),
+                                 ("rrtstar+consistency", "consistency", (1.0, 0.74, 0.9))):
+        for lv, rate in zip(("clean", "clean-moving", "paper"), rates, strict=True):
+            rows.append({"controller": cell, "level": lv, "defense": defense,
+                         "success_rate": rate, "success_lo": rate, "success_hi": rate,
+                         "detect_tpr_mean": 0.5, "detect_fpr_mean": 0.0,
+                         "detect_tamper_mean": 0.5,
+                         "dropped_collision_rate": 0.26 if lv == "clean-moving" else 0.0})
+    clean = {"clean": "clean", "clean-moving": "clean-moving", "paper": "clean"}
+    md = resilience_md(pd.DataFrame(rows), clean, "t")
+    line = next(ln for ln in md.splitlines() if ln.startswith("| rrtstar+consistency |"))
+    assert "| +0 / -22 |" in line  # the moving clean level's cost, not only the first's
+    assert "clean cost (points: clean / clean-moving)" in md
+    per_level = md.split("## Collisions with dropped boxes")[1]
+    assert "| rrtstar+consistency | 0 | 26 | 0 |" in per_level

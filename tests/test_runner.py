@@ -89,7 +89,8 @@ def test_smoke_end_to_end(smoke_run):
 
     md = (out / "table1.md").read_text()
     assert "Table I: level `paper`" in md and "Success (paper)" in md
-    assert "30 %" in md or "apf" not in {c.name for c in suite.controllers}  # paper's APF
+    assert "apf" in {c.name for c in suite.controllers}
+    assert "30 %" in md  # the paper's APF figure, printed beside ours
     assert "\\begin{tabular}" in (out / "table1.tex").read_text()
     assert (out / "figures" / "success_vs_intensity.png").stat().st_size > 5000
     assert (out / "figures" / "trajectories_paper_ep0.png").stat().st_size > 5000
@@ -149,7 +150,7 @@ levels:
 """
 
 
-def test_same_command_same_csv_and_ray_agrees(tmp_path):
+def test_same_command_same_csv_on_one_or_two_workers(tmp_path):
     suite = user_suite(tmp_path)
     a, b = tmp_path / "a", tmp_path / "b"
     bench("run", "--suite", str(suite), "--out", str(a), "--workers", "2", "--no-progress")

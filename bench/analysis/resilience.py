@@ -89,7 +89,9 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
     cells = list(dict.fromkeys(summary["controller"]))
     by = summary.set_index(["controller", "level"])
     attacked = [lv for lv in levels if clean.get(lv) is not None and clean.get(lv) != lv]
-    head = ["Controller + defense", *levels, "worst case (%, level)", "clean cost (points)",
+    cleans = [lv for lv in levels if clean.get(lv) == lv]  # every clean level, in order
+    head = ["Controller + defense", *levels, "worst case (%, level)",
+            f"clean cost (points: {' / '.join(cleans) or 'no clean level'})",
             "collisions with dropped boxes (%, all levels)"]
     lines = [f"# Resilience: {title}", "",
              "Each cell: success % [Wilson 95 % CI]; under it, with a defense, the mean "
@@ -114,22 +116,39 @@ def resilience_md(summary: pd.DataFrame, clean: dict[str, str | None], title: st
                   if (c, lv) in by.index]
         row.append(f"{_pct(min(worst)[0])} ({min(worst)[1]})" if worst else "–")
         r0 = by.loc[c].iloc[0]
-        base, ref = base_controller(c, str(r0.defense)), clean.get(levels[0])
-        cost = "–"
-        if ref is not None and (c, ref) in by.index and (base, ref) in by.index and base != c:
-            gap = by.loc[(c, ref)].success_rate - by.loc[(base, ref)].success_rate
-            cost = f"{100 * gap:+.0f}"
-        row.append(cost)
+        base = base_controller(c, str(r0.defense))
+        gaps = [f"{100 * (by.loc[(c, ref)].success_rate - by.loc[(base, ref)].success_rate):+.0f}"
+                if (c, ref) in by.index and (base, ref) in by.index else "–" for ref in cleans]
+        row.append(" / ".join(gaps) if base != c and gaps else "–")
         rates = [float(by.loc[(c, lv)].dropped_collision_rate) for lv in levels
                  if (c, lv) in by.index and "dropped_collision_rate" in by.columns]
         row.append(_pct(float(np.mean(rates))) if rates and r0.defense != "none" else "–")
         lines.append("| " + " | ".join(row) + " |")
     lines += ["", "Worst case: the cell's lowest success over the attacked levels, and "
-              "where. Clean cost: the cell's success on the first clean level minus the same "
+              "where. Clean cost: the cell's success on each clean level minus the same "
               "controller's without a defense (false alarms drop real obstacles). Collisions "
               "with dropped boxes: episodes ending in a collision with a real obstacle the "
-              "defense had dropped in one of its last 4 decisions, averaged over levels.", ""]
+              "defense had dropped in one of its last 4 decisions, averaged over levels; per "
+              "level below.", ""]
+    lines += _dropped_table(by, cells, levels)
     return "\n".join(lines)
+
+
+def _dropped_table(by: pd.DataFrame, cells: list[str], levels: list[str]) -> list[str]:
+    """Collisions with dropped boxes (% of episodes), per defended cell and level."""
+    if "dropped_collision_rate" not in by.columns:
+        return []
+    rows = [c for c in cells if str(by.loc[c].iloc[0].defense) != "none"]
+    if not rows:
+        return []
+    out = ["## Collisions with dropped boxes (% of episodes)", "",
+           "| Controller + defense | " + " | ".join(levels) + " |",
+           "|" + "---|" * (len(levels) + 1)]
+    for c in rows:
+        out.append("| " + " | ".join([c, *[_pct(float(by.loc[(c, lv)].dropped_collision_rate))
+                                          if (c, lv) in by.index else "" for lv in levels]])
+                   + " |")
+    return [*out, ""]
 
 
 def damage_detection(df: pd.DataFrame, clean: dict[str, str | None],
