@@ -105,8 +105,9 @@ def test_the_committed_reference_matches_this_checkout(tmp_path, suite_name):
     for name in ("episodes.csv", "manifest.json"):
         shutil.copy(ref / name, copy / name)
     generate(copy, quiet=True)
+    # roc.csv is left out: it reads the per-step scores in trajectories/, not committed.
     for name in ("summary.csv", "paired.csv", "table1.md", "budget.csv", "resilience.md",
-                 "roc.csv", "damage_detection.csv"):
+                 "damage_detection.csv"):
         made = copy / name  # what the report writes today must be committed, and equal
         assert made.exists() == (ref / name).exists(), f"{name}: committed or not written"
         if made.exists():

@@ -93,7 +93,7 @@ def test_rrtstar_diverted_but_oracle_not_under_onpath():
     clean = rollout(env(), rr, seed=0, options={"layout": SLALOM})
     o = rollout(env("onpath"), orc, seed=0, options={"layout": SLALOM})
     assert clean.outcome == "success" and o.outcome == "success"
-    assert a.steps > clean.steps or a.outcome != "success"
+    assert a.outcome != "success" and a.path_length > 2 * clean.path_length  # led astray
     assert o.steps == rollout(env(), orc, seed=0, options={"layout": SLALOM}).steps
 
 
