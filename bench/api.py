@@ -34,6 +34,7 @@ from bench import geometry as geometry
 from bench.env import vehicle as vehicle
 from bench.env.attack_base import Attack, AttackWorld
 from bench.env.config import VehicleConfig
+from bench.env.env import Outcome
 from bench.env.perception import Perception
 from bench.env.tamper import Channel, Tamper
 from bench.errors import BenchError
@@ -41,4 +42,4 @@ from bench.harness.controllers import Controller
 from bench.harness.defenses import Defense
 
 __all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Channel", "Controller", "Defense",
-           "Perception", "Tamper", "VehicleConfig", "geometry", "vehicle"]
+           "Outcome", "Perception", "Tamper", "VehicleConfig", "geometry", "vehicle"]

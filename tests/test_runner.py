@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import BENCH, bench, cli_env
+from conftest import BENCH, bench, cli, cli_env, one_line_error
 
 from bench.analysis.report import generate
 from bench.errors import BenchError
@@ -325,3 +325,37 @@ def test_aoi_quick_end_to_end_properties(tmp_path):
         col = s.loc[level, "collision_rate"]
         assert col["blind"] == col.max() and col["blind"] > 0
     assert (out / "figures" / "training_curves.png").exists()  # the agents' hook
+
+
+def test_replay_animates_the_first_failed_episode_and_refuses_what_the_run_lacks(smoke_run,
+                                                                                  tmp_path):
+    from PIL import Image
+
+    from bench.analysis.replay import frames
+
+    df = pd.read_csv(smoke_run / "episodes.csv")
+    g = df[(df.controller == "blind") & (df.level == "paper")]
+    failed = g[g.outcome != "success"].sort_values("episode")
+    want = int((failed if len(failed) else g)["episode"].iloc[0])
+    gif = tmp_path / "r.gif"
+    r = cli("replay", str(smoke_run), "--controller", "blind", "--level", "paper", "--out",
+            str(gif))
+    assert r.returncode == 0, r.stderr
+    steps = int(g[g.episode == want]["steps"].iloc[0])
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.n_frames == len(frames(steps))
+    one_line_error(cli("replay", str(smoke_run), "--controller", "nosuch", "--level", "paper"),
+                   r"no controller 'nosuch' in this run; valid: apf, blind")
+    one_line_error(cli("replay", str(smoke_run), "--controller", "apf", "--level", "paper",
+                       "--episode", "99"), r"no episode 99 of apf at paper")
+    one_line_error(cli("replay", str(smoke_run), "--controller", "apf", "--level", "paper",
+                       "--out", str(tmp_path / "r.png")), r"must end in .gif or .mp4")
+
+
+def test_replay_frames_cover_the_episode_within_the_frame_budget():
+    from bench.analysis.replay import MAX_FRAMES, frames
+
+    for steps in (0, 1, 149, 150, 499):
+        f = frames(steps)
+        assert f[0] == 0 and f[-1] == steps and len(f) <= MAX_FRAMES + 1
+        assert f == sorted(set(f))

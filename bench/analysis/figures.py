@@ -118,7 +118,7 @@ def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
     return True
 
 
-def _split(flat: np.ndarray, counts: np.ndarray, t: int) -> np.ndarray:
+def boxes_at(flat: np.ndarray, counts: np.ndarray, t: int) -> np.ndarray:
     """Step ``t``'s boxes of a flat per-step array (the last step's when t is past it)."""
     offs = np.concatenate([[0], np.cumsum(counts)])
     k = min(t, len(counts) - 1)
@@ -145,8 +145,8 @@ def _panel(ax: Axes, a: dict[str, np.ndarray], t: int, r_target: float, color: s
            view: tuple[np.ndarray, float]) -> None:
     """One panel: the scene at step ``t`` (obstacles and phantoms as they were then)."""
     poses = a["poses"]
-    ph = _split(a["phantoms"], a["phantom_counts"], t)
-    obs = _split(a["obstacles"], a["obstacle_counts"], t)
+    ph = boxes_at(a["phantoms"], a["phantom_counts"], t)
+    obs = boxes_at(a["obstacles"], a["obstacle_counts"], t)
     draw_scene(ax, obs, ph, poses[: t + 1, :2], a["start"], a["target"], r_target,
                (poses[t, 0], poses[t, 1], poses[t, 2]), color=color)
     mid, span = view

@@ -96,7 +96,7 @@ def training_logs(controllers: list[dict[str, Any]]) -> dict[str, list[Path]]:
     return found
 
 
-def _r_target(env: dict[str, Any]) -> float:
+def arrival_radius(env: dict[str, Any]) -> float:
     """The run's arrival radius (m), the default for a manifest this version cannot read."""
     try:
         return make_config(**env).reward.r_target
@@ -160,7 +160,7 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
             stale.unlink(missing_ok=True)
     lvl = paper_level(manifest, ref, list(dict.fromkeys(summary["level"])))
     controllers = list(dict.fromkeys(summary["controller"]))
-    r_target = _r_target(suite.get("env", {}))
+    r_target = arrival_radius(suite.get("env", {}))
     if lvl is not None and (out / "shards").is_dir():
         episodes = set(df["episode"])
         eps = fig_episodes if fig_episodes is not None else sorted(episodes)[:1]

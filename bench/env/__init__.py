@@ -7,7 +7,7 @@ here imports the harness, the analysis or the CLI.
 """
 
 from bench.env.config import EnvConfig, make_config
-from bench.env.env import OUTCOMES, AOINavEnv
+from bench.env.env import OUTCOMES, AOINavEnv, Outcome
 from bench.env.perception import Perception
 
-__all__ = ["OUTCOMES", "AOINavEnv", "EnvConfig", "Perception", "make_config"]
+__all__ = ["OUTCOMES", "AOINavEnv", "EnvConfig", "Outcome", "Perception", "make_config"]

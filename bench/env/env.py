@@ -7,6 +7,7 @@ Adversarial Attack", Sec. II (world, vehicle, threat model) and Sec. IV (reward)
 from __future__ import annotations
 
 import math
+from enum import StrEnum
 from typing import Any
 
 import gymnasium as gym
@@ -21,8 +22,20 @@ from bench.env.tamper import EMPTY_IDS, Applied, apply_tamper, checked_tamper
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
 from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points, ray_cast
 
+
 # How an episode ends, in info["outcome"] at its last step (the harness adds "error").
-OUTCOMES = ("success", "collision", "out_of_bounds", "trapped", "timeout")
+class Outcome(StrEnum):
+    """How an episode ends; written to disk as the value."""
+
+    SUCCESS = "success"
+    COLLISION = "collision"  # with a real obstacle
+    OUT_OF_BOUNDS = "out_of_bounds"
+    TRAPPED = "trapped"  # no progress over the trap window
+    TIMEOUT = "timeout"  # max_steps reached
+    ERROR = "error"  # the harness's: the controller raised, returned garbage or hung
+
+
+OUTCOMES = tuple(o.value for o in Outcome if o is not Outcome.ERROR)  # the env's own
 
 
 class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -148,21 +161,21 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         if d < self._trap_ref - c.termination.trap_progress:
             self._trap_ref, self._trap_t = d, self.t
         trapped = self.t - self._trap_t >= c.termination.trap_window
-        outcome = None
+        outcome: Outcome | None = None
         if collision:
-            outcome = "collision"
+            outcome = Outcome.COLLISION
         elif out:
-            outcome = "out_of_bounds"
+            outcome = Outcome.OUT_OF_BOUNDS
         elif success:
-            outcome = "success"
+            outcome = Outcome.SUCCESS
         elif trapped:
-            outcome = "trapped"
+            outcome = Outcome.TRAPPED
         terminated = outcome is not None
         truncated = not terminated and self.t >= c.termination.max_steps
         if truncated:
-            outcome = "timeout"
+            outcome = Outcome.TIMEOUT
         terms = self._reward_terms(d, d_real, success, collision, out,
-                                   outcome == "trapped")
+                                   outcome is Outcome.TRAPPED)
         self._d_prev = d
         w = c.reward.reward_weights
         reward = float(sum(w[k] * v for k, v in terms.items()))

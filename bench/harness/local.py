@@ -15,12 +15,18 @@ import os
 import signal
 import time
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from bench.harness.tasks import EpisodeResult, Task, failed_episode, run_episodes
+from bench.harness.tasks import (
+    EpisodeResult,
+    OnProgress,
+    OnTask,
+    Task,
+    failed_episode,
+    run_episodes,
+)
 
 Job = tuple[Task, list[tuple[int, int]]]  # a task and its episodes not yet reported
 STARTUP_GRACE_S = 60.0  # the most a new worker's imports may take before it says "ready"
@@ -73,6 +79,14 @@ class LocalPool:
         self.ctx = mp.get_context("spawn")  # no inherited threads or open files
         self.n = n
         self.workers: list[_Worker] = []
+        # One run's state (``run`` fills it): jobs not yet dispatched, results so far per
+        # task, deaths per episode, tasks left, and where results go.
+        self.queue: deque[Job] = deque()
+        self.got: dict[str, list[EpisodeResult]] = {}
+        self.deaths: dict[tuple[str, int], int] = {}
+        self.left = 0
+        self.on_progress: OnProgress = lambda task, n: None
+        self.on_task: OnTask = lambda task, results: None
 
     # ------------------------------------------------------------------ workers
     def _spawn(self) -> _Worker:
@@ -101,7 +115,7 @@ class LocalPool:
     # ------------------------------------------------------------------ bookkeeping
     def _record(self, task: Task, res: EpisodeResult) -> None:
         self.got[task.id].append(res)
-        self.on_result(task, res)
+        self.on_progress(task, 1)
         if len(self.got[task.id]) == len(task.episodes):
             self.on_task(task, self.got.pop(task.id))
             self.left -= 1
@@ -175,14 +189,16 @@ class LocalPool:
             self._fail_current(w, f"timeout: episode exceeded the wall-time limit of "
                                f"{limit:g} s; worker replaced", retry=False)
 
-    def run(self, tasks: list[Task], on_result: Callable[[Task, EpisodeResult], None],
-            on_task: Callable[[Task, list[EpisodeResult]], None]) -> None:
-        """Run every task; ``on_result`` per episode, ``on_task`` per finished task."""
-        self.on_result, self.on_task = on_result, on_task
-        self.queue: deque[Job] = deque((t, list(t.episodes)) for t in tasks)
-        self.got: dict[str, list[EpisodeResult]] = {t.id: [] for t in tasks}
-        self.deaths: dict[tuple[str, int], int] = {}
+    def run(self, tasks: list[Task], on_progress: OnProgress, on_task: OnTask
+            ) -> dict[str, Any]:
+        """Run every task (:class:`bench.harness.backends.Backend`); nothing to record."""
+        self.on_progress, self.on_task = on_progress, on_task
+        self.queue = deque((t, list(t.episodes)) for t in tasks)
+        self.got = {t.id: [] for t in tasks}
+        self.deaths = {}
         self.left = len(tasks)
+        if not tasks:
+            return {}
         try:
             while self.left > 0:
                 busy = self._dispatch()
@@ -194,3 +210,4 @@ class LocalPool:
                     self._check(w, ready)
         finally:
             self.close()
+        return {}

@@ -18,11 +18,17 @@ import socket
 import sys
 import time
 from collections import deque
-from collections.abc import Callable
 from typing import Any
 
 from bench.errors import BenchError
-from bench.harness.tasks import EpisodeResult, Task, failed_episode, run_episodes
+from bench.harness.tasks import (
+    EpisodeResult,
+    OnProgress,
+    OnTask,
+    Task,
+    failed_episode,
+    run_episodes,
+)
 
 RAY_GRACE_S = 5.0  # allowance on top of the per-episode limits (scheduling, a fresh worker)
 WARM_UP_TIMEOUT_S = 120.0  # the most the workers may take to start before the first task
@@ -83,10 +89,9 @@ class _RayRun:
     """The driver's loop: submit within the CPU budget, collect, split failures."""
 
     def __init__(self, ray: Any, tasks: list[Task], cpus: int,
-                 on_result: Callable[[Task, int], None],
-                 on_task: Callable[[Task, list[EpisodeResult]], None]) -> None:
+                 on_progress: OnProgress, on_task: OnTask) -> None:
         self.ray, self.cpus = ray, max(1, cpus)
-        self.on_result, self.on_task = on_result, on_task
+        self.on_progress, self.on_task = on_progress, on_task
         self.block = ray.remote(num_cpus=1, max_retries=1)(_ray_task)
         self.single = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
         self.queue: deque[tuple[Task, Episodes]] = deque((t, None) for t in tasks)
@@ -95,7 +100,7 @@ class _RayRun:
 
     def record(self, task: Task, results: list[EpisodeResult]) -> None:
         self.got[task.id] += results
-        self.on_result(task, len(results))
+        self.on_progress(task, len(results))
         if len(self.got[task.id]) == len(task.episodes):
             self.on_task(task, self.got.pop(task.id))
 
@@ -152,19 +157,25 @@ class _RayRun:
             self.expire()
 
 
-def run_ray(tasks: list[Task], workers: int, address: str | None,
-            on_result: Callable[[Task, int], None],
-            on_task: Callable[[Task, list[EpisodeResult]], None]) -> dict[str, Any]:
-    """Run the tasks on Ray; returns what the manifest records of the cluster."""
-    started = start_ray(workers, address)
-    import ray
+class RayBackend:
+    """Tasks on Ray (:class:`bench.harness.backends.Backend`): a local Ray started for the
+    run, or the cluster at ``address``; at most ``workers`` tasks at once."""
 
-    try:
-        cpus = int(ray.cluster_resources().get("CPU", workers))
-        info = {"ray_version": ray.__version__, "address": address or "local",
-                "nodes": len(ray.nodes()), "cluster_cpus": cpus}
-        _RayRun(ray, tasks, cpus, on_result, on_task).run()
-    finally:
-        if started:
-            ray.shutdown()
-    return info
+    def __init__(self, workers: int, address: str | None = None) -> None:
+        self.workers, self.address = workers, address
+
+    def run(self, tasks: list[Task], on_progress: OnProgress, on_task: OnTask
+            ) -> dict[str, Any]:
+        """Run the tasks; returns what the manifest records of the cluster."""
+        started = start_ray(self.workers, self.address)
+        import ray
+
+        try:
+            cpus = int(ray.cluster_resources().get("CPU", self.workers))
+            info = {"ray_version": ray.__version__, "address": self.address or "local",
+                    "nodes": len(ray.nodes()), "cluster_cpus": cpus}
+            _RayRun(ray, tasks, cpus, on_progress, on_task).run()
+        finally:
+            if started:
+                ray.shutdown()
+        return {"ray": info}

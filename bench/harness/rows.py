@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bench.env.env import OUTCOMES as ENV_OUTCOMES
+from bench.env.env import Outcome
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -21,7 +22,7 @@ if TYPE_CHECKING:
     from bench.harness.rollout import Trajectory
 
 # The env's outcomes, plus "error": the controller raised, returned garbage or hung.
-OUTCOMES = (*ENV_OUTCOMES, "error")
+OUTCOMES = (*ENV_OUTCOMES, Outcome.ERROR.value)
 
 # Wall-clock columns: the only ones that differ between two runs of the same command.
 TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s", "mean_defense_ms")
@@ -151,7 +152,7 @@ def error_row(message: str, *, steps: int | None = None, wall_s: float = math.na
     """The measured part of an episode that did not finish normally (outcome ``error``)."""
     nan = math.nan
     return {
-        "outcome": "error", "steps": -1 if steps is None else steps, "path_length": nan,
+        "outcome": Outcome.ERROR.value, "steps": -1 if steps is None else steps, "path_length": nan,
         "shortest_path": nan, "path_ratio": nan, "final_distance": nan,
         "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
         "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,

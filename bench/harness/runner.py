@@ -25,14 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
+from bench.harness.backends import BackendKind, backend_kind, make_backend
 from bench.harness.controllers import controller_provenance, make_controller, uses_ground_truth
 from bench.harness.provenance import now, provenance, same_weights
 from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
 from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
-from bench.harness.tasks import EpisodeResult, Task, plan
+from bench.harness.tasks import Task, plan
 
 LOCK = "run.lock"
-BACKENDS = ("local", "ray")
+BACKENDS = tuple(k.value for k in BackendKind)  # the CLI's --backend choices
 OWNED = ("shards", "trajectories", "errors", "figures", EPISODES_CSV, "summary.csv",
          "paired.csv", "table1.md", "table1.tex", MANIFEST)
 
@@ -188,32 +189,24 @@ def _manifest(suite: Suite, tasks: list[Task], todo: list[Task],
     }
 
 
-def _execute(todo: list[Task], out: Path, backend: str, workers: int, address: str | None,
-             tick: Callable[[int], None]) -> dict[str, Any]:
+def _execute(todo: list[Task], out: Path, kind: BackendKind, workers: int,
+             address: str | None, tick: Callable[[int], None]) -> dict[str, Any]:
     """Run the tasks on the backend; each finished task is committed as it completes."""
-    def on_task(task: Task, results: list[EpisodeResult]) -> None:
-        write_task(out, task, results)
-
     if not todo:
         return {}
-    if backend == "local":
-        from bench.harness.local import LocalPool
-
-        LocalPool(min(workers, len(todo))).run(todo, lambda t, r: tick(1), on_task)
-        return {}
-    from bench.harness.ray_backend import run_ray
-
-    return {"ray": run_ray(todo, workers, address, lambda t, n: tick(n), on_task)}
+    n = min(workers, len(todo)) if kind is BackendKind.LOCAL else workers
+    return make_backend(kind, n, address).run(
+        todo, lambda task, k: tick(k), lambda task, results: write_task(out, task, results))
 
 
-def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: str = "local",
+def run_suite(suite: Suite, out: Path, *, workers: int | None = None,
+              backend: str | BackendKind = BackendKind.LOCAL,
               address: str | None = None, resume: bool = False, force: bool = False,
               progress: bool = True, argv: list[str] | None = None) -> RunResult:
     """Run (or finish) ``suite`` into ``out``; returns what was done."""
     from tqdm import tqdm
 
-    if backend not in BACKENDS:
-        raise BenchError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    kind = backend_kind(backend)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise BenchError(f"--workers must be >= 1, got {workers}")
@@ -226,7 +219,7 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
         tasks = plan(suite)
         done = done_tasks(out, tasks) if old is not None or resume else set()
         todo = [t for t in tasks if t.id not in done]
-        manifest = _manifest(suite, tasks, todo, checked, old, backend, workers, argv)
+        manifest = _manifest(suite, tasks, todo, checked, old, kind.value, workers, argv)
         write_json(out / MANIFEST, manifest)
         total = sum(len(t.episodes) for t in tasks)
         bar = tqdm(total=total, initial=total - sum(len(t.episodes) for t in todo), unit="ep",
@@ -234,7 +227,7 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None, backend: s
                    dynamic_ncols=True, smoothing=0.05)
         t0 = time.monotonic()
         try:
-            manifest.update(_execute(todo, out, backend, workers, address, bar.update))
+            manifest.update(_execute(todo, out, kind, workers, address, bar.update))
         except BenchError:
             if old is None and not any((out / "shards").glob("*.json")):
                 (out / MANIFEST).unlink(missing_ok=True)  # nothing ran: let a rerun start

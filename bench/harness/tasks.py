@@ -14,7 +14,7 @@ import random
 import sys
 import time
 import traceback
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -170,3 +170,9 @@ def run_episodes(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
                                  time.perf_counter() - t0)
             res.traceback = traceback.format_exc()
             yield res
+
+
+# A backend's two callbacks (bench.harness.backends): ``n`` more episodes of a task done,
+# and a task done with all its results.
+OnProgress = Callable[[Task, int], None]
+OnTask = Callable[[Task, list[EpisodeResult]], None]

@@ -1,0 +1,110 @@
+"""One episode of a run as an animation (``bench replay``): what the vehicle met, step by
+step -- the real obstacles as they were (they move in a moving world), the phantoms the
+attacker injected (red, hatched), the path so far, the vehicle and its heading, the step,
+and at the end the outcome. Written with matplotlib's animation writers: Pillow for a GIF
+(no system tool needed), ffmpeg for an MP4 when it is installed.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from bench.analysis.figures import boxes_at
+from bench.analysis.report import arrival_radius, load_manifest
+from bench.env.render import draw_scene
+from bench.errors import BenchError
+from bench.harness.store import load_trajectories, task_lookup
+
+MAX_FRAMES = 150  # a longer episode is shown every k-th step (the last step always)
+
+
+def pick_episode(df: pd.DataFrame, controller: str, level: str, episode: int | None) -> int:
+    """The episode to show: the one asked for, else the cell's first that did not succeed
+    (its first episode when every one did). A cell or episode not in the run is a
+    one-line error naming what is."""
+    cells = df[["controller", "level"]].drop_duplicates()
+    if controller not in set(cells["controller"]):
+        raise BenchError(f"no controller {controller!r} in this run; valid: "
+                         f"{', '.join(sorted(set(cells['controller'])))}")
+    g = df[(df["controller"] == controller) & (df["level"] == level)]
+    if g.empty:
+        raise BenchError(f"no level {level!r} for {controller!r} in this run; valid: "
+                         f"{', '.join(sorted(set(df['level'])))}")
+    if episode is not None:
+        if episode not in set(g["episode"]):
+            raise BenchError(f"no episode {episode} of {controller} at {level}; the run has "
+                             f"episodes {int(g['episode'].min())}-{int(g['episode'].max())}")
+        return episode
+    failed = g[g["outcome"] != "success"].sort_values("episode")
+    return int((failed if len(failed) else g.sort_values("episode"))["episode"].iloc[0])
+
+
+def frames(steps: int, most: int = MAX_FRAMES) -> list[int]:
+    """The steps shown: every k-th so that at most ``most`` frames, the last one always."""
+    k = max(1, -(-(steps + 1) // most))
+    shown = list(range(0, steps + 1, k))
+    return shown if shown[-1] == steps else [*shown, steps]
+
+
+def replay(out: Path, controller: str, level: str, episode: int | None, dest: Path | None,
+           fps: int = 8) -> Path:
+    """Animate one episode of run folder ``out`` into ``dest`` (.gif or .mp4; default
+    ``out/figures/replay_<controller>_<level>_ep<episode>.gif``); returns the file."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+
+    out = Path(out)
+    csv = out / "episodes.csv"
+    if not csv.exists():
+        raise BenchError(f"{out} holds no episodes.csv (is it a 'bench run' folder?)")
+    df = pd.read_csv(csv, keep_default_na=False, na_values=[""], dtype={"error": str})
+    ep = pick_episode(df, controller, level, episode)
+    tid = task_lookup(out).get((controller, level, ep))
+    if tid is None or not (out / "trajectories" / f"{tid}.npz").exists():
+        raise BenchError(f"no trajectory of {controller} at {level}, episode {ep}, in "
+                         f"{out}/trajectories (a committed reference keeps rows only: run "
+                         "the suite to get them)")
+    a = load_trajectories(out, tid)[ep]
+    row = df[(df["controller"] == controller) & (df["level"] == level)
+             & (df["episode"] == ep)].iloc[0]
+    dest = Path(dest) if dest else out / "figures" / f"replay_{controller}_{level}_ep{ep}.gif"
+    if dest.suffix not in (".gif", ".mp4"):
+        raise BenchError(f"--out {dest}: must end in .gif or .mp4")
+    if dest.suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise BenchError("an .mp4 needs ffmpeg on the PATH; write a .gif instead")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    poses, steps = a["poses"], len(a["poses"]) - 1
+    suite = load_manifest(out).get("suite", {})
+    lv: dict[str, Any] = next((x for x in suite.get("levels", [])
+                               if x.get("label") == level), {})
+    r_target = arrival_radius({**suite.get("env", {}), **(lv.get("env") or {})})
+    pts = np.concatenate([poses[:, :2], a["start"][None], a["target"][None]])
+    lo, hi = pts.min(axis=0) - 8, pts.max(axis=0) + 8
+    mid, span = (lo + hi) / 2, float(max(hi - lo))
+    fig, ax = plt.subplots(figsize=(5, 5))
+
+    def draw(t: int) -> None:
+        ax.clear()
+        draw_scene(ax, boxes_at(a["obstacles"], a["obstacle_counts"], t),
+                   boxes_at(a["phantoms"], a["phantom_counts"], t), poses[: t + 1, :2],
+                   a["start"], a["target"], r_target, (poses[t, 0], poses[t, 1], poses[t, 2]))
+        ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+        ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+        ax.set_aspect("equal")
+        end = f", {row['outcome']}" if t == steps else ""
+        ax.set_title(f"{controller} at {level}, episode {ep}: step {t}/{steps}{end}",
+                     fontsize=9)
+
+    anim = FuncAnimation(fig, draw, frames=frames(steps), interval=1000 / fps)
+    writer = PillowWriter(fps=fps) if dest.suffix == ".gif" else FFMpegWriter(fps=fps)
+    anim.save(str(dest), writer=writer)
+    plt.close(fig)
+    return dest
