@@ -359,3 +359,18 @@ def test_replay_frames_cover_the_episode_within_the_frame_budget():
         f = frames(steps)
         assert f[0] == 0 and f[-1] == steps and len(f) <= MAX_FRAMES + 1
         assert f == sorted(set(f))
+
+
+def test_report_draws_each_cells_first_failures_when_asked(smoke_run, tmp_path):
+    import shutil
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(smoke_run, run_dir)
+    r = cli("report", str(run_dir), "--failures", "2")
+    assert r.returncode == 0, r.stderr
+    df = pd.read_csv(run_dir / "episodes.csv")
+    failed = {(c, lv) for (c, lv), g in df.groupby(["controller", "level"])
+              if (g.outcome != "success").any()}
+    got = {tuple(p.stem.split("__")) for p in (run_dir / "figures" / "failures").glob("*.png")}
+    assert failed and got == failed  # a figure for every cell with a failure, none other
+    one_line_error(cli("report", str(run_dir), "--failures", "-1"), r"--failures must be >= 0")

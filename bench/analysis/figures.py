@@ -185,6 +185,34 @@ def fig_trajectories(out: Path, df: pd.DataFrame, level: str, episode: int,
     return True
 
 
+def fig_failures(out: Path, lookup: dict[tuple[str, str, int], str], df: pd.DataFrame,
+                 controller: str, level: str, k: int, path: Path, r_target: float) -> bool:
+    """Small multiples of one cell's first ``k`` episodes that did not succeed, each at its
+    last step (``lookup``: :func:`bench.harness.store.task_lookup`). False when the cell
+    has no failure with a trajectory."""
+    g = df[(df["controller"] == controller) & (df["level"] == level)
+           & (df["outcome"] != "success")].sort_values("episode").head(k)
+    panels = []
+    for r in g.itertuples():
+        tid = lookup.get((controller, level, int(r.episode)))
+        if tid is not None and (out / "trajectories" / f"{tid}.npz").exists():
+            a = load_trajectories(out, tid).get(int(r.episode))
+            if a and "poses" in a:
+                panels.append((r, a))
+    if not panels:
+        return False
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 3.3), squeeze=False)
+    for ax, (r, a) in zip(axes[0], panels, strict=True):
+        pts = np.concatenate([a["poses"][:, :2], a["start"][None], a["target"][None]])
+        lo, hi = pts.min(axis=0) - 6, pts.max(axis=0) + 6
+        _panel(ax, a, len(a["poses"]) - 1, r_target, "C0", ((lo + hi) / 2, float(max(hi - lo))))
+        ax.set_title(f"episode {r.episode}: {r.outcome}, {r.steps} steps", fontsize=8)
+    _save(fig, path, f"{controller} at {level}: first episodes that did not succeed",
+          fontsize=9)
+    return True
+
+
 def _band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = min(len(c) for c in curves)
     m = np.stack([c[:n] for c in curves])

@@ -17,6 +17,7 @@ from bench.analysis.figures import (
     fig_arms_race,
     fig_budget,
     fig_damage_detection,
+    fig_failures,
     fig_roc,
     fig_success_vs_intensity,
     fig_training,
@@ -33,7 +34,7 @@ from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs
 from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
-from bench.harness.store import EPISODES_CSV, MANIFEST
+from bench.harness.store import EPISODES_CSV, MANIFEST, task_lookup
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -96,6 +97,19 @@ def training_logs(controllers: list[dict[str, Any]]) -> dict[str, list[Path]]:
     return found
 
 
+def _failure_figures(out: Path, df: pd.DataFrame, k: int, r_target: float) -> list[str]:
+    """``figures/failures/<cell>__<level>.png`` for every cell with a failed episode."""
+    lookup, written = task_lookup(out), []
+    folder = out / "figures" / "failures"
+    folder.mkdir(parents=True, exist_ok=True)
+    for (c, lv), g in df.groupby(["controller", "level"], sort=False):
+        if (g["outcome"] != "success").any():
+            p = folder / f"{c}__{lv}.png"
+            if fig_failures(out, lookup, df, str(c), str(lv), k, p, r_target):
+                written.append(f"figures/failures/{p.name}")
+    return written
+
+
 def arrival_radius(env: dict[str, Any]) -> float:
     """The run's arrival radius (m), the default for a manifest this version cannot read."""
     try:
@@ -137,8 +151,10 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
 
 def generate(out: Path, *, df: pd.DataFrame | None = None,
              manifest: dict[str, Any] | None = None, reference: Path | None = None,
-             fig_episodes: list[int] | None = None, quiet: bool = False) -> dict[str, Any]:
-    """Every table and figure of a run folder; returns what was written."""
+             fig_episodes: list[int] | None = None, quiet: bool = False,
+             failures: int = 0) -> dict[str, Any]:
+    """Every table and figure of a run folder; returns what was written. With
+    ``failures`` = k, ``figures/failures/`` gets each cell's first k failed episodes."""
     out = Path(out)
     df = load_episodes(out) if df is None else df
     manifest = load_manifest(out) if manifest is None else manifest
@@ -172,6 +188,8 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
             p = figs / f"trajectories_{lvl}_ep{e}.png"
             if fig_trajectories(out, df, lvl, int(e), controllers, p, r_target):
                 written.append(f"figures/{p.name}")
+    if failures > 0 and (out / "shards").is_dir():
+        written += _failure_figures(out, df, failures, r_target)
     if has_defenses(df):
         written += _defense_outputs(out, df, summary, suite,
                                     manifest.get("privileged_controllers", []))

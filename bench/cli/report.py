@@ -17,6 +17,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the paper's numbers (default: paper/reference.yaml of this checkout)")
     p.add_argument("--fig-episodes", default=None,
                    help="comma-separated episode indices for trajectory panels (default: 0)")
+    p.add_argument("--failures", type=int, default=0, metavar="K",
+                   help="also draw each cell's first K episodes that did not succeed, in "
+                   "figures/failures/ (needs the run's trajectories/; default 0: none)")
     p.add_argument("--with", dest="refs", type=Path, action="append", default=[],
                    metavar="REF", help="a reference run of the same cells (e.g. "
                    "results/reference/aoi) whose other controllers join the tables; repeatable")
@@ -34,7 +37,10 @@ def main(args: argparse.Namespace) -> int:
         except ValueError as e:
             raise BenchError(f"--fig-episodes: expected integers, got {args.fig_episodes!r}") from e
     if not args.refs:
-        res = generate(args.dir, reference=args.reference, fig_episodes=eps)
+        if args.failures < 0:
+            raise BenchError(f"--failures must be >= 0, got {args.failures}")
+        res = generate(args.dir, reference=args.reference, fig_episodes=eps,
+                       failures=args.failures)
         print(f"bench report: wrote {', '.join(res['written'])} in {args.dir}/")
         return 0
     for ref in args.refs:
