@@ -33,3 +33,7 @@ def check_parameters(kind: str, spec: str, given: Iterable[str], valid: Iterable
     bad = set(given) - set(valid)
     if bad:
         raise UnknownParameterError(kind, spec, bad, valid)
+
+
+class SuiteMismatchError(BenchError):
+    """A run folder holds a run of another suite than the one asked for (resume refused)."""

@@ -374,3 +374,17 @@ def test_report_draws_each_cells_first_failures_when_asked(smoke_run, tmp_path):
     got = {tuple(p.stem.split("__")) for p in (run_dir / "figures" / "failures").glob("*.png")}
     assert failed and got == failed  # a figure for every cell with a failure, none other
     one_line_error(cli("report", str(run_dir), "--failures", "-1"), r"--failures must be >= 0")
+
+
+def test_resuming_with_another_suite_is_a_typed_refusal(smoke_run, tmp_path):
+    import shutil
+    from dataclasses import replace
+
+    from bench.errors import SuiteMismatchError
+    from bench.harness.runner import run_suite
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(smoke_run, run_dir)
+    other = replace(load_suite("smoke"), episodes=3)
+    with pytest.raises(SuiteMismatchError, match="made from a different suite"):
+        run_suite(other, run_dir, workers=1, resume=True, progress=False)

@@ -19,7 +19,7 @@ from typing import Any
 
 from bench.analysis.figures import fig_training
 from bench.analysis.report import generate, load_manifest, training_logs
-from bench.errors import BenchError
+from bench.errors import BenchError, SuiteMismatchError
 from bench.harness.controllers import make_controller
 from bench.harness.provenance import dirty_code
 from bench.harness.runner import run_suite
@@ -85,10 +85,8 @@ def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | Non
     try:
         run_suite(suite, run_dir, workers=workers, resume=resume, force=force,
                   progress=progress, argv=argv)
-    except BenchError as e:
-        if "different suite" in str(e):
-            raise BenchError(f"{e} (bench paper: add --force to rerun {run_dir})") from e
-        raise
+    except SuiteMismatchError as e:
+        raise BenchError(f"{e} (bench paper: add --force to rerun {run_dir})") from e
     res = generate(run_dir, fig_episodes=[fig_episode], quiet=True)
     out.mkdir(parents=True, exist_ok=True)
     written = []

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bench.errors import BenchError
+from bench.errors import BenchError, SuiteMismatchError
 from bench.harness.backends import BackendKind, backend_kind, make_backend
 from bench.harness.controllers import controller_provenance, make_controller, uses_ground_truth
 from bench.harness.provenance import now, provenance, same_weights
@@ -117,7 +117,7 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> dict[str
             raise BenchError(f"{out} has shards but no manifest; use --force to start over")
         return None
     if old.get("suite_hash") != suite.hash:
-        raise BenchError(f"{out} was made from a different suite (hash "
+        raise SuiteMismatchError(f"{out} was made from a different suite (hash "
                          f"{str(old.get('suite_hash'))[:12]} != {suite.hash[:12]}): resume "
                          "with the same suite and options, or use --force")
     return old
