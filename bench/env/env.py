@@ -287,10 +287,18 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         return Perception(s.x, s.y, s.heading, s.speed, target, seen, obs, self.t,
                           c.world.world_size, c.sensor.sensor_range, c.vehicle, scan)
 
+    def observe(self, ground_truth: bool = False) -> tuple[Perception, np.ndarray]:
+        """The perception of the current step and, for the harness's metrics only, the
+        ground-truth id of each of its boxes (:meth:`perceived_ids`): taken together, so
+        the ids always belong to the perception they label."""
+        p = self.perceive(ground_truth)
+        return p, self.perceived_ids(ground_truth)
+
     def perceived_ids(self, ground_truth: bool = False) -> np.ndarray:
         """Ground truth for the harness's detection metrics, never for a controller or a
-        defense: for each row of :meth:`perceive`'s obstacles, the index of the real
-        obstacle it is (into ``self.obstacles``), or -1 for a phantom."""
+        defense: for each row of the obstacles of the last :meth:`perceive` of the same
+        kind (``ground_truth``), the index of the real obstacle it is (into
+        ``self.obstacles``), or -1 for a phantom. :meth:`observe` returns both at once."""
         if ground_truth:
             return np.array(self._truth_seen, dtype=int)
         ids = np.array(self._seen, dtype=int)

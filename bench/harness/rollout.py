@@ -149,7 +149,7 @@ def _tampered(base: Any, info: dict[str, Any], rec: _Recorder) -> tuple[list[int
     return out[0], out[1]
 
 
-def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recorder,
+def _defend(base: Any, defense: Defense | None, p: Any, ids: np.ndarray, rec: _Recorder,
             info: dict[str, Any]) -> Any:
     """The perception the controller gets: ``p`` without the boxes the defense flags and
     with the boxes it recovers."""
@@ -160,7 +160,6 @@ def _defend(base: Any, defense: Defense | None, p: Any, truth: bool, rec: _Recor
     scores = checked_scores(defense.assess(p), len(p.obstacles), defense)
     found = checked_recovered(defense.recover(p), defense)
     rec.defense_ms.append((time.perf_counter() - t0) * 1e3)
-    ids = base.perceived_ids(ground_truth=truth)
     drop = scores >= defense.threshold
     shown = np.isin(ids, shifted)  # a displaced real box: neither a phantom nor real here
     rec.scores.append(scores[~shown] if shown.any() else scores)
@@ -195,11 +194,11 @@ def rollout(
     base = env.unwrapped
     truth = uses_ground_truth(controller)
     _, info = env.reset(seed=seed, options=options)
-    p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
+    p, ids = base.observe(ground_truth=truth)  # type: ignore[attr-defined]
     rec = _Recorder(keep_perception, bool(getattr(base, "_moving", False)))
     if defense is not None:
         defense.reset(p, seed=seed)
-    p = _defend(base, defense, p, truth, rec, info)
+    p = _defend(base, defense, p, ids, rec, info)
     controller.reset(p, seed=seed)
     rec.observe(p, info, first=True)
     while True:
@@ -210,9 +209,9 @@ def rollout(
         rec.rewards.append(float(r))
         for k, v in info["reward_terms"].items():
             rec.terms[k] = rec.terms.get(k, 0.0) + v
-        p = base.perceive(ground_truth=truth)  # type: ignore[attr-defined]
+        p, ids = base.observe(ground_truth=truth)  # type: ignore[attr-defined]
         if not (terminated or truncated):  # the last perception drives nothing
-            p = _defend(base, defense, p, truth, rec, info)
+            p = _defend(base, defense, p, ids, rec, info)
         rec.observe(p, info, first=False)
         if terminated or truncated:
             break
