@@ -92,7 +92,7 @@ def test_smoke_end_to_end(smoke_run):
     assert "apf" in {c.name for c in suite.controllers}
     assert "30 %" in md  # the paper's APF figure, printed beside ours
     assert "\\begin{tabular}" in (out / "table1.tex").read_text()
-    assert (out / "figures" / "success_vs_intensity.png").stat().st_size > 5000
+    assert (out / "figures" / "success_by_level.png").stat().st_size > 5000
     assert (out / "figures" / "trajectories_paper_ep0.png").stat().st_size > 5000
 
     # Every episode's poses, one more than its steps, starting at the start.
@@ -121,11 +121,11 @@ def test_report_regenerates_from_csv(smoke_run, tmp_path):
     out = smoke_run
     before = (out / "summary.csv").read_text()
     (out / "summary.csv").unlink()
-    (out / "figures" / "success_vs_intensity.png").unlink()
+    (out / "figures" / "success_by_level.png").unlink()
     r = bench("report", str(out))
     assert "table1.md" in r.stdout
     assert (out / "summary.csv").read_text() == before
-    assert (out / "figures" / "success_vs_intensity.png").exists()
+    assert (out / "figures" / "success_by_level.png").exists()
     generate(out, fig_episodes=[3], quiet=True)
     assert (out / "figures" / "trajectories_paper_ep3.png").exists()
     with pytest.raises(BenchError, match=r"no episode 9 in this run \(it has 0..3\)"):

@@ -33,15 +33,6 @@ def _pyplot() -> Any:
     return plt
 
 
-def _groups(summary: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str], list[str]]:
-    """Per summary row, its attack kind and its panel: the kind, tagged with the level's env
-    overrides (``onpath n_moving=5``) so that levels in another world get their own."""
-    env = {lv["label"]: lv.get("env") or {} for lv in manifest.get("suite", {}).get("levels", [])}
-    tags = [" ".join(f"{k}={v}" for k, v in sorted(env.get(lb, {}).items()))
-            for lb in summary["level"]]
-    return list(summary["attack"]), tags
-
-
 def _save(fig: Any, path: Path, title: str | None = None, fontsize: int = 10) -> None:
     """The figure's title, layout, file; then release it (matplotlib keeps figures)."""
     if title is not None:
@@ -59,39 +50,37 @@ def _rate_bars(ax: Axes, x: np.ndarray, g: pd.DataFrame, **style: Any) -> None:
 
 
 def _rate_panels(axes: Any) -> None:
-    """A row of success-rate panels: shared y range and label, grid, one legend."""
+    """A row of success-rate panels: shared y range and label, grid."""
     for ax in axes[0]:
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success rate (Wilson 95 % CI)")
-    axes[0][-1].legend(fontsize=8, loc="best")
 
 
-def fig_success_vs_intensity(summary: pd.DataFrame, manifest: dict[str, Any], path: Path
-                             ) -> None:
-    """Success rate vs attack intensity per controller, Wilson intervals; one panel per
-    attack kind (and env override), the clean level of that env drawn at intensity 0."""
+def fig_success_by_level(summary: pd.DataFrame, path: Path, title: str = "") -> None:
+    """Success rate per level (named, in suite order) per controller, Wilson intervals; one
+    panel per defense when the run has several; the legend beside the axes, never over the
+    data. The attack-budget axes, where a suite varies one, are ``budget.png``'s."""
     plt = _pyplot()
-    kinds, tags = _groups(summary, manifest)
-    panels = list(dict.fromkeys((k, t) for k, t in zip(kinds, tags, strict=True)
-                                if k != "none")) or [("none", "")]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), sharey=True,
-                             squeeze=False)
-    controllers = list(dict.fromkeys(summary["controller"]))
-    kind_a, tag_a = np.array(kinds, dtype=object), np.array(tags, dtype=object)
-    for ax, (kind, tag) in zip(axes[0], panels, strict=True):
-        for i, c in enumerate(controllers):
-            g = summary[(summary["controller"] == c) & (tag_a == tag)
-                        & ((kind_a == kind) | (kind_a == "none"))]
-            g = g.sort_values("intensity", kind="stable")
-            if g.empty:
-                continue
-            off = (i - (len(controllers) - 1) / 2) * 0.04  # keep error bars apart
-            _rate_bars(ax, g["intensity"].to_numpy() + off, g, label=c, color=f"C{i}")
-        ax.set_title(f"attack: {kind}" + (f"\n({tag})" if tag else ""), fontsize=9)
-        ax.set_xlabel("intensity")
+    levels = list(dict.fromkeys(summary["level"]))
+    defenses = list(dict.fromkeys(summary["defense"])) if "defense" in summary else ["none"]
+    fig, axes = plt.subplots(1, len(defenses), squeeze=False, sharey=True,
+                             figsize=(max(4.0, 0.55 * len(levels) + 2.0) * len(defenses), 3.8))
+    x = np.arange(len(levels))
+    for ax, d in zip(axes[0], defenses, strict=True):
+        g = summary[summary["defense"] == d] if "defense" in summary else summary
+        cells = list(dict.fromkeys(g["controller"]))
+        for i, c in enumerate(cells):
+            rows = g[g["controller"] == c].set_index("level").reindex(levels).dropna(
+                subset=["success_rate"])
+            off = (i - (len(cells) - 1) / 2) * min(0.8 / max(len(cells), 1), 0.12)
+            _rate_bars(ax, x[[levels.index(lv) for lv in rows.index]] + off, rows,
+                       label=c, color=f"C{i % 10}", linestyle="none")
+        ax.set_xticks(x, levels, rotation=45, ha="right", fontsize=7)
+        ax.set_title("no defense" if d == "none" else f"defense: {d}", fontsize=9)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     _rate_panels(axes)
-    _save(fig, path, f"{manifest.get('suite', {}).get('name', '')}: success vs attack intensity")
+    _save(fig, path, f"{title}: success per level")
 
 
 def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
@@ -114,6 +103,7 @@ def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
         ax.set_title(f"{kind}: {axis}", fontsize=9)
         ax.set_xlabel(f"{axis}" + (" (m)" if axis in ("lookahead", "lead", "size") else ""))
     _rate_panels(axes)
+    axes[0][-1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     _save(fig, path, f"{title}: success vs one attack-budget axis, the rest held")
     return True
 

@@ -19,7 +19,7 @@ from bench.analysis.figures import (
     fig_damage_detection,
     fig_failures,
     fig_roc,
-    fig_success_vs_intensity,
+    fig_success_by_level,
     fig_training,
     fig_trajectories,
 )
@@ -163,8 +163,10 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
     figs = out / "figures"
     figs.mkdir(exist_ok=True)
     written = ["summary.csv", "paired.csv", "table1.md", "table1.tex"]
-    fig_success_vs_intensity(summary, manifest, figs / "success_vs_intensity.png")
-    written.append("figures/success_vs_intensity.png")
+    fig_success_by_level(summary, figs / "success_by_level.png",
+                         manifest.get("suite", {}).get("name", ""))
+    written.append("figures/success_by_level.png")
+    (figs / "success_vs_intensity.png").unlink(missing_ok=True)  # an earlier report's
     suite = manifest.get("suite", {})
     budget = budget_table(summary, manifest)
     if len(budget):
