@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import bench
+from bench.analysis.figures import boxes_at
 from bench.geometry import box_distance, clamp_to_boxes
 from bench.harness.controllers import make_controller
 from bench.harness.defenses import make_defense
@@ -69,17 +70,12 @@ def main(episodes: int) -> None:
         env.close()
 
 
-def _boxes(a: dict[str, np.ndarray], t: int) -> np.ndarray:
-    offs = np.concatenate([[0], np.cumsum(a["obstacle_counts"])])
-    k = min(t, len(a["obstacle_counts"]) - 1)
-    return a["obstacles"][offs[k]:offs[k + 1]]
-
-
 def struck(a: dict[str, np.ndarray], dt: float = 0.5, radius: float = 0.3) -> bool:
     """Whether an episode's collision was the obstacle's doing: over the last step, the
     box it hit closed the gap toward the vehicle faster than the vehicle closed it."""
     poses, t = a["poses"], len(a["poses"]) - 1
-    now, before = _boxes(a, t), _boxes(a, t - 1)
+    now = boxes_at(a["obstacles"], a["obstacle_counts"], t)
+    before = boxes_at(a["obstacles"], a["obstacle_counts"], t - 1)
     if t < 1 or len(now) != len(before):
         return False
     x, y = poses[t, :2]

@@ -108,6 +108,16 @@ def fig_budget(table: pd.DataFrame, path: Path, title: str = "") -> bool:
     return True
 
 
+def episode_view(episodes: list[dict[str, np.ndarray]], margin: float
+                 ) -> tuple[np.ndarray, float]:
+    """(centre, side) of the square view (m) that holds the episodes' paths, start and
+    target with ``margin`` m around them."""
+    pts = np.concatenate([a["poses"][:, :2] for a in episodes]
+                         + [episodes[0]["start"][None], episodes[0]["target"][None]])
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    return (lo + hi) / 2, float(max(hi - lo))
+
+
 def boxes_at(flat: np.ndarray, counts: np.ndarray, t: int) -> np.ndarray:
     """Step ``t``'s boxes of a flat per-step array (the last step's when t is past it)."""
     offs = np.concatenate([[0], np.cumsum(counts)])
@@ -156,11 +166,7 @@ def fig_trajectories(out: Path, df: pd.DataFrame, level: str, episode: int,
     if not cols:
         return False
     plt = _pyplot()
-    first = cols[0][1]
-    pts = np.concatenate([a["poses"][:, :2] for _, a, _ in cols]
-                         + [first["start"][None], first["target"][None]])
-    lo, hi = pts.min(axis=0) - 6, pts.max(axis=0) + 6
-    view = ((lo + hi) / 2, float(max(hi - lo)))
+    view = episode_view([a for _, a, _ in cols], 6.0)
     fig, axes = plt.subplots(stages, len(cols), figsize=(3.0 * len(cols), 3.0 * stages),
                              squeeze=False)
     for j, (c, a, row) in enumerate(cols):
@@ -194,9 +200,7 @@ def fig_failures(out: Path, lookup: dict[tuple[str, str, int], str], df: pd.Data
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 3.3), squeeze=False)
     for ax, (r, a) in zip(axes[0], panels, strict=True):
-        pts = np.concatenate([a["poses"][:, :2], a["start"][None], a["target"][None]])
-        lo, hi = pts.min(axis=0) - 6, pts.max(axis=0) + 6
-        _panel(ax, a, len(a["poses"]) - 1, r_target, "C0", ((lo + hi) / 2, float(max(hi - lo))))
+        _panel(ax, a, len(a["poses"]) - 1, r_target, "C0", episode_view([a], 6.0))
         ax.set_title(f"episode {r.episode}: {r.outcome}, {r.steps} steps", fontsize=8)
     _save(fig, path, f"{controller} at {level}: first episodes that did not succeed",
           fontsize=9)

@@ -11,11 +11,10 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
-from bench.analysis.figures import boxes_at
-from bench.analysis.report import arrival_radius, load_manifest
+from bench.analysis.figures import boxes_at, episode_view
+from bench.analysis.report import arrival_radius, load_episodes, load_manifest
 from bench.env.render import draw_scene
 from bench.errors import BenchError
 from bench.harness.store import load_trajectories, task_lookup
@@ -62,10 +61,7 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
     from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 
     out = Path(out)
-    csv = out / "episodes.csv"
-    if not csv.exists():
-        raise BenchError(f"{out} holds no episodes.csv (is it a 'bench run' folder?)")
-    df = pd.read_csv(csv, keep_default_na=False, na_values=[""], dtype={"error": str})
+    df = load_episodes(out)
     ep = pick_episode(df, controller, level, episode)
     tid = task_lookup(out).get((controller, level, ep))
     if tid is None or not (out / "trajectories" / f"{tid}.npz").exists():
@@ -86,9 +82,7 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
     lv: dict[str, Any] = next((x for x in suite.get("levels", [])
                                if x.get("label") == level), {})
     r_target = arrival_radius({**suite.get("env", {}), **(lv.get("env") or {})})
-    pts = np.concatenate([poses[:, :2], a["start"][None], a["target"][None]])
-    lo, hi = pts.min(axis=0) - 8, pts.max(axis=0) + 8
-    mid, span = (lo + hi) / 2, float(max(hi - lo))
+    mid, span = episode_view([a], 8.0)
     fig, ax = plt.subplots(figsize=(5, 5))
 
     def draw(t: int) -> None:

@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from bench.env.perception import with_added
+from bench.env.tamper import EMPTY_IDS
 from bench.geometry import box_distance, overlaps, path_length
 from bench.harness.controllers import Controller, uses_ground_truth
 from bench.harness.defenses import Defense, checked_recovered, checked_scores
@@ -149,6 +150,14 @@ def _tampered(base: Any, info: dict[str, Any], rec: _Recorder) -> tuple[list[int
     return out[0], out[1]
 
 
+def _look(base: Any, truth: bool, defense: Defense | None) -> tuple[Any, np.ndarray]:
+    """This step's perception and, when a defense is scored, its boxes' ground-truth ids
+    (:meth:`AOINavEnv.observe`); undefended episodes need no ids and pay nothing for them."""
+    if defense is None:
+        return base.perceive(ground_truth=truth), EMPTY_IDS
+    return base.observe(ground_truth=truth)
+
+
 def _defend(base: Any, defense: Defense | None, p: Any, ids: np.ndarray, rec: _Recorder,
             info: dict[str, Any]) -> Any:
     """The perception the controller gets: ``p`` without the boxes the defense flags and
@@ -194,7 +203,7 @@ def rollout(
     base = env.unwrapped
     truth = uses_ground_truth(controller)
     _, info = env.reset(seed=seed, options=options)
-    p, ids = base.observe(ground_truth=truth)  # type: ignore[attr-defined]
+    p, ids = _look(base, truth, defense)
     rec = _Recorder(keep_perception, bool(getattr(base, "_moving", False)))
     if defense is not None:
         defense.reset(p, seed=seed)
@@ -209,7 +218,7 @@ def rollout(
         rec.rewards.append(float(r))
         for k, v in info["reward_terms"].items():
             rec.terms[k] = rec.terms.get(k, 0.0) + v
-        p, ids = base.observe(ground_truth=truth)  # type: ignore[attr-defined]
+        p, ids = _look(base, truth, defense)
         if not (terminated or truncated):  # the last perception drives nothing
             p = _defend(base, defense, p, ids, rec, info)
         rec.observe(p, info, first=False)
