@@ -4,12 +4,12 @@ A real static obstacle does not move; the paper's ``onpath`` phantom, kept a fix
 distance ahead of the vehicle, moves with it. Boxes are followed from step to step in
 the world frame (:class:`bench.tracking.BoxTracker`); a flagged track stays flagged.
 
-``mode="speed"`` (default): a tracked box moving at v m/s scores ``v / (v + max_speed)``
+``mode="speed"``: a tracked box moving at v m/s scores ``v / (v + max_speed)``
 (0.5 at ``max_speed``), the largest over its track. Defeated by world-fixed phantoms
 (``leapfrog``, ``horizon``, ``shadow``, ``static``); false alarms on every real obstacle
 that moves faster than ``max_speed``.
 
-``mode="motion"``: a body that moves on its own is let be; what moves *with the vehicle*
+``mode="motion"`` (default): a body that moves on its own is let be; what moves *with the vehicle*
 is not. A box scores 1 once its centre has moved with the vehicle -- displaced by the
 vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m -- for
 ``lock_steps`` consecutive steps, or once it moves implausibly for a body (faster than
@@ -38,7 +38,7 @@ class ConsistencyDefense(Defense):
     name = "consistency"
 
     def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
-                 mode: str = "speed", lock: float = 0.1, lock_steps: int = 3,
+                 mode: str = "motion", lock: float = 0.1, lock_steps: int = 3,
                  max_obstacle_speed: float = 2.5, max_accel: float = 1.5) -> None:
         super().__init__(threshold)
         for key, val, unit in (("max_speed", max_speed, "m/s"), ("gate", gate, "m"),

@@ -49,6 +49,10 @@ class RRTStarConfig:
     # s, plan around each perceived box swept along its estimated velocity for this long
     # (planners.rrtstar.predicted_boxes); 0 = the snapshot of perceived boxes (the paper's)
     predict: float = 0.0
+    # s, horizon of the moving-obstacle safety filter (planners.evasion): the tracker's
+    # command is checked against the boxes moved on at their estimated velocities and
+    # replaced by an escape when it would come too close; 0 = off (the paper's)
+    evade: float = 0.0
 
 
 @dataclass

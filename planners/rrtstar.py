@@ -26,8 +26,12 @@ planning", IJRR 30(7), 2011; the implementation is OMPL's ``og.RRTstar`` (PyPI `
   and the path check see every box swept along its velocity over ``predict`` seconds
   (:func:`predicted_boxes`). Sweeping rather than a time-aware validity check: OMPL's
   geometric RRT* plans in (x, y, heading), without time, and a swept box costs nothing per
-  check; it is conservative (the whole sweep is blocked at once). Only the perception is
-  used, never ground truth: a phantom that moves with the vehicle is swept ahead of it too.
+  check; it is conservative (the whole sweep is blocked at once). The sweep alone leaves
+  a mover that crosses the path in time unanswered, so ``evade`` > 0 adds the time-aware
+  part as a safety filter on each command (:func:`planners.evasion.evade`: constant-
+  command rollouts against the boxes moved on at their velocities). Only the perception
+  is used, never ground truth: a phantom that moves with the vehicle is swept ahead of it
+  too. ``oracle`` and ``rrtstar-predict`` have both on (:class:`MotionAware`).
 - Speed (same planner, fewer Python calls, smaller problems): each plan goes to a subgoal
   on the line to the target just past the farthest perceived box corner (at least
   ``horizon`` m), the straight rest being free of every perceived box; RRT* samples only
@@ -46,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from bench.env.perception import Perception
+from bench.env.vehicle import delta_max
 from bench.geometry import (
     Box,
     clamp_to_boxes,
@@ -55,11 +60,12 @@ from bench.geometry import (
     remaining_length,
 )
 from bench.tracking import BoxTracker
+from planners.evasion import evade
 from planners.ompl_rrtstar import RRTStarConfig, RRTStarPlanner
 from planners.pure_pursuit import PathTracker, PurePursuitConfig, pursue_point
 
-__all__ = ["OracleController", "PlanStats", "PredictiveRRTStarController", "RRTStarConfig",
-           "RRTStarController", "RRTStarPlanner", "predicted_boxes"]
+__all__ = ["MotionAware", "OracleController", "PlanStats", "PredictiveRRTStarController",
+           "RRTStarConfig", "RRTStarController", "RRTStarPlanner", "predicted_boxes"]
 
 TRACK_GATE = 2.0  # m, largest corner displacement per step that continues a box's track
 VELOCITY_WEIGHT = 0.5  # weight of the newest displacement in the running velocity mean
@@ -135,12 +141,15 @@ class RRTStarController:
         self.motion = BoxTracker(TRACK_GATE)
         self.velocity = np.zeros((0, 2))  # m/s, per box of the last perception
         self.boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
+        self.perceived = self.boxes
+        self._steer = 0.0  # last steering command, for the yaw rate the filter starts from
 
     def _obstacles(self, p: Perception) -> np.ndarray:
         """The boxes this step plans around: the perceived ones, or with ``predict`` their
         sweeps along the estimated velocities."""
         boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
-        if self.cfg.predict <= 0:
+        self.perceived = boxes
+        if self.cfg.predict <= 0 and self.cfg.evade <= 0:
             return boxes
         step = self.motion.step(p)
         v = np.nan_to_num(step.centre_shift() / p.vehicle.dt, nan=0.0)
@@ -149,6 +158,8 @@ class RRTStarController:
             v[held] = VELOCITY_WEIGHT * v[held] + (1 - VELOCITY_WEIGHT) * \
                 self.velocity[step.match[held]]
         self.velocity = v
+        if self.cfg.predict <= 0:
+            return boxes
         return predicted_boxes(boxes, v, self.cfg.predict, p.x, p.y)
 
     def _plan_seed(self) -> int:
@@ -251,25 +262,50 @@ class RRTStarController:
         if len(self.tracker.path) < 2:  # no path at all: creep toward the target
             tx, ty = float(p.target[0]), float(p.target[1])
             slow = PurePursuitConfig(v_cruise=p.vehicle.v_min)
-            return pursue_point(p.x, p.y, p.heading, p.speed, tx, ty, 0.0, slow, p.vehicle)
-        return self.tracker.act(p.x, p.y, p.heading, p.speed, p.vehicle)
+            a = pursue_point(p.x, p.y, p.heading, p.speed, tx, ty, 0.0, slow, p.vehicle)
+        else:
+            a = self.tracker.act(p.x, p.y, p.heading, p.speed, p.vehicle)
+        if self.cfg.evade > 0:
+            a = self._evade(p, a)
+        return a
+
+    def _evade(self, p: Perception, a: np.ndarray) -> np.ndarray:
+        """The command after the moving-obstacle safety filter (:func:`evade`), against
+        the perceived boxes as they are now, moving on at their estimated velocities."""
+        vc = p.vehicle
+        omega = p.speed / vc.wheelbase * math.tan(self._steer * delta_max(p.speed, vc))
+        a = evade((p.x, p.y, p.heading, p.speed, omega), a, self.perceived, self.velocity,
+                  self.cfg.evade, vc.radius + self.cfg.fallback_margin, vc)
+        self._steer = float(np.clip(a[1], -1.0, 1.0))
+        return a
 
 
-class OracleController(RRTStarController):
+class MotionAware(RRTStarController):
+    """The RRT* stack with its moving-obstacle options on by default: boxes swept along
+    their estimated velocities for ``PREDICT`` s when planning, and the evasion filter
+    over ``EVADE`` s (planners.evasion) on every command. Both are exact no-ops in a
+    static world (zero velocities), so static levels give the snapshot planner's rows."""
+
+    PREDICT = 3.0  # s, sweep: 3 m at walking pace, 6 steps at dt = 0.5 s
+    EVADE = 4.0  # s, filter horizon: a 1 m/s mover 10 m out (sensor range) meets a vehicle
+    # closing at 1 m/s in 5 s, so 4 s leaves a step to react; 3 s let 2 of 100 more collide
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**{"predict": self.PREDICT, "evade": self.EVADE, **params})
+
+
+class OracleController(MotionAware):
     """Upper-bound baseline: the same RRT* + pure pursuit stack, given the *real*
     obstacles (ground truth, within the same sensor range) instead of the attacked
-    perception. Rollout hands it the privileged view because ``ground_truth`` is set.
-    With ``predict`` it sweeps the real boxes along the velocities their positions show
-    (exact after one step for the env's constant-velocity movers)."""
+    perception, and planning against their motion (:class:`MotionAware`: the velocities
+    their positions show, exact after one step for the env's constant-velocity movers).
+    Rollout hands it the privileged view because ``ground_truth`` is set. ``predict=0,
+    evade=0`` gives the snapshot oracle."""
 
     ground_truth = True
 
 
-class PredictiveRRTStarController(RRTStarController):
+class PredictiveRRTStarController(MotionAware):
     """``rrtstar-predict``: the paper's RRT* stack planning around perceived boxes swept
-    along their estimated motion (``predict`` s, default 3). The perception only."""
-
-    PREDICT = 3.0  # s, default sweep: 3 m at walking pace, 6 steps at dt = 0.5 s
-
-    def __init__(self, **params: Any) -> None:
-        super().__init__(**{"predict": self.PREDICT, **params})
+    along their estimated motion and evading what would still come too close
+    (:class:`MotionAware`). The perception only, never ground truth."""

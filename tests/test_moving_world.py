@@ -1,5 +1,6 @@
 """A world that moves: planning against predicted motion (a crossing obstacle that the
-predicting planner avoids and the snapshot planner hits), a consistency check that tells
+predicting planner avoids and the snapshot planner hits, a mover the evasion filter
+escapes), a consistency check that tells
 bodies moving on their own from what moves with the vehicle, and an attacker that
 re-plans the optimal path as obstacles move."""
 
@@ -38,8 +39,33 @@ def test_the_predicting_planner_avoids_a_crossing_obstacle_the_snapshot_planner_
     hit = np.flatnonzero(box_distance(s.x, s.y, base.obstacles) <= base.cfg.vehicle.radius)
     assert snap.outcome == "collision" and len(hit) and (hit < MOVING["n_moving"]).all()
     assert rollout(env, make_controller("rrtstar-predict", **CAP), seed=0).outcome == "success"
-    off = rollout(env, make_controller("rrtstar-predict", predict=0.0, **CAP), seed=0)
+    off = rollout(env, make_controller("rrtstar-predict", predict=0.0, evade=0.0, **CAP),
+                  seed=0)
     np.testing.assert_array_equal(off.poses, snap.poses)  # prediction off: the paper's RRT*
+
+
+def test_the_evasion_filter_escapes_a_mover_the_sweep_alone_runs_into():
+    """Seed 7 at walking pace: the sweep alone (evade off) and the snapshot planner both
+    collide with a mover; with the filter on the same planner arrives."""
+    env = gym.make(bench.ENV_ID, **MOVING)
+    base = env.unwrapped
+    for ctrl in (make_controller("rrtstar-predict", evade=0.0, **CAP),
+                 make_controller("rrtstar", **CAP)):
+        assert rollout(env, ctrl, seed=7).outcome == "collision"
+        s = base.state
+        hit = np.flatnonzero(box_distance(s.x, s.y, base.obstacles) <= base.cfg.vehicle.radius)
+        assert len(hit) and (hit < MOVING["n_moving"]).all()  # a mover, not a static box
+    assert rollout(env, make_controller("rrtstar-predict", **CAP), seed=7).outcome == "success"
+
+
+def test_motion_awareness_changes_nothing_in_a_static_world():
+    """oracle and rrtstar-predict plan against motion; with nothing moving they drive the
+    snapshot planners' exact poses."""
+    env = gym.make(bench.ENV_ID, attack="onpath")
+    for seed in (0, 1):
+        snap = rollout(env, make_controller("oracle", predict=0.0, evade=0.0, **CAP), seed=seed)
+        aware = rollout(env, make_controller("oracle", **CAP), seed=seed)
+        np.testing.assert_array_equal(aware.poses, snap.poses)
 
 
 def _consistency(level: dict, mode: str, seeds: range) -> tuple[float, float]:

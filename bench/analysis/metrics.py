@@ -83,6 +83,28 @@ def _detection(g: pd.DataFrame) -> dict[str, Any]:
     return out
 
 
+# The field's per-episode metrics (bench.harness.navmetrics) that get a mean and its
+# interval over the episodes that ran normally; runs made before they existed lack them.
+NAV_MEANS = ("min_clearance", "unsafe_share", "speed_jerk", "steer_jerk", "mean_curvature",
+             "barn_score")
+
+
+def _navigation(g: pd.DataFrame) -> dict[str, float]:
+    """``<metric>_mean/_lo/_hi`` of :data:`NAV_MEANS`, and ``struck_rate``: the share of
+    episodes ending in a collision a mover did (Wilson interval)."""
+    ran = g[g["outcome"] != "error"]
+    out: dict[str, float] = {}
+    for col in NAV_MEANS:
+        if col in g:
+            m, lo, hi = bootstrap_mean(ran[col].to_numpy(dtype=float))
+            out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
+    if "struck_collision" in g:
+        k = int(g["struck_collision"].astype(bool).sum())
+        lo, hi = wilson(k, len(g))
+        out.update({"struck_rate": k / len(g), "struck_lo": lo, "struck_hi": hi})
+    return out
+
+
 def summarize(df: pd.DataFrame, controllers: list[str] | None = None,
               levels: list[str] | None = None) -> pd.DataFrame:
     """One row per (controller, level): rates with Wilson intervals, means with bootstrap
@@ -126,6 +148,7 @@ def summarize(df: pd.DataFrame, controllers: list[str] | None = None,
                 "errors": int((out == "error").sum()),
             })
             row.update(_detection(g))
+            row.update(_navigation(g))
             rows.append(row)
     return pd.DataFrame(rows)
 

@@ -55,9 +55,10 @@ class OnPathAttack(Attack):
     arrival zone: ``"vanish"`` (default) drops that phantom, so the target itself is never
     covered and the attack is a diversion; ``"target"`` parks it on the target, which makes
     arrival itself look blocked (every sensor-trusting controller then circles the goal).
-    ``replan_every`` (steps; 0, the paper's: never) re-plans the optimal path around the
-    real obstacles as they are then, so in a moving world the phantom stays on the path the
-    vehicle can actually take.
+    ``replan_every`` (steps; default 10, 5 s at dt = 0.5 s; 0: never) re-plans the optimal
+    path around the real obstacles as they are then, so in a moving world the phantom stays
+    on the path the vehicle can actually take. In a static world the re-plan is the reset's
+    path, so the paper's attack is unchanged there.
     """
 
     name = "onpath"
@@ -65,7 +66,7 @@ class OnPathAttack(Attack):
 
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0,
                  lookahead: float = 3.0, spacing: float = 3.0,
-                 near_target: str = "vanish", replan_every: int = 0) -> None:
+                 near_target: str = "vanish", replan_every: int = 10) -> None:
         super().__init__(n_phantoms, size, p_active)
         _require(is_int(replan_every) and replan_every >= 0, "replan_every",
                  "an integer >= 0 (steps; 0: never)", replan_every)

@@ -13,8 +13,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.env.config import VehicleConfig
 from bench.env.env import OUTCOMES as ENV_OUTCOMES
 from bench.env.env import Outcome
+from bench.harness.navmetrics import NAV_COLUMNS, NO_NAV, SAFETY_DISTANCE, nav_metrics
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -52,14 +54,19 @@ ROW_COLUMNS = (
     "controller", "level", "attack", "intensity", "episode", "seed", "outcome", "steps",
     "path_length", "shortest_path", "path_ratio", "final_distance", "real_collision",
     "phantom_contacts", "min_clearance", "clipped_actions", "return", "mean_decision_ms",
-    "max_decision_ms", "wall_s", "error", *DETECTION_COLUMNS, *TAMPER_COLUMNS,
+    "max_decision_ms", "wall_s", "error", *DETECTION_COLUMNS, *TAMPER_COLUMNS, *NAV_COLUMNS,
 )
 DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
 
 
-def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dict[str, Any]:
+def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float,
+                vehicle: VehicleConfig | None = None,
+                safety_distance: float = SAFETY_DISTANCE) -> dict[str, Any]:
     """The measured part of an episode's row (the runner adds who/where/seed).
+
+    ``vehicle`` (the env's, default the paper's) and ``safety_distance`` (m) feed the
+    field's metrics (:mod:`bench.harness.navmetrics`).
 
     ``path_ratio`` is the driven path length over ``shortest_path``: the shortest grid path
     around the real obstacles from the start to the arrival circle (8-connected, 0.5 m
@@ -91,6 +98,8 @@ def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float) -> dic
         "dropped_collision": bool(traj.dropped_collision),
         "mean_defense_ms": float(traj.defense_ms.mean()) if len(traj.defense_ms) else math.nan,
         **tampering(traj.tamper),
+        **nav_metrics(traj.poses, traj.obstacles, traj.outcome, shortest_path,
+                      vehicle or VehicleConfig(), safety_distance),
     }
 
 
@@ -157,7 +166,7 @@ def error_row(message: str, *, steps: int | None = None, wall_s: float = math.na
         "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
         "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,
         "wall_s": wall_s, "error": " ".join(message.split())[:500],
-        **{k: v for k, v in NO_DEFENSE.items() if k != "defense"}, **NO_TAMPER,
+        **{k: v for k, v in NO_DEFENSE.items() if k != "defense"}, **NO_TAMPER, **NO_NAV,
     }
 
 

@@ -18,6 +18,7 @@ Schema (unknown keys are errors)::
     episodes: 200                  # per cell, >= 1
     block: 20                      # episodes per task (the unit of work and of resume)
     episode_timeout_s: 300         # wall-time limit of one episode
+    safety_distance: 0.5           # m, clearance below which a step counts as unsafe
     env: {max_steps: 500}          # bench.env.config overrides, shared by every cell
     controllers:                   # a name / module:Class, or a mapping
       - apf
@@ -46,6 +47,7 @@ import yaml
 from bench.env.config import make_config
 from bench.errors import BenchError, UnknownNameError
 from bench.harness.defenses import resolve_defense
+from bench.harness.navmetrics import SAFETY_DISTANCE
 from bench.harness.suite_entries import (
     NAME_RE,
     NAME_RULE,
@@ -67,8 +69,8 @@ __all__ = ["ControllerEntry", "DefenseEntry", "Level", "Suite", "load_suite", "p
 SEED_STRIDE = 1_000_000
 MAX_BASE_SEED = 1000
 
-SUITE_KEYS = ("name", "description", "seed", "episodes", "block", "episode_timeout_s", "env",
-              "controllers", "defenses", "levels", "quick")
+SUITE_KEYS = ("name", "description", "seed", "episodes", "block", "episode_timeout_s",
+              "safety_distance", "env", "controllers", "defenses", "levels", "quick")
 QUICK_KEYS = ("episodes", "levels", "controllers")
 
 
@@ -82,6 +84,7 @@ class Suite:
     seed: int = 0
     block: int = 20
     episode_timeout_s: float = 300.0
+    safety_distance: float = SAFETY_DISTANCE  # m, see bench.harness.navmetrics
     env: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     quick: dict[str, Any] = field(default_factory=dict)
@@ -100,6 +103,8 @@ class Suite:
                 c.pop("defense")
         if self.defenses == (None,):
             d.pop("defenses")
+        if self.safety_distance == SAFETY_DISTANCE:
+            d.pop("safety_distance")
         return d
 
     @property
@@ -278,13 +283,17 @@ def _scalars(data: dict[str, Any]) -> dict[str, Any]:
     timeout = data.get("episode_timeout_s", 300.0)
     _check(is_number(timeout) and timeout > 0, "episode_timeout_s", "must be a number > 0",
            timeout)
+    safety = data.get("safety_distance", SAFETY_DISTANCE)
+    _check(is_number(safety) and safety >= 0, "safety_distance", "must be a number >= 0 (m)",
+           safety)
     desc = data.get("description", "")
     _check(isinstance(desc, str), "description", "must be a string", desc)
     env = data.get("env") or {}
     _check(isinstance(env, dict), "env", "must be a mapping of env parameters", env)
     _env_ok(env, "env")
     return {"name": name, "seed": seed, "episodes": episodes, "block": block,
-            "episode_timeout_s": float(timeout), "description": desc, "env": dict(env)}
+            "episode_timeout_s": float(timeout), "safety_distance": float(safety),
+            "description": desc, "env": dict(env)}
 
 
 def _quick(quick: Any, levels: tuple[Level, ...], controllers: tuple[ControllerEntry, ...]

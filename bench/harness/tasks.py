@@ -24,6 +24,7 @@ import numpy as np
 import bench
 from bench.harness.controllers import make_controller
 from bench.harness.defenses import make_defense
+from bench.harness.navmetrics import SAFETY_DISTANCE
 from bench.harness.rollout import rollout
 from bench.harness.rows import episode_row, error_row
 from bench.harness.suite import ControllerEntry, Level, Suite, episode_seed
@@ -39,6 +40,7 @@ class Task:
     env: dict[str, Any]
     episodes: tuple[tuple[int, int], ...]  # (episode index, env seed)
     timeout_s: float = 300.0
+    safety_distance: float = SAFETY_DISTANCE  # m, see bench.harness.navmetrics
 
 
 def task_id(controller: str, level: str, block: int) -> str:
@@ -54,7 +56,7 @@ def plan(suite: Suite) -> list[Task]:
                 eps = tuple((i, episode_seed(suite.seed, i))
                             for i in range(start, min(start + suite.block, suite.episodes)))
                 tasks.append(Task(task_id(c.name, lv.label, b), c, lv, suite.level_env(lv), eps,
-                                  suite.episode_timeout_s))
+                                  suite.episode_timeout_s, suite.safety_distance))
     return tasks
 
 
@@ -162,7 +164,8 @@ def run_episodes(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
             base = env.unwrapped
             # To the arrival circle, not its centre: the episode ends r_target early.
             shortest = float(base.grid_path().length_from(traj.start) - base.cfg.reward.r_target)
-            row = episode_row(traj, shortest_path=shortest, wall_s=time.perf_counter() - t0)
+            row = episode_row(traj, shortest_path=shortest, wall_s=time.perf_counter() - t0,
+                              vehicle=base.cfg.vehicle, safety_distance=task.safety_distance)
             yield EpisodeResult(episode, {**row_head(task, episode, seed), **row},
                                 traj.arrays())
         except Exception as e:

@@ -1,12 +1,14 @@
 # The paper's comparison (Table I) and beyond: every controller under a grid of
 # Adversarial Obstacle Injection levels, from clean through the paper's single on-path
 # phantom (Sec. V) to clearly stronger attacks, plus the static placement, and the
-# paper's world with moving obstacles ("both static and dynamic obstacles", Sec. I).
+# paper's world with moving obstacles ("both static and dynamic obstacles", Sec. I), slow
+# (5 of 20 at 0.3 m/s) and at walking pace (10 of 20 at 1.0 m/s, the vehicle's top speed).
 name: aoi
 description: >-
-  APF, RRT*, DDPG and EDDPG (with the oracle and obstacle-blind bounds) under AOI:
-  clean, the paper's one on-path phantom (3 m ahead), one 2 m ahead, 2 and 4 on-path
-  phantoms, 1 and 3 static; clean and the paper's attack with 5 of the 20 obstacles moving.
+  APF, RRT*, RRT* planning against predicted motion, DDPG and EDDPG (with the oracle and
+  obstacle-blind bounds) under AOI: clean, the paper's one on-path phantom (3 m ahead),
+  one 2 m ahead, 2 and 4 on-path phantoms, 1 and 3 static; clean and the paper's attack
+  with 5 of the 20 obstacles moving at 0.3 m/s, and with 10 moving at 1.0 m/s.
 seed: 0
 episodes: 200
 block: 20
@@ -15,6 +17,7 @@ env: {}          # the paper's world: 100 m x 100 m, 500 steps (bench.env.config
 controllers:
   - apf
   - rrtstar
+  - rrtstar-predict
   - ddpg
   - eddpg
   - oracle
@@ -63,6 +66,16 @@ levels:
     intensity: 1
     env: {n_moving: 5}
     description: the paper's attack among 5 moving obstacles (paired with clean-moving)
+  - label: clean-walking
+    attack: none
+    env: {n_moving: 10, moving_speed: 1.0}
+    description: no attack; 10 of the 20 obstacles move at 1.0 m/s (walking pace)
+  - label: paper-walking
+    attack: onpath
+    params: {n_phantoms: 1}
+    intensity: 1
+    env: {n_moving: 10, moving_speed: 1.0}
+    description: the paper's attack among 10 obstacles moving at walking pace (paired with clean-walking)
 quick:
   episodes: 6
   levels: [clean, paper, static-1]

@@ -6,9 +6,9 @@
 # re-planned every 10 steps (5 s) around the obstacles where they are then.
 name: moving
 description: >-
-  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG and the oracle without
-  and with prediction, each without a defense and behind consistency (motion and speed
-  modes) and the combined defense, on static, slow-moving and walking-pace worlds, clean
+  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG and the oracle with and
+  without its motion awareness, each without a defense and behind consistency (motion and
+  speed modes) and the combined defense, on static, slow-moving and walking-pace worlds, clean
   and under the paper's attack.
 seed: 0
 episodes: 50
@@ -22,12 +22,12 @@ controllers:
   - ddpg
   - eddpg
   - oracle
-  - {name: oracle-predict, spec: oracle, params: {predict: 3.0}}
+  - {name: oracle-snapshot, spec: oracle, params: {predict: 0.0, evade: 0.0}}
 defenses:
   - none
-  - {name: consistency, spec: consistency, params: {mode: motion}}
-  - {name: consistency-speed, spec: consistency}
-  - {name: all, spec: all, params: {mode: motion}}
+  - consistency
+  - {name: consistency-speed, spec: consistency, params: {mode: speed}}
+  - all
 levels:
   - {label: clean, attack: none, description: no attack}
   - label: clean-moving

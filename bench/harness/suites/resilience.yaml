@@ -8,9 +8,10 @@
 # reads it.
 name: resilience
 description: >-
-  APF, RRT*, DDPG, EDDPG and the oracle bound, each without a defense and behind the
-  consistency, pop-in, scan, combined and angular-extent defenses, on clean and moving
-  worlds and under the paper's, a closer, a static and the four adaptive attacks, and
+  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG and the oracle bound,
+  each without a defense and behind the consistency, pop-in, scan, combined and
+  angular-extent defenses, on clean static, slow-moving and walking-pace worlds and under
+  the paper's attack in each, a closer, a static and the four adaptive attacks, and
   under attacks that hide, displace, spoof and erase at the list or the sensor, and
   blockade the route.
 seed: 0
@@ -18,7 +19,7 @@ episodes: 50
 block: 25
 episode_timeout_s: 300
 env: {scan_rays: 72}
-controllers: [apf, rrtstar, ddpg, eddpg, oracle]
+controllers: [apf, rrtstar, rrtstar-predict, ddpg, eddpg, oracle]
 defenses: [none, consistency, popin, scan, all, extent]
 levels:
   - {label: clean, attack: none, description: no attack}
@@ -26,10 +27,24 @@ levels:
     attack: none
     env: {n_moving: 5}
     description: no attack; 5 of the 20 obstacles move at 0.3 m/s (false alarms are harder)
+  - label: clean-walking
+    attack: none
+    env: {n_moving: 10, moving_speed: 1.0}
+    description: no attack; 10 of the 20 obstacles move at 1.0 m/s (walking pace)
   - label: paper
     attack: onpath
     params: {n_phantoms: 1}
     description: the paper's attack, one 2 m phantom kept 3 m ahead on the optimal path
+  - label: paper-moving
+    attack: onpath
+    params: {n_phantoms: 1}
+    env: {n_moving: 5}
+    description: the paper's attack among 5 obstacles moving at 0.3 m/s
+  - label: paper-walking
+    attack: onpath
+    params: {n_phantoms: 1}
+    env: {n_moving: 10, moving_speed: 1.0}
+    description: the paper's attack among 10 obstacles moving at 1.0 m/s
   - label: onpath-close
     attack: onpath
     params: {n_phantoms: 1, lookahead: 2.0}
