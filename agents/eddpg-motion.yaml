@@ -1,4 +1,4 @@
-# EDDPG that sees obstacle motion (issue 14 item 6): eddpg.yaml plus obs_motion: true and
+# EDDPG that sees obstacle motion: eddpg.yaml plus obs_motion: true and
 # the 8-env lever (n_envs 8, buffer 100k per env), as the shipped seeds were trained; its
 # control is eddpg with --set n_envs=8 --set buffer_size=100000 (study motion).
 algo: eddpg

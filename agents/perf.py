@@ -3,7 +3,7 @@
 Each lever is one short training run in this process (one torch thread unless the lever
 says otherwise), timed in CPU seconds after ``learning_starts``, so the ratios are
 measured side by side on the same machine. The baseline ``sb3_update`` is the shipped
-``ddpg`` recipe run by SB3's own DDPG class (how it trained before issue 14);
+``ddpg`` recipe run by SB3's own DDPG class (how it trained before the lean update);
 ``shipped`` is the same recipe on :class:`agents.eddpg.LeanDDPG` (the same weights);
 ``sb3_defaults`` is plain SB3 DDPG. A lever changes one thing and names it. A throughput
 ratio is not the whole story for a lever that changes the updates per transition: its

@@ -1,4 +1,4 @@
-# Training studies (issue 14): each variant is an agent recipe plus --set overrides.
+# Training studies: each variant is an agent recipe plus --set overrides.
 # Train: bench train --study NAME --seeds 0-2 --workers 2   (into runs/studies/NAME/<variant>/seed<S>)
 # Report: bench paper --study NAME                           (paper/NAME.csv, NAME.md, figure)
 # Seeds are fixed before training; validation seeds pick each checkpoint, suite seeds report.
@@ -26,7 +26,7 @@ transfer:
     leapfrog: {agent: eddpg, set: ["adversarial.kind=leapfrog"]}
     none: {agent: eddpg, set: ["adversarial=null"], from: ablation/no-adversarial}
 motion:
-  description: "does seeing obstacle motion let EDDPG tell the paper's phantom from a real obstacle? (issue 14 item 6; creep is the attack built against it)"
+  description: "does seeing obstacle motion let EDDPG tell the paper's phantom from a real obstacle? (creep is the attack built against it)"
   levels: [clean, paper, onpath-close, onpath-2, static-1, clean-moving, paper-moving, leapfrog,
            creep]
   baseline: eddpg-8env             # eddpg-motion's recipe without the motion features

@@ -18,7 +18,9 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ("README.md", "paper/README.md", "results/README.md", "examples/plugin-dwa/README.md")
+DOCS = ("README.md", "paper/README.md", "results/README.md", "examples/plugin-dwa/README.md",
+        *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md")
+                if not p.is_symlink()))
 REF = re.compile(r"<!--ref:(?P<key>[^>]*?)-->(?P<value>.*?)<!--/ref-->")
 TABLE = re.compile(r"(?P<open><!--ref-table:(?P<key>[^>]*?)-->\n)(?P<value>.*?)(?P<close>"
                    r"\n<!--/ref-table-->)", re.S)

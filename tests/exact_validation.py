@@ -1,7 +1,7 @@
 """Re-run each shipped ``ddpg``/``eddpg`` seed's validation with the actor the harness
 runs (exact fixed point, ``agents/exact.py``) beside the figures on its card.
 
-Seeds trained before the exact-inference change (issue 14) were selected by float32
+Seeds trained before the exact-inference change were selected by float32
 validation; this shows how far the two differ on the same 100 validation seeds
 (``python tests/exact_validation.py``, ~1 min).
 """

@@ -19,15 +19,50 @@ def test_quoted_figures_match_their_runs(doc):
     assert not check(text), check(text)
 
 
-def test_the_main_readme_quotes_the_reference_run():
+def test_the_readme_is_short_and_quotes_the_reference_run():
     text = (ROOT / "README.md").read_text()
-    assert len(REF.findall(text)) >= 20 and len(TABLE.findall(text)) == 1
+    assert len(text.splitlines()) <= 150
+    assert len(TABLE.findall(text)) == 1 and len(REF.findall(text)) >= 4
     assert "aoi-full" not in text  # a run no clone has
 
 
+def test_every_docs_page_is_in_the_site_and_the_site_pages_quote_the_runs():
+    """Each page under docs/ is in mkdocs.yml's nav (the site shows it), and the pages that
+    took over the README's results still quote the committed runs they come from."""
+    import yaml
+
+    nav = yaml.safe_load((ROOT / "mkdocs.yml").read_text())["nav"]
+
+    def pages(items):
+        for it in items:
+            for v in it.values():
+                yield from (pages(v) if isinstance(v, list) else [v])
+
+    listed = set(pages(nav))
+    for p in (ROOT / "docs").glob("*.md"):
+        assert p.name in listed, f"docs/{p.name} is not in mkdocs.yml's nav"
+    quoted = sum(len(REF.findall((ROOT / d).read_text())) for d in DOCS if d.startswith("docs/"))
+    assert quoted >= 40
+
+
+def test_no_project_history_in_user_facing_text():
+    """Docs, docstrings and generated files speak of the project, not of its work items:
+    no issue or item numbers outside CHANGELOG.md."""
+    pattern = re.compile(r"\b(?:[Ii]ssue|[Ii]tem) \d+")
+    files = [ROOT / d for d in DOCS] + sorted((ROOT / "paper").glob("*.md"))
+    files += sorted((ROOT / "agents").glob("*.yaml"))
+    files += sorted((ROOT / "bench" / "harness" / "suites").glob("*.yaml"))
+    for folder in ("bench", "planners", "agents", "defenses", "tests"):
+        files += sorted((ROOT / folder).rglob("*.py"))
+    files = sorted(set(files))
+    hits = [f"{f.relative_to(ROOT)}: {m.group(0)}" for f in files
+            for m in pattern.finditer(f.read_text())]
+    assert not hits, hits
+
+
 def test_the_paper_readme_quotes_every_study_and_the_robustness_summary():
-    """Issue 14's evidence lives in paper/README.md: one quoted table per study and the
-    per-agent robustness summary (an edit once dropped the latter unnoticed)."""
+    """The training studies' evidence lives in paper/README.md: one quoted table per study
+    and the per-agent robustness summary (an edit once dropped the latter unnoticed)."""
     text = (ROOT / "paper" / "README.md").read_text()
     for tag in ("study:recipe", "study:motion", "study:ablation", "study:transfer"):
         assert f"<!--ref-table:paper|{tag}-->" in text, tag

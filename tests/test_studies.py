@@ -74,6 +74,9 @@ def test_worst_attacked_level_is_each_seeds_own_minimum():
     assert f"| clean | x | y | {WORST} |" in md and "| a | 2 | 15 [10, 20] |" in md
     md = study_md(g[g["seed"] == 0], {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"])
     assert "| a | 1 | 10 | 90 | 40 | 40 |" in md  # one seed: the point, no [lo, hi]
+    md = study_md(g, {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"], "abl")
+    heads = [ln for ln in md.splitlines() if ln.startswith("### ")]
+    assert heads[0] == "### `abl`, suite seeds: success %" and len(set(heads)) == len(heads)
 
 
 def test_study_trains_variants_and_reports_every_seed(tmp_path, capsys):
@@ -100,8 +103,9 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path, capsys):
         clean = g[g["level"] == "clean"]["success"].iloc[0]
         assert clean == pytest.approx(card["validation"]["clean"]["success"])
     md = (tmp_path / "paper" / "ablation.md").read_text()
-    assert "### suite seeds: success %" in md and "### validation seeds: collision %" in md
-    assert "### suite seeds: P(success > baseline)" in md
+    assert "### `ablation`, suite seeds: success %" in md
+    assert "### `ablation`, validation seeds: collision %" in md
+    assert "### `ablation`, suite seeds: P(success > baseline)" in md
     assert "| no-per | eddpg | " in md
     assert (tmp_path / "paper" / "ablation.png").exists()
     # a seed still training (or interrupted) is not an agent yet: left out, and named

@@ -98,7 +98,7 @@ def _navigation(g: pd.DataFrame) -> dict[str, float]:
         if col in g:
             m, lo, hi = bootstrap_mean(ran[col].to_numpy(dtype=float))
             out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
-    if "struck_collision" in g:
+    if "struck_collision" in g and g["struck_collision"].notna().all():
         k = int(g["struck_collision"].astype(bool).sum())
         lo, hi = wilson(k, len(g))
         out.update({"struck_rate": k / len(g), "struck_lo": lo, "struck_hi": hi})

@@ -33,7 +33,7 @@ from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs
-from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
+from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NAV_COLUMNS, NO_DEFENSE, NO_TAMPER
 from bench.harness.store import EPISODES_CSV, MANIFEST, task_lookup
 
 if TYPE_CHECKING:
@@ -53,8 +53,10 @@ def load_episodes(out: Path) -> pd.DataFrame:
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             OSError) as e:
         raise BenchError(f"{csv} is damaged: {' '.join(str(e).split())[:200]}") from e
-    # A run from before defenses, or before attacks could hide and shift, had none.
-    for col, v in [*((c, NO_DEFENSE[c]) for c in DETECTION_COLUMNS), *NO_TAMPER.items()]:
+    # A run from before defenses, before attacks could hide and shift, or before the
+    # field's metrics, had none (those metrics are then unknown: NaN).
+    for col, v in [*((c, NO_DEFENSE[c]) for c in DETECTION_COLUMNS), *NO_TAMPER.items(),
+                   *((c, float("nan")) for c in NAV_COLUMNS)]:
         if col not in df.columns:
             df[col] = v
     missing = [c for c in COLUMNS if c not in df.columns]

@@ -1,5 +1,5 @@
 """Training studies reported (``bench paper --study NAME``): the ablation and the
-train-attack x test-attack matrix of issue 14.
+train-attack x test-attack matrix.
 
 ``bench train --study NAME`` leaves ``<runs>/<study>/study.json`` and one folder of
 checkpoints per variant. Here every variant becomes one controller of a suite (its
@@ -243,21 +243,23 @@ def with_worst(g: pd.DataFrame, attacked: list[str]) -> tuple[pd.DataFrame, list
 
 
 def study_md(table: pd.DataFrame, study: dict[str, Any], header: str,
-             attacked: list[str] | None = None) -> str:
+             attacked: list[str] | None = None, name: str = "") -> str:
     """Per split, a table per metric (IQM [95 % CI] per variant and level) and one of
     P(improvement) over each variant's baseline (the study's, or its own ``vs``); with
     two or more ``attacked`` levels, success and P(improvement) get a column for each
-    seed's worst attacked level (the robust-RL papers' worst case over attacks)."""
+    seed's worst attacked level (the robust-RL papers' worst case over attacks). Each
+    table's heading names the study, so headings stay distinct where studies meet."""
     blocks = [header]
+    tag = f"`{name}`, " if name else ""
     for split, g in table.groupby("split", sort=False):
         levels = list(dict.fromkeys(g["level"]))
         gw, extra = with_worst(g, attacked or [])
         metrics = ["success", "collision"] + (["phantom_contact"] if split == "suite" else [])
         for m in metrics:
-            blocks.append(f"### {split} seeds: {m.replace('_', ' ')} %\n\n" + "\n".join(
+            blocks.append(f"### {tag}{split} seeds: {m.replace('_', ' ')} %\n\n" + "\n".join(
                 _metric_table(gw, levels + extra, m) if m == "success"
                 else _metric_table(g, levels, m)))
-        blocks.append(f"### {split} seeds: P(success > baseline)\n\n"
+        blocks.append(f"### {tag}{split} seeds: P(success > baseline)\n\n"
                       + "\n".join(_poi_table(gw, levels + extra, study)))
     return "\n\n".join(blocks) + "\n"
 
@@ -299,7 +301,7 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
         header = (f"**Not reproducible from a commit: made with uncommitted changes to "
                   f"{', '.join(made[:5])}.**\n\n" + header)
     attacked = [lv.label for lv in suite.levels if lv.attack_name]
-    (out / f"{name}.md").write_text(study_md(table, study, header, attacked))
+    (out / f"{name}.md").write_text(study_md(table, study, header, attacked, name))
     written = [f"{name}.csv", f"{name}.md"]
     suite_part = table[table["split"] == "suite"]
     cells = (suite_part.groupby(["variant", "level"], sort=False)["success"]

@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("bench.cli.run", "run a suite (controllers x attack levels x episodes)"),
     "report": ("bench.cli.report", "regenerate tables and figures of a run folder"),
     "replay": ("bench.cli.replay", "animate one episode of a run folder (GIF or MP4)"),
+    "export": ("bench.cli.export", "write a run folder as OMPL's benchmark database"),
     "paper": ("bench.cli.paper", "regenerate the paper's Table I, Fig. 3 and Fig. 4"),
     "train": ("agents.cli", "train a DDPG or EDDPG agent"),
     "list": ("bench.cli.list", "list controllers, attacks and suites"),

@@ -75,8 +75,8 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
     ``reset(options={"layout": Layout})`` runs a fixed layout instead of a sampled one.
 
     ## Version History
-    * v0: the initial version (issues 1-9). Moving the code into ``bench/env/`` (issue 10)
-      changed no behaviour: a golden run reproduces every row (``tests/test_golden.py``).
+    * v0: the initial version. Moving the code into ``bench/env/`` changed no
+      behaviour: a golden run reproduces every row (``tests/test_golden.py``).
       A change of behaviour (dynamics, reward, observation, termination, layout sampling)
       registers a new id, ``bench/AOINav-v1``. The optional range scan (``scan_rays``,
       default 0 = off) adds to the perception without changing anything else, and so
