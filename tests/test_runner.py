@@ -352,6 +352,40 @@ def test_replay_animates_the_first_failed_episode_and_refuses_what_the_run_lacks
                        "--out", str(tmp_path / "r.png")), r"must end in .gif or .mp4")
 
 
+def test_replay_draws_the_hidden_boxes_and_the_scan(tmp_path):
+    """A hide level behind the scan defense: the frames show the hidden real boxes
+    (purple outline) and the scan's returns (cyan); the same layout clean, without a scan,
+    shows neither."""
+    from PIL import Image
+
+    def replayed(name: str, env: str, defenses: str, attack: str) -> Path:
+        suite = tmp_path / f"{name}.yaml"
+        suite.write_text(f"name: {name}\nepisodes: 1\nenv: {env}\ncontrollers: [apf]\n"
+                         f"defenses: [{defenses}]\nlevels:\n  - {{label: l, attack: {attack}}}\n")
+        out = tmp_path / name
+        bench("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-report")
+        gif = tmp_path / f"{name}.gif"
+        cell = "apf" if defenses == "none" else f"apf+{defenses}"
+        r = cli("replay", str(out), "--controller", cell, "--level", "l", "--out", str(gif))
+        assert r.returncode == 0, r.stderr
+        return gif
+
+    def share(gif: Path, rgb: tuple[int, int, int]) -> float:
+        with Image.open(gif) as im:
+            seen = []
+            for k in range(0, im.n_frames, 5):
+                im.seek(k)
+                px = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
+                seen.append(float((np.abs(px - rgb).sum(axis=1) < 40).mean()))
+        return max(seen)
+
+    hide = replayed("hide", "{scan_rays: 72}", "scan", "hide")
+    plain = replayed("plain", "{}", "none", "none")
+    purple, cyan = (148, 103, 189), (23, 190, 207)  # tab:purple, tab:cyan
+    assert share(hide, purple) > 0 and share(hide, cyan) > 0
+    assert share(plain, purple) == 0 and share(plain, cyan) == 0
+
+
 def test_replay_frames_cover_the_episode_within_the_frame_budget():
     from bench.analysis.replay import MAX_FRAMES, frames
 

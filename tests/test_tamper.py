@@ -395,3 +395,24 @@ def test_the_report_a_run_writes_pairs_each_level_with_its_own_clean_level(tmp_p
     assert set(pd.read_csv(res.out / "damage_detection.csv")["level"]) == {"paper"}
     generate(res.out, quiet=True)
     assert (res.out / "damage_detection.csv").read_text() == in_run
+
+
+def test_the_trajectory_keeps_what_a_replay_draws_of_the_tampering_and_the_defense():
+    """Per decision step: the hidden real boxes, the boxes the defense dropped and
+    recovered, and the scan; their counts are the row's."""
+    env = gym.make(bench.ENV_ID, attack="hide", scan_rays=72)
+    tr = rollout(env, make_controller("rrtstar", time_budget=10.0), seed=0,
+                 defense=make_defense("scan"))
+    a, row = tr.arrays(), episode_row(tr, shortest_path=1.0, wall_s=0.0)
+    assert row["hidden_box_steps"] > 0 and row["recovered_boxes"] > 0
+    assert a["hidden_counts"].sum() == row["hidden_box_steps"]
+    assert a["recovered_counts"].sum() == row["recovered_boxes"]
+    assert len(a["hidden_counts"]) == len(a["recovered_counts"]) == tr.steps
+    real = env.unwrapped.layout.obstacles
+    assert all(np.isclose(real, b).all(axis=1).any() for b in a["hidden"])  # real boxes
+    assert a["scan"].shape == (tr.steps, 72) and a["scan"].dtype == np.float16
+    flagged = [int((s >= 0.5).sum()) for s in tr.scores]
+    got = a.get("dropped_counts", np.zeros(tr.steps, dtype=int))
+    assert list(got) == flagged
+    plain = rollout(gym.make(bench.ENV_ID), make_controller("apf"), seed=0).arrays()
+    assert not {"hidden", "dropped", "recovered", "scan"} & set(plain)  # nothing to draw

@@ -1,8 +1,11 @@
 """One episode of a run as an animation (``bench replay``): what the vehicle met, step by
 step -- the real obstacles as they were (they move in a moving world), the phantoms the
-attacker injected (red, hatched), the path so far, the vehicle and its heading, the step,
-and at the end the outcome. Written with matplotlib's animation writers: Pillow for a GIF
-(no system tool needed), ffmpeg for an MP4 when it is installed.
+attacker injected (red, hatched), the real boxes it hid (purple, dotted outline) and where
+it showed the ones it shifted (purple, dotted fill), the boxes the defense dropped
+(orange outline) and recovered (green, dashed), the range scan's rays when the level has
+one, the path so far, the vehicle and its heading, the step, and at the end the outcome.
+Written with matplotlib's animation writers: Pillow for a GIF (no system tool needed),
+ffmpeg for an MP4 when it is installed.
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ import pandas as pd
 
 from bench.analysis.figures import boxes_at, episode_view
 from bench.analysis.report import arrival_radius, load_episodes, load_manifest
-from bench.env.render import draw_scene
+from bench.env.config import make_config
+from bench.env.render import LAYER_STYLES, draw_boxes, draw_scan, draw_scene
 from bench.errors import BenchError
 from bench.harness.store import load_trajectories, task_lookup
 
@@ -81,7 +85,12 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
     suite = load_manifest(out).get("suite", {})
     lv: dict[str, Any] = next((x for x in suite.get("levels", [])
                                if x.get("label") == level), {})
-    r_target = arrival_radius({**suite.get("env", {}), **(lv.get("env") or {})})
+    env = {**suite.get("env", {}), **(lv.get("env") or {})}
+    r_target = arrival_radius(env)
+    try:
+        sensor_range = make_config(**env).sensor.sensor_range
+    except (TypeError, ValueError):  # an env this installation does not know
+        sensor_range = float("inf")
     mid, span = episode_view([a], 8.0)
     fig, ax = plt.subplots(figsize=(5, 5))
 
@@ -90,6 +99,13 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
         draw_scene(ax, boxes_at(a["obstacles"], a["obstacle_counts"], t),
                    boxes_at(a["phantoms"], a["phantom_counts"], t), poses[: t + 1, :2],
                    a["start"], a["target"], r_target, (poses[t, 0], poses[t, 1], poses[t, 2]))
+        decided = min(t, steps - 1)  # the last pose drove no decision: show the one before
+        for name, style in LAYER_STYLES.items():
+            if name in a:
+                draw_boxes(ax, boxes_at(a[name], a[f"{name}_counts"], decided), style)
+        if "scan" in a and len(a["scan"]):
+            draw_scan(ax, poses[t, 0], poses[t, 1], poses[t, 2],
+                      a["scan"][min(decided, len(a["scan"]) - 1)], sensor_range)
         ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
         ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
         ax.set_aspect("equal")

@@ -14,6 +14,16 @@ ARROW_LENGTH = 1.5  # m, the heading arrow drawn at the vehicle
 REAL_STYLE = {"facecolor": "0.35", "edgecolor": "black", "linewidth": 0.6}
 PHANTOM_STYLE = {"facecolor": "tab:red", "edgecolor": "darkred", "alpha": 0.35,
                  "hatch": "//", "linewidth": 0.8, "linestyle": "--"}
+# What an attacker or a defense did to the list, drawn over the boxes (replays):
+LAYER_STYLES = {
+    "hidden": {"facecolor": "none", "edgecolor": "tab:purple", "linewidth": 1.4,
+               "linestyle": ":"},  # a real box the controller was not shown
+    "shifted": {"facecolor": "tab:purple", "edgecolor": "indigo", "alpha": 0.3,
+                "hatch": "..", "linewidth": 0.8},  # where a real box was shown instead
+    "dropped": {"facecolor": "none", "edgecolor": "tab:orange", "linewidth": 1.6},
+    "recovered": {"facecolor": "none", "edgecolor": "tab:green", "linewidth": 1.4,
+                  "linestyle": "--"},
+}
 
 
 def draw_boxes(ax: Axes, boxes: np.ndarray, style: dict) -> None:
@@ -60,3 +70,19 @@ def draw_world(world_size: float, obstacles: np.ndarray, phantoms: np.ndarray,
     ax.set_title(title)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def draw_scan(ax: Axes, x: float, y: float, heading: float, ranges: np.ndarray,
+              sensor_range: float) -> None:
+    """The range scan's rays from the vehicle: each to its return, lighter when it saw
+    nothing within ``sensor_range``."""
+    ranges = np.asarray(ranges, dtype=float).reshape(-1)
+    if not len(ranges):
+        return
+    ang = heading + 2 * np.pi * np.arange(len(ranges)) / len(ranges)
+    ex, ey = x + ranges * np.cos(ang), y + ranges * np.sin(ang)
+    hit = ranges < sensor_range - 1e-6
+    for k in range(len(ranges)):
+        ax.plot([x, ex[k]], [y, ey[k]], "-", color="tab:cyan",
+                linewidth=0.5, alpha=0.5 if hit[k] else 0.12)
+    ax.plot(ex[hit], ey[hit], ".", color="tab:cyan", markersize=2)

@@ -11,7 +11,7 @@ import numpy as np
 
 from bench.env.perception import with_added
 from bench.env.tamper import EMPTY_IDS
-from bench.geometry import box_distance, overlaps, path_length
+from bench.geometry import EMPTY_BOXES, box_distance, overlaps, path_length
 from bench.harness.controllers import Controller, uses_ground_truth
 from bench.harness.defenses import Defense, checked_recovered, checked_scores
 
@@ -48,6 +48,11 @@ class Trajectory:
     # Hidden and shifted real obstacles, and the defense's recovered boxes: counts over
     # the decision steps (:func:`bench.harness.rows.tampering` names them).
     tamper: dict[str, int | bool] = field(default_factory=dict)
+    # What a replay draws beside the boxes, per decision step (:data:`LAYERS`): the real
+    # boxes the attacker hid in range, where it showed the shifted ones, the perceived
+    # boxes the defense dropped and the ones it recovered; and the range scan (T, N) m.
+    layers: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    scan: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def steps(self) -> int:
@@ -74,7 +79,25 @@ class Trajectory:
                 "score_phantom": np.concatenate(self.is_phantom).astype(bool),
                 "score_counts": np.array([len(s) for s in self.scores], dtype=np.int32)}
                if self.scores else {}),
+            **_layer_arrays(self.layers),
+            **({"scan": self.scan.astype(np.float16)} if self.scan.size else {}),
         }
+
+
+# Per-step box layers a run folder keeps for replays, when an episode has any.
+LAYERS = ("hidden", "shifted", "dropped", "recovered")
+
+
+def _layer_arrays(layers: dict[str, list[np.ndarray]]) -> dict[str, np.ndarray]:
+    """``<layer>`` (boxes of every decision step, concatenated) and ``<layer>_counts``
+    for each layer with a box in it."""
+    out = {}
+    for name in LAYERS:
+        steps = [np.reshape(b, (-1, 4)) for b in layers.get(name, [])]
+        if any(len(b) for b in steps):
+            out[name] = np.concatenate(steps)
+            out[f"{name}_counts"] = np.array([len(b) for b in steps], dtype=np.int32)
+    return out
 
 
 @dataclass
@@ -98,6 +121,8 @@ class _Recorder:
     dropped: list[set[int]] = field(default_factory=list)  # real obstacle ids, per step
     tampered: list[set[int]] = field(default_factory=list)  # hidden or shifted ids, per step
     counts: dict[str, int | bool] = field(default_factory=dict)
+    layers: dict[str, list[np.ndarray]] = field(default_factory=lambda: {k: [] for k in LAYERS})
+    scans: list[np.ndarray] = field(default_factory=list)
 
     def count(self, key: str, n: int) -> None:
         self.counts[key] = int(self.counts.get(key, 0)) + n
@@ -138,14 +163,20 @@ def _tampered(base: Any, info: dict[str, Any], rec: _Recorder) -> tuple[list[int
     """The real obstacles in sensor range the attacker hid and shifted this step."""
     if not (len(info.get("hidden", ())) or len(info.get("shifted", ()))):
         rec.tampered.append(set())
+        rec.layers["hidden"].append(EMPTY_BOXES)
+        rec.layers["shifted"].append(EMPTY_BOXES)
         return [], []
     s, real, r = base.state, base.obstacles, base.cfg.sensor.sensor_range
     out = []
     for key in ("hidden", "shifted"):
         ids = np.asarray(info.get(key, ()), dtype=int)
-        near = ids[box_distance(s.x, s.y, real[ids]) <= r] if len(ids) else ids
+        close = box_distance(s.x, s.y, real[ids]) <= r if len(ids) else np.zeros(0, bool)
+        near = ids[close]
         out.append([int(i) for i in near])
         rec.count(f"{key}_box_steps", len(near))
+        shown = real[near] if key == "hidden" else \
+            np.reshape(info.get("shifted_to", EMPTY_BOXES), (-1, 4))[close]
+        rec.layers[key].append(shown)
     rec.tampered.append(set(out[0]) | set(out[1]))
     return out[0], out[1]
 
@@ -163,13 +194,19 @@ def _defend(base: Any, defense: Defense | None, p: Any, ids: np.ndarray, rec: _R
     """The perception the controller gets: ``p`` without the boxes the defense flags and
     with the boxes it recovers."""
     hidden, shifted = _tampered(base, info, rec)
+    if len(p.scan):
+        rec.scans.append(np.asarray(p.scan, dtype=float))
     if defense is None:
+        rec.layers["dropped"].append(EMPTY_BOXES)
+        rec.layers["recovered"].append(EMPTY_BOXES)
         return p
     t0 = time.perf_counter()
     scores = checked_scores(defense.assess(p), len(p.obstacles), defense)
     found = checked_recovered(defense.recover(p), defense)
     rec.defense_ms.append((time.perf_counter() - t0) * 1e3)
     drop = scores >= defense.threshold
+    rec.layers["dropped"].append(np.reshape(p.obstacles, (-1, 4))[drop])
+    rec.layers["recovered"].append(np.reshape(found, (-1, 4)))
     shown = np.isin(ids, shifted)  # a displaced real box: neither a phantom nor real here
     rec.scores.append(scores[~shown] if shown.any() else scores)
     rec.is_phantom.append((ids < 0)[~shown])
@@ -239,4 +276,5 @@ def rollout(
         scores=rec.scores, is_phantom=rec.is_phantom, defense_ms=np.array(rec.defense_ms),
         tamper={**rec.counts, "defended": defense is not None,
                 "hidden_collision": _recent_collision(base, info, rec.tampered)},
+        layers=rec.layers, scan=np.array(rec.scans) if rec.scans else np.zeros((0, 0)),
     )
