@@ -9,10 +9,10 @@ the world frame (:class:`bench.tracking.BoxTracker`); a flagged track stays flag
 (``leapfrog``, ``horizon``, ``shadow``, ``static``); false alarms on every real obstacle
 that moves faster than ``max_speed``.
 
-``mode="motion"`` (default): a body that moves on its own is let be; what moves *with the vehicle*
-is not. A box scores 1 once its centre has moved with the vehicle -- displaced by the
-vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m -- for
-``lock_steps`` consecutive steps, or once it moves implausibly for a body (faster than
+``mode="motion"`` (default): a body that moves on its own is let be; what moves *with the
+vehicle* is not. A box scores 1 once its centre has moved with the vehicle -- displaced by
+the vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m -- for
+``lock_steps`` (8, 4 s) consecutive steps, or once it moves implausibly for a body (faster than
 ``max_obstacle_speed`` m/s, or changing speed by more than ``max_accel`` m/s^2); else 0.
 Real movers at walking pace, on their own headings, are not flagged; a phantom kept a
 fixed distance ahead is, within ``lock_steps`` steps of its motion showing.
@@ -38,7 +38,7 @@ class ConsistencyDefense(Defense):
     name = "consistency"
 
     def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
-                 mode: str = "motion", lock: float = 0.1, lock_steps: int = 3,
+                 mode: str = "motion", lock: float = 0.1, lock_steps: int = 8,
                  max_obstacle_speed: float = 2.5, max_accel: float = 1.5) -> None:
         super().__init__(threshold)
         for key, val, unit in (("max_speed", max_speed, "m/s"), ("gate", gate, "m"),

@@ -94,7 +94,7 @@ def test_motion_consistency_lets_real_movers_be_and_still_catches_the_papers_pha
 def test_motion_consistency_flags_a_box_that_keeps_its_place_beside_the_vehicle():
     from bench.env.perception import Perception
 
-    d = make_defense("consistency", mode="motion")
+    d = make_defense("consistency", mode="motion", lock_steps=3)
     env = gym.make(bench.ENV_ID).unwrapped
     env.reset(seed=0)
     p0 = env.perceive()
