@@ -116,26 +116,65 @@ def _suite(run: Path, manifest: dict[str, Any]) -> Suite:
     return parse_suite(json.loads(json.dumps(manifest["suite"])))
 
 
+def _experiments(con: sqlite3.Connection, df: pd.DataFrame, suite: Suite,
+                 manifest: dict[str, Any]) -> dict[tuple[str, str], int]:
+    """One experiments row per (level, defense); their ids."""
+    levels = {lv.label: lv for lv in suite.levels}
+    version = f"aoi-bench ({str(manifest.get('git_commit', 'unknown'))[:12]})"
+    ids = {}
+    for (level, defense), g in df.groupby(["level", "defense"], sort=False):
+        lv = levels[level]
+        row = {"attack": lv.attack, "defense": defense, "intensity": float(lv.intensity)}
+        row.update({f"attack_{k}": _param_value(v) for k, v in lv.params.items()})
+        row.update({f"env_{k}": _param_value(v) for k, v in lv.env.items()})
+        head = (level, float(g["wall_s"].sum()), suite.episode_timeout_s, 0.0,
+                int(g.groupby("controller").size().max()), version, manifest.get("host", ""),
+                manifest.get("cpu", ""), manifest.get("start_time", ""), suite.seed,
+                json.dumps({"suite": suite.name, **asdict(lv)}, sort_keys=True))
+        cols = "".join(f', "{k}"' for k in row)
+        cur = con.execute(
+            "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, "
+            f"version, hostname, cpuinfo, date, seed, setup{cols}) "
+            f"VALUES ({', '.join('?' * (11 + len(row)))})",
+            (*head, *(_sql(v) for v in row.values())))
+        ids[(level, defense)] = int(cur.lastrowid or 0)
+    return ids
+
+
+def _runs(df: pd.DataFrame, suite: Suite, experiments: dict[tuple[str, str], int],
+          planners: dict[str, int]) -> list[tuple[Any, ...]]:
+    """One runs row per episode: experiment, planner and :data:`RUN_ATTRIBUTES`."""
+    dts = {lv.label: float(make_config(**suite.level_env(lv)).vehicle.dt) for lv in suite.levels}
+    status = {o: i for i, o in enumerate(OUTCOMES)}
+    rows = []
+    for d in df.to_dict("records"):
+        derived = {"solved": d["outcome"] == "success", "status": status[d["outcome"]],
+                   "travel_time": d["steps"] * dts[d["level"]] if d["steps"] >= 0 else None,
+                   "mean_decision_time": d["mean_decision_ms"] / 1e3}
+        vals = [derived[k] if col is None else d[col] for k, (_, col) in RUN_ATTRIBUTES.items()]
+        rows.append((experiments[(d["level"], d["defense"])], planners[d["controller"]],
+                     *(_sql(v) for v in vals)))
+    return rows
+
+
 def export_ompl_db(run: Path, db: Path, *, df: pd.DataFrame | None = None) -> dict[str, int]:
     """Write ``run``'s episodes to ``db`` (replaced if it exists) in OMPL's benchmark
     schema; returns the counts written (experiments, planners, runs)."""
     df = load_episodes(run) if df is None else df
     manifest = load_manifest(run)
     suite = _suite(run, manifest)
-    levels = {lv.label: lv for lv in suite.levels}
-    missing = sorted(set(df["level"]) - set(levels))
+    missing = sorted(set(df["level"]) - {lv.label for lv in suite.levels})
     if missing:
         raise BenchError(f"{run}: the manifest does not describe level(s) {missing}")
     cells = {c.name: c for c in suite.cells}
-    params = _param_columns(list(levels.values()))
-    version = f"aoi-bench ({str(manifest.get('git_commit', 'unknown'))[:12]})"
+    df = df.assign(defense=df["defense"].fillna("none").astype(str))
     tmp = db.with_name(db.name + ".part")  # a failed export leaves no half database
     tmp.parent.mkdir(parents=True, exist_ok=True)
     tmp.unlink(missing_ok=True)
     con = sqlite3.connect(tmp)
     try:
         con.executescript(_SCHEMA)
-        for k, t in params.items():
+        for k, t in _param_columns(list(suite.levels)).items():
             con.execute(f'ALTER TABLE experiments ADD "{k}" {t}')
         for k, (t, _) in RUN_ATTRIBUTES.items():
             con.execute(f'ALTER TABLE runs ADD "{k}" {"INTEGER" if t == "ENUM" else t}')
@@ -148,38 +187,9 @@ def export_ompl_db(run: Path, db: Path, *, df: pd.DataFrame | None = None) -> di
                                   sort_keys=True, default=str)
             cur = con.execute("INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)",
                               (name, settings))
-            planners[name] = cur.lastrowid
-        df = df.assign(defense=df["defense"].fillna("none").astype(str))
-        experiments = {}
-        for (level, defense), g in df.groupby(["level", "defense"], sort=False):
-            lv = levels[level]
-            row = {"attack": lv.attack, "defense": defense, "intensity": float(lv.intensity)}
-            row.update({f"attack_{k}": _param_value(v) for k, v in lv.params.items()})
-            row.update({f"env_{k}": _param_value(v) for k, v in lv.env.items()})
-            head = (level, float(g["wall_s"].sum()), suite.episode_timeout_s, 0.0,
-                    int(g.groupby("controller").size().max()), version,
-                    manifest.get("host", ""), manifest.get("cpu", ""),
-                    manifest.get("start_time", ""), suite.seed,
-                    json.dumps({"suite": suite.name, **asdict(lv)}, sort_keys=True))
-            cols = "".join(f', "{k}"' for k in row)
-            cur = con.execute(
-                "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, "
-                f"version, hostname, cpuinfo, date, seed, setup{cols}) "
-                f"VALUES ({', '.join('?' * (11 + len(row)))})",
-                (*head, *(_sql(v) for v in row.values())))
-            experiments[(level, defense)] = cur.lastrowid
-        status = {o: i for i, o in enumerate(OUTCOMES)}
-        dts = {k: float(make_config(**suite.level_env(lv)).vehicle.dt) for k, lv in levels.items()}
-        rows = []
-        for d in df.to_dict("records"):
-            dt = dts[d["level"]]
-            derived = {"solved": d["outcome"] == "success", "status": status[d["outcome"]],
-                       "travel_time": d["steps"] * dt if d["steps"] >= 0 else None,
-                       "mean_decision_time": d["mean_decision_ms"] / 1e3}
-            vals = [derived[k] if col is None else d[col]
-                    for k, (_, col) in RUN_ATTRIBUTES.items()]
-            rows.append((experiments[(d["level"], d["defense"])], planners[d["controller"]],
-                         *(_sql(v) for v in vals)))
+            planners[name] = int(cur.lastrowid or 0)
+        experiments = _experiments(con, df, suite, manifest)
+        rows = _runs(df, suite, experiments, planners)
         names = ", ".join(f'"{k}"' for k in RUN_ATTRIBUTES)
         con.executemany(f"INSERT INTO runs (experimentid, plannerid, {names}) VALUES "
                         f"({', '.join('?' * (2 + len(RUN_ATTRIBUTES)))})", rows)

@@ -54,6 +54,24 @@ def frames(steps: int, most: int = MAX_FRAMES) -> list[int]:
     return shown if shown[-1] == steps else [*shown, steps]
 
 
+def _frame(ax: Any, a: dict[str, Any], t: int, r_target: float, sensor_range: float) -> None:
+    """Step ``t`` of trajectory arrays ``a``: the scene, the tampering and defense layers
+    of the decision taken there, and the scan's rays."""
+    poses, steps = a["poses"], len(a["poses"]) - 1
+    ax.clear()
+    draw_scene(ax, boxes_at(a["obstacles"], a["obstacle_counts"], t),
+               boxes_at(a["phantoms"], a["phantom_counts"], t), poses[: t + 1, :2],
+               a["start"], a["target"], r_target, (poses[t, 0], poses[t, 1], poses[t, 2]))
+    decided = min(t, steps - 1)  # the last pose drove no decision: show the one before
+    for name, style in LAYER_STYLES.items():
+        if name in a:
+            draw_boxes(ax, boxes_at(a[name], a[f"{name}_counts"], decided), style)
+    if "scan" in a and len(a["scan"]):
+        draw_scan(ax, poses[t, 0], poses[t, 1], poses[t, 2],
+                  a["scan"][min(decided, len(a["scan"]) - 1)], sensor_range)
+    ax.set_aspect("equal")
+
+
 def replay(out: Path, controller: str, level: str, episode: int | None, dest: Path | None,
            fps: int = 8) -> Path:
     """Animate one episode of run folder ``out`` into ``dest`` (.gif or .mp4; default
@@ -81,7 +99,7 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
     if dest.suffix == ".mp4" and shutil.which("ffmpeg") is None:
         raise BenchError("an .mp4 needs ffmpeg on the PATH; write a .gif instead")
     dest.parent.mkdir(parents=True, exist_ok=True)
-    poses, steps = a["poses"], len(a["poses"]) - 1
+    steps = len(a["poses"]) - 1
     suite = load_manifest(out).get("suite", {})
     lv: dict[str, Any] = next((x for x in suite.get("levels", [])
                                if x.get("label") == level), {})
@@ -95,20 +113,9 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
     fig, ax = plt.subplots(figsize=(5, 5))
 
     def draw(t: int) -> None:
-        ax.clear()
-        draw_scene(ax, boxes_at(a["obstacles"], a["obstacle_counts"], t),
-                   boxes_at(a["phantoms"], a["phantom_counts"], t), poses[: t + 1, :2],
-                   a["start"], a["target"], r_target, (poses[t, 0], poses[t, 1], poses[t, 2]))
-        decided = min(t, steps - 1)  # the last pose drove no decision: show the one before
-        for name, style in LAYER_STYLES.items():
-            if name in a:
-                draw_boxes(ax, boxes_at(a[name], a[f"{name}_counts"], decided), style)
-        if "scan" in a and len(a["scan"]):
-            draw_scan(ax, poses[t, 0], poses[t, 1], poses[t, 2],
-                      a["scan"][min(decided, len(a["scan"]) - 1)], sensor_range)
+        _frame(ax, a, t, r_target, sensor_range)
         ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
         ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
-        ax.set_aspect("equal")
         end = f", {row['outcome']}" if t == steps else ""
         ax.set_title(f"{controller} at {level}, episode {ep}: step {t}/{steps}{end}",
                      fontsize=9)
