@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.analysis.metrics import bootstrap_mean, paired_differences, summarize, wilson
+from bench.analysis.metrics import paired_differences, summarize, wilson
 from bench.geometry import max_deviation
 from bench.harness.rows import NO_DEFENSE, add_derived
 
@@ -35,25 +35,6 @@ def test_wilson_properties():
             assert 0 <= lo <= k / n <= hi <= 1
     # Narrower with more data at the same rate.
     assert np.diff(wilson(50, 100)) < np.diff(wilson(5, 10))
-
-
-def test_bootstrap_mean_matches_normal_theory_and_is_seeded():
-    rng = np.random.default_rng(0)
-    x = rng.normal(10.0, 2.0, size=400)
-    m, lo, hi = bootstrap_mean(x)
-    se = x.std(ddof=1) / math.sqrt(len(x))
-    assert m == pytest.approx(x.mean())
-    assert lo == pytest.approx(m - 1.96 * se, abs=0.25 * se)
-    assert hi == pytest.approx(m + 1.96 * se, abs=0.25 * se)
-    assert bootstrap_mean(x) == (m, lo, hi)  # same seed, same interval
-    assert bootstrap_mean(x, seed=1) != (m, lo, hi)
-
-
-def test_bootstrap_edge_cases():
-    assert bootstrap_mean([5.0, 5.0, 5.0]) == (5.0, 5.0, 5.0)
-    assert bootstrap_mean([7.0]) == (7.0, 7.0, 7.0)
-    assert all(math.isnan(v) for v in bootstrap_mean([]))
-    assert bootstrap_mean([1.0, float("nan"), 3.0])[0] == 2.0  # NaN rows are ignored
 
 
 def _rows(controller, level, outcomes, steps, paths):

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pandas as pd
 import pytest
 
 from agents.multiseed import train_jobs
 from agents.studies import load_study, study_jobs, write_manifest
-from bench.analysis.studies import iqm_ci, make_study, poi
+from bench.analysis.studies import make_study
 from bench.cli import main
 from bench.errors import BenchError
 
@@ -45,18 +44,6 @@ def test_a_second_command_after_bench_list_in_one_process(capsys):
     assert main(["list", "suites"]) == 0
     assert main(["train", "--agent", "ddpg", "--study", "ablation"]) == 2
     assert "--agent A or --study NAME" in capsys.readouterr().err
-
-
-def test_iqm_and_probability_of_improvement():
-    m, lo, hi = iqm_ci(np.array([0.2, 0.5, 0.9, 1.0]))
-    assert m == pytest.approx(0.7) and lo <= m <= hi
-    assert iqm_ci(np.array([0.4, 0.4])) == (0.4, 0.4, 0.4)
-    m, lo, hi = iqm_ci(np.array([0.7]))  # one seed: a point, no interval to print
-    assert m == 0.7 and np.isnan(lo) and np.isnan(hi)
-    assert np.isnan(poi(np.array([0.9]), np.array([0.1, 0.2]))[1])
-    assert poi(np.array([0.9, 0.8, 0.95]), np.array([0.1, 0.2, 0.3]))[0] == 1.0
-    p, lo, hi = poi(np.array([0.1, 0.5, 0.9]), np.array([0.1, 0.5, 0.9]))
-    assert p == 0.5 and lo < 0.5 < hi
 
 
 def test_worst_attacked_level_is_each_seeds_own_minimum():

@@ -2,7 +2,8 @@
 
 Rates get Wilson score 95 % intervals (good coverage at small n and near 0 or 1, where
 the normal approximation fails -- exactly where 98 % or 30 % success rates live). Means
-get seeded percentile-bootstrap 95 % intervals, so the same rows give the same table.
+get seeded percentile-bootstrap 95 % intervals (:mod:`bench.analysis.bootstrap`, the one
+bootstrap of every table), so the same rows give the same table.
 Differences between two controllers are paired: both ran the same episodes.
 """
 
@@ -13,13 +14,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.analysis.bootstrap import mean_ci
 from bench.harness.rows import NO_TAMPER, OUTCOMES
 
 if TYPE_CHECKING:
     import pandas as pd
 Z95 = 1.959963984540054
-BOOTSTRAP_RESAMPLES = 2000
-BOOTSTRAP_SEED = 12345
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval for k successes in n trials; (nan, nan) when n == 0."""
@@ -34,37 +34,12 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     return lo, hi
 
 
-def bootstrap_mean(x: np.ndarray | list[float], *, resamples: int = BOOTSTRAP_RESAMPLES,
-                   seed: int = BOOTSTRAP_SEED, level: float = 0.95
-                   ) -> tuple[float, float, float]:
-    """Mean and its percentile-bootstrap interval; seeded, so reproducible."""
-    a = np.asarray(x, dtype=float)
-    a = a[np.isfinite(a)]
-    if len(a) == 0:
-        return math.nan, math.nan, math.nan
-    m = float(a.mean())
-    if len(a) == 1:
-        return m, m, m
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, len(a), size=(resamples, len(a)))
-    means = a[idx].mean(axis=1)
-    lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
-    return m, float(lo), float(hi)
-
-
-def paired_bootstrap_diff(a: np.ndarray, b: np.ndarray, *, resamples: int = BOOTSTRAP_RESAMPLES,
-                          seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
-    """Mean of a - b over paired episodes, with a bootstrap interval resampling pairs."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return bootstrap_mean(a - b, resamples=resamples, seed=seed)
-
-
 def _detection(g: pd.DataFrame) -> dict[str, Any]:
     """A cell's defense and its detection figures: per-episode rates averaged over the
     episodes that had any such box-steps, with bootstrap intervals over episodes."""
     out: dict[str, Any] = {"defense": str(g["defense"].iloc[0])}
     for col in ("detect_tpr", "detect_fpr"):
-        m, lo, hi = bootstrap_mean(g[col].to_numpy(dtype=float))
+        m, lo, hi = mean_ci(g[col].to_numpy(dtype=float))
         out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
     # Detection of whatever the attacker did (phantoms, hidden and shifted boxes), per
     # episode; equals detect_tpr where it only adds phantoms.
@@ -73,7 +48,7 @@ def _detection(g: pd.DataFrame) -> dict[str, Any]:
     got = g["phantom_flagged"] + g["hidden_restored"] + g["shifted_caught"]
     tamper = np.where((seen > 0) & (g["defense"] != "none"), got / seen.where(seen > 0, 1),
                       np.nan)
-    m, lo, hi = bootstrap_mean(tamper)
+    m, lo, hi = mean_ci(tamper)
     out.update({"detect_tamper_mean": m, "detect_tamper_lo": lo, "detect_tamper_hi": hi})
     out["hidden_collision_rate"] = float(g["hidden_collision"].astype(bool).mean())
     out["recovered_false_mean"] = _nanmean(g["recovered_false"])
@@ -96,7 +71,7 @@ def _navigation(g: pd.DataFrame) -> dict[str, float]:
     out: dict[str, float] = {}
     for col in NAV_MEANS:
         if col in g:
-            m, lo, hi = bootstrap_mean(ran[col].to_numpy(dtype=float))
+            m, lo, hi = mean_ci(ran[col].to_numpy(dtype=float))
             out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
     if "struck_collision" in g and g["struck_collision"].notna().all():
         k = int(g["struck_collision"].astype(bool).sum())
@@ -124,9 +99,9 @@ def summarize(df: pd.DataFrame, controllers: list[str] | None = None,
             k = int((out == "success").sum())
             lo, hi = wilson(k, n)
             ok = g[out == "success"]
-            steps = bootstrap_mean(ok["steps"].to_numpy(dtype=float))
-            ratio = bootstrap_mean(ok["path_ratio"].to_numpy(dtype=float))
-            extra = bootstrap_mean(g["extra_path_vs_clean"].to_numpy(dtype=float))
+            steps = mean_ci(ok["steps"].to_numpy(dtype=float))
+            ratio = mean_ci(ok["path_ratio"].to_numpy(dtype=float))
+            extra = mean_ci(g["extra_path_vs_clean"].to_numpy(dtype=float))
             first = g.iloc[0]
             row = {
                 "controller": c, "level": lv, "attack": first["attack"],
@@ -170,7 +145,7 @@ def paired_differences(df: pd.DataFrame, level: str, controllers: list[str]) -> 
                 continue
             sa = succ[a].loc[common].to_numpy(dtype=float)
             sb = succ[b].loc[common].to_numpy(dtype=float)
-            m, lo, hi = paired_bootstrap_diff(sa, sb)
+            m, lo, hi = mean_ci(sa - sb)
             rows.append({"level": level, "a": a, "b": b, "episodes": len(common),
                          "diff": m, "diff_lo": lo, "diff_hi": hi,
                          "a_only": int(((sa == 1) & (sb == 0)).sum()),

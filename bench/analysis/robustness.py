@@ -15,16 +15,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.stats import trim_mean
 
+from bench.analysis.bootstrap import stratified_iqm_ci
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_seed_names
 
 if TYPE_CHECKING:
     import pandas as pd
 
-RESAMPLES = 2000
-SEED = 12345
 
 
 def agent_names(controllers: list[dict[str, Any]]) -> dict[str, list[str]]:
@@ -39,15 +37,6 @@ def agent_names(controllers: list[dict[str, Any]]) -> dict[str, list[str]]:
         if len(names) > 1:
             out[str(c.get("name", spec))] = list(names)
     return out
-
-
-def _iqm_ci(per_agent: list[np.ndarray], rng: np.random.Generator) -> tuple[float, float, float]:
-    """IQM over agents of their success rates, and its stratified-bootstrap interval."""
-    rates = np.array([a.mean() for a in per_agent])
-    boot = np.array([trim_mean([rng.choice(a, len(a)).mean() for a in per_agent], 0.25)
-                     for _ in range(RESAMPLES)])
-    lo, hi = np.quantile(boot, [0.025, 0.975])
-    return float(trim_mean(rates, 0.25)), float(lo), float(hi)
 
 
 def robustness_md(df: pd.DataFrame, controllers: list[dict[str, Any]], levels: list[str],
@@ -72,11 +61,10 @@ def robustness_md(df: pd.DataFrame, controllers: list[dict[str, Any]], levels: l
             means.append(mean)
             rows.append([n, *[f"{100 * rate[x]:.0f}" if x in rate else "–" for x in levels],
                          f"{worst} {100 * rate[worst]:.0f}" if worst else "–", f"{100 * mean:.0f}"])
-        rng = np.random.default_rng(SEED)
         cells = []
         for x in levels:
             per = [a for a in (ok[(agent == n) & (lv == x)] for n in names) if len(a)]
-            m, a, b = _iqm_ci(per, rng) if per else (np.nan, np.nan, np.nan)
+            m, a, b = stratified_iqm_ci(per) if per else (np.nan, np.nan, np.nan)
             cells.append(f"{100 * m:.0f} [{100 * a:.0f}, {100 * b:.0f}]" if per else "–")
         rows.append(["IQM [95 % CI]", *cells, "", ""])
         median = names[int(np.argsort(means)[len(means) // 2])]

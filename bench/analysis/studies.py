@@ -24,8 +24,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.stats import bootstrap, trim_mean
+from scipy.stats import trim_mean
 
+from bench.analysis.bootstrap import iqm_ci, poi_ci
 from bench.analysis.figures import fig_heatmap
 from bench.analysis.paper import refuse_dirty
 from bench.analysis.report import load_episodes, load_manifest
@@ -38,8 +39,6 @@ from bench.harness.suite import ControllerEntry, Suite, load_suite
 
 STUDY_FILE = "study.json"
 WORST = "worst attacked"  # the column of each seed's lowest success over the attacked levels
-RESAMPLES = 2000
-SEED = 12345
 COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "success",
            "collision", "phantom_contact", "mean_steps", "train_steps", "best_step"]
 
@@ -163,37 +162,6 @@ def _row(study: dict[str, Any], v: str, spec: dict[str, Any], sf: Path, card: di
             "folder": sf.name}
 
 
-def iqm_ci(x: np.ndarray) -> tuple[float, float, float]:
-    """IQM over seeds and its bootstrap 95 % interval (one seed: none, NaN bounds)."""
-    x = np.asarray(x, dtype=float)
-    m = float(trim_mean(x, 0.25))
-    if len(x) < 2:
-        return m, np.nan, np.nan
-    if np.all(x == x[0]):
-        return m, m, m
-    r = bootstrap((x,), lambda a, axis: trim_mean(a, 0.25, axis=axis), n_resamples=RESAMPLES,
-                  method="percentile", random_state=np.random.default_rng(SEED))
-    return m, float(r.confidence_interval.low), float(r.confidence_interval.high)
-
-
-def poi(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """P(a seed of x beats a seed of y), ties half, with a bootstrap 95 % interval."""
-    def stat(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-        gt = (a[..., :, None] > b[..., None, :]).mean(axis=(-2, -1))
-        eq = (a[..., :, None] == b[..., None, :]).mean(axis=(-2, -1))
-        return np.asarray(gt + 0.5 * eq)
-
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    p = float(stat(x, y))
-    if min(len(x), len(y)) < 2:
-        return p, np.nan, np.nan  # one seed on a side: no interval over seeds
-    if np.all(np.concatenate([x, y]) == x[0]):
-        return p, p, p
-    r = bootstrap((x, y), stat, n_resamples=RESAMPLES, method="percentile", vectorized=True,
-                  random_state=np.random.default_rng(SEED))
-    return p, float(r.confidence_interval.low), float(r.confidence_interval.high)
-
-
 def _pct(t: tuple[float, float, float]) -> str:
     m, lo, hi = t
     return f"{100 * m:.0f}" if np.isnan(lo) else f"{100 * m:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]"
@@ -225,7 +193,7 @@ def _poi_table(g: pd.DataFrame, levels: list[str], study: dict[str, Any]) -> lis
         for lv in levels:
             x = gv[gv["level"] == lv]["success"].to_numpy()
             y = g[(g["variant"] == vs) & (g["level"] == lv)]["success"].to_numpy()
-            p = poi(x, y) if len(x) and len(y) else None
+            p = poi_ci(x, y) if len(x) and len(y) else None
             cells.append("–" if p is None else _prob(p))
         lines.append(f"| {v} | {vs} | " + " | ".join(cells) + " |")
     return lines
