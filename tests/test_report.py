@@ -12,12 +12,12 @@ import pandas as pd
 import pytest
 
 from bench.analysis.figures import fig_training
-from bench.analysis.paper import default_run_dir, paper_suite, usable
 from bench.analysis.report import training_logs
 from bench.analysis.tables import load_reference, write_tables
 from bench.errors import BenchError
 from bench.harness.rows import COLUMNS
 from bench.harness.suite import ControllerEntry
+from bench.workflows.paper import default_run_dir, paper_suite, usable
 
 
 def fake_episodes(rates: dict[str, float], n: int = 50) -> pd.DataFrame:
@@ -141,7 +141,7 @@ def test_dirty_code_ignores_outputs_and_prose(monkeypatch):
 
 
 def test_bench_paper_refuses_uncommitted_code(monkeypatch, tmp_path):
-    import bench.analysis.paper as paper
+    import bench.workflows.paper as paper
 
     monkeypatch.setattr(paper, "dirty_code", lambda: ["bench/env/env.py"])
     with pytest.raises(BenchError, match=r"uncommitted changes that can change results "

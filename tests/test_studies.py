@@ -9,9 +9,9 @@ import pytest
 
 from agents.multiseed import train_jobs
 from agents.studies import load_study, study_jobs, write_manifest
-from bench.analysis.studies import make_study
 from bench.cli import main
 from bench.errors import BenchError
+from bench.workflows.studies import make_study
 
 TINY = ["learning_starts=100", "eval.freq=200", "eval.episodes=2", "buffer_size=1000",
         "n_envs=2", "batch_size=16", "net_arch=[16]"]
@@ -155,7 +155,7 @@ def test_a_study_with_nothing_to_train_says_where_its_variants_come_from(tmp_pat
 
 
 def test_study_report_refuses_uncommitted_code(monkeypatch, tmp_path):
-    import bench.analysis.paper as paper
+    import bench.workflows.paper as paper
 
     monkeypatch.setattr(paper, "dirty_code", lambda: ["agents/train.py"])
     with pytest.raises(BenchError, match=r"uncommitted changes .*agents/train\.py.*--allow-dirty"):

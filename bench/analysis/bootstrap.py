@@ -45,7 +45,7 @@ def mean_ci(x: np.ndarray | Sequence[float]) -> Interval:
     m = float(a.mean())
     if len(a) == 1 or np.all(a == a[0]):
         return m, m, m
-    return (m, *_interval((a,), lambda s, axis: np.mean(s, axis=axis)))
+    return (m, *_interval((a,), lambda s, axis: np.asarray(np.mean(s, axis=axis))))
 
 
 def iqm_ci(x: np.ndarray | Sequence[float]) -> Interval:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from bench.analysis.paper import make_paper
+from bench.workflows.paper import make_paper
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -49,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from bench.analysis.studies import make_study
+    from bench.workflows.studies import make_study
 
     res = make_study(args.study, runs=args.runs, episodes=args.episodes or 300, out=args.out,
                      run_dir=args.run_dir, workers=args.workers, force=args.force,
