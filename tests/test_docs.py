@@ -99,10 +99,12 @@ def test_documented_commands_parse(doc):
 
 
 def test_python_snippets_run_as_written():
-    """The README's Python blocks run in a fresh namespace, as a reader would paste them."""
-    text = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
-    assert blocks
-    for code in blocks:
-        if code.lstrip().startswith("import"):
-            exec(compile(code, "README.md", "exec"), {})
+    """The docs' Python blocks that start with an import run in a fresh namespace, as a
+    reader would paste them."""
+    ran = 0
+    for doc in DOCS:
+        for code in re.findall(r"```python\n(.*?)```", (ROOT / doc).read_text(), re.S):
+            if code.lstrip().startswith("import"):
+                exec(compile(code, doc, "exec"), {})
+                ran += 1
+    assert ran >= 1
