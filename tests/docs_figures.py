@@ -66,6 +66,10 @@ def summary_value(run: Path, controller: str, level: str, metric: str) -> str:
         return "–" if not math.isfinite(v) else f"{100 * v:.1f} %"
     if metric == "hidden_collision":
         return _pct(r.hidden_collision_rate)
+    if metric == "struck":  # collisions a mover did, as a share of the cell's episodes
+        return _pct(r.struck_rate)
+    if metric in ("barn_score", "unsafe_share", "min_clearance"):
+        return f"{r[f'{metric}_mean']:.2f}"
     raise KeyError(f"unknown metric {metric!r}")
 
 
