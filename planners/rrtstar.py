@@ -69,6 +69,9 @@ __all__ = ["MotionAware", "OracleController", "PlanStats", "PredictiveRRTStarCon
 
 TRACK_GATE = 2.0  # m, largest corner displacement per step that continues a box's track
 VELOCITY_WEIGHT = 0.5  # weight of the newest displacement in the running velocity mean
+# m/s, slower is at rest: a static box's centre shift is round-off (~1e-14 m/s), which must
+# not switch prediction or evasion on in a static world
+MIN_SPEED = 1e-6
 
 
 def predicted_boxes(boxes: np.ndarray, velocities: np.ndarray, horizon: float, x: float,
@@ -157,6 +160,7 @@ class RRTStarController:
         if held.any() and len(self.velocity):
             v[held] = VELOCITY_WEIGHT * v[held] + (1 - VELOCITY_WEIGHT) * \
                 self.velocity[step.match[held]]
+        v[np.hypot(v[:, 0], v[:, 1]) < MIN_SPEED] = 0.0
         self.velocity = v
         if self.cfg.predict <= 0:
             return boxes

@@ -61,11 +61,13 @@ def test_the_evasion_filter_escapes_a_mover_the_sweep_alone_runs_into():
 def test_motion_awareness_changes_nothing_in_a_static_world():
     """oracle and rrtstar-predict plan against motion; with nothing moving they drive the
     snapshot planners' exact poses."""
-    env = gym.make(bench.ENV_ID, attack="onpath")
-    for seed in (0, 1):
-        snap = rollout(env, make_controller("oracle", predict=0.0, evade=0.0, **CAP), seed=seed)
-        aware = rollout(env, make_controller("oracle", **CAP), seed=seed)
-        np.testing.assert_array_equal(aware.poses, snap.poses)
+    for env, seeds in ((gym.make(bench.ENV_ID, attack="onpath"), (0, 1)),
+                       (gym.make(bench.ENV_ID, scan_rays=72), (34,))):  # 34: round-off
+        for seed in seeds:  # velocities of static boxes once switched evasion on
+            snap = rollout(env, make_controller("oracle", predict=0.0, evade=0.0, **CAP),
+                           seed=seed)
+            aware = rollout(env, make_controller("oracle", **CAP), seed=seed)
+            np.testing.assert_array_equal(aware.poses, snap.poses)
 
 
 def _consistency(level: dict, mode: str, seeds: range) -> tuple[float, float]:

@@ -171,20 +171,20 @@ def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]
 def _manifest(suite: Suite, tasks: list[Task], todo: list[Task],
               checked: tuple[dict[str, Any], list[str]], old: dict[str, Any] | None,
               backend: str, workers: int, argv: list[str] | None) -> dict[str, Any]:
-    start = now()
+    start, prov = now(), provenance()
     return {
         "suite": suite.to_dict(), "suite_hash": suite.hash, "suite_source": suite.source,
         "seeds": {"base": suite.seed, "rule": f"seed * {SEED_STRIDE} + episode",
                   "first": episode_seed(suite.seed, 0),
                   "last": episode_seed(suite.seed, suite.episodes - 1)},
         "tasks": len(tasks), "episodes": sum(len(t.episodes) for t in tasks),
-        **provenance(), "controller_provenance": checked[0],
+        **prov, "controller_provenance": checked[0],
         "privileged_controllers": checked[1],
         "backend": backend, "workers": workers, "argv": argv if argv is not None else sys.argv,
         "start_time": (old or {}).get("start_time", start),
         "runs": [*(old or {}).get("runs", []),
                  {"start_time": start, "backend": backend, "workers": workers,
-                  "tasks_todo": len(todo)}],
+                  "tasks_todo": len(todo), "git_commit": prov.get("git_commit")}],
         "end_time": None, "status": "running",
     }
 
