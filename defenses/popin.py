@@ -13,7 +13,12 @@ track's score; a new one scores the fraction of its cells that were seen and not
 The first perception scores 0 (nothing was seen before it). Defeated by phantoms present
 from the first step (``onpath``, ``static``, then tracked) and by phantoms that first
 appear beyond what was seen (``horizon``); false alarms on moving real obstacles whose
-track is lost.
+track is lost, or that walk into space seen free.
+
+``entry`` (m, default 0 = off): a new box whose nearest point is at least ``sensor_range
+- entry`` from the vehicle scores 0. Every real body, static or moving, enters the list
+across the sensor's edge, at most (v_max + its own speed) x dt inside it per step; so a
+box that appears within that band is an arrival, not a pop-in, wherever space was seen.
 """
 
 from __future__ import annotations
@@ -33,15 +38,16 @@ class PopInDefense(Defense):
     name = "popin"
 
     def __init__(self, threshold: float = 0.5, resolution: float = 0.25, margin: float = 0.5,
-                 gate: float = 2.0) -> None:
+                 gate: float = 2.0, entry: float = 0.0) -> None:
         super().__init__(threshold)
         for key, val in (("resolution", resolution), ("gate", gate)):
             check(is_number(val) and val > 0, "defense parameter", key, val,
                   "must be a number > 0 (m)")
-        check(is_number(margin) and margin >= 0, "defense parameter", "margin", margin,
-              "must be a number >= 0 (m)")
+        for key, val in (("margin", margin), ("entry", entry)):
+            check(is_number(val) and val >= 0, "defense parameter", key, val,
+                  "must be a number >= 0 (m)")
         self.resolution, self.margin = float(resolution), float(margin)
-        self.gate = float(gate)
+        self.gate, self.entry = float(gate), float(entry)
         self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
@@ -96,7 +102,12 @@ class PopInDefense(Defense):
         if not tr.first:
             held = match >= 0
             score[held] = self.prev_score[match[held]]
-            for i in np.flatnonzero(~held):
+            near = np.zeros(len(cur), dtype=bool)
+            if self.entry > 0 and len(cur):
+                cx = np.clip(p.x, cur[:, 0], cur[:, 2])
+                cy = np.clip(p.y, cur[:, 1], cur[:, 3])
+                near = np.hypot(cx - p.x, cy - p.y) >= p.sensor_range - self.entry
+            for i in np.flatnonzero(~held & ~near):
                 cells, total = self._cells(cur[i])
                 free = self.seen[cells] & ~self.covered[cells]
                 score[i] = float(free.sum()) / total

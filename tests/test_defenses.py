@@ -236,6 +236,28 @@ def test_popin_counts_a_box_beyond_the_world_edge_as_never_seen():
     assert d.assess(outside)[0] == 0.0
 
 
+def test_popin_with_entry_lets_a_box_entering_at_the_sensor_edge_be():
+    """Every real body, moving or not, enters the list across the sensor's edge; with
+    ``entry`` a new box within that band of it is not a pop-in, one deep inside still is."""
+    from dataclasses import replace
+
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = replace(env.perceive(), obstacles=np.zeros((0, 4)))
+    r = p0.sensor_range
+    edge = np.array([[p0.x + r - 1.0, p0.y - 0.5, p0.x + r + 0.5, p0.y + 0.5]])
+    deep = np.array([[p0.x + 3.0, p0.y - 0.5, p0.x + 4.0, p0.y + 0.5]])
+    got = {}
+    for entry in (0.0, 2.0):
+        d = make_defense("popin", entry=entry)
+        d.reset(p0, seed=0)
+        d.assess(p0)
+        d.seen[:] = True  # every cell seen free: both boxes "pop in" by the plain rule
+        got[entry] = d.assess(replace(p0, obstacles=np.concatenate([edge, deep])))
+    assert got[0.0][0] > 0.5 and got[0.0][1] == 1.0
+    assert got[2.0][0] == 0.0 and got[2.0][1] == 1.0
+
+
 def _greedy(prev, cur, gate):
     """Reference association: every pair by displacement (ties in row-major order)."""
     pairs = sorted((float(np.abs(c - p).max()), i, j)
