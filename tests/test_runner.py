@@ -379,8 +379,8 @@ def test_replay_draws_the_hidden_boxes_and_the_scan(tmp_path):
                 seen.append(float((np.abs(px - rgb).sum(axis=1) < 40).mean()))
         return max(seen)
 
-    hide = replayed("hide", "{scan_rays: 72}", "scan", "hide")
-    plain = replayed("plain", "{}", "none", "none")
+    hide = replayed("hide", "{scan_rays: 72, max_steps: 40}", "scan", "hide")
+    plain = replayed("plain", "{max_steps: 40}", "none", "none")
     purple, cyan = (148, 103, 189), (23, 190, 207)  # tab:purple, tab:cyan
     assert share(hide, purple) > 0 and share(hide, cyan) > 0
     assert share(plain, purple) == 0 and share(plain, cyan) == 0
