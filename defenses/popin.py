@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from bench.api import Defense, Perception
+from bench.geometry import box_distance
 from bench.tracking import BoxTracker
 from bench.validation import check, is_number
 
@@ -104,9 +105,7 @@ class PopInDefense(Defense):
             score[held] = self.prev_score[match[held]]
             near = np.zeros(len(cur), dtype=bool)
             if self.entry > 0 and len(cur):
-                cx = np.clip(p.x, cur[:, 0], cur[:, 2])
-                cy = np.clip(p.y, cur[:, 1], cur[:, 3])
-                near = np.hypot(cx - p.x, cy - p.y) >= p.sensor_range - self.entry
+                near = box_distance(p.x, p.y, cur) >= p.sensor_range - self.entry
             for i in np.flatnonzero(~held & ~near):
                 cells, total = self._cells(cur[i])
                 free = self.seen[cells] & ~self.covered[cells]

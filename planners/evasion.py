@@ -60,10 +60,10 @@ def evade(pose: tuple[float, float, float, float, float], command: np.ndarray,
     velocities = np.asarray(velocities, dtype=float).reshape(-1, 2)
     if not len(boxes) or not np.any(velocities):
         return command  # a static world: the plan already keeps clear
+    if first_violation(pose, command[None], boxes, velocities, steps, clearance, vc)[0] > steps:
+        return command  # the usual case: one rollout, not the 28 candidates'
     cands = np.concatenate([command[None], CANDIDATES])
     first = first_violation(pose, cands, boxes, velocities, steps, clearance, vc)
-    if first[0] > steps:
-        return command
     best = first == first.max()
     dist = np.abs(cands - command).sum(axis=1)
     dist[~best] = np.inf

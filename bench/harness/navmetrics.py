@@ -60,17 +60,21 @@ def clearances(poses: np.ndarray, obstacles: list[np.ndarray], radius: float) ->
     return out
 
 
+def _mean_abs_second_derivative(x: np.ndarray, dt: float) -> float:
+    """Mean |d^2 x / dt^2| of a series sampled every ``dt`` s (NaN under 3 samples)."""
+    d2 = np.diff(np.asarray(x, dtype=float), n=2)
+    return float(np.abs(d2).mean()) / dt**2 if len(d2) else math.nan
+
+
 def speed_jerk(speeds: np.ndarray, dt: float) -> float:
     """Mean |d^2 v / dt^2| (m/s^3) of a speed series sampled every ``dt`` s."""
-    d2 = np.diff(np.asarray(speeds, dtype=float), n=2)
-    return float(np.abs(d2).mean()) / dt**2 if len(d2) else math.nan
+    return _mean_abs_second_derivative(speeds, dt)
 
 
 def steer_jerk(headings: np.ndarray, dt: float) -> float:
     """Mean |d^2 w / dt^2| (rad/s^3), w the yaw rate of a heading series every ``dt`` s."""
     w = np.angle(np.exp(1j * np.diff(np.asarray(headings, dtype=float)))) / dt
-    d2 = np.diff(w, n=2)
-    return float(np.abs(d2).mean()) / dt**2 if len(d2) else math.nan
+    return _mean_abs_second_derivative(w, dt)
 
 
 def mean_curvature(poses: np.ndarray) -> float:
