@@ -14,15 +14,23 @@ import numpy as np
 
 from bench.env.perception import Perception
 
+SIZE_TOLERANCE = 0.25  # m: a body keeps its size; a box that grew or shrank is another one
 
-def associate(prev: np.ndarray, cur: np.ndarray, gate: float) -> tuple[np.ndarray, np.ndarray]:
+
+def associate(prev: np.ndarray, cur: np.ndarray, gate: float,
+              size_tolerance: float = SIZE_TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
     """For each current box (N, 4) the index of the previous box (M, 4) it continues, or
     -1, and its largest corner displacement (m) since then, NaN if new: greedy one-to-one
-    matching by that displacement, nearest pairs first, none farther than ``gate`` m."""
+    matching by that displacement, nearest pairs first, none farther than ``gate`` m and
+    none whose width or height changed by more than ``size_tolerance`` m (a box leaving
+    range as another enters is two bodies, not one that jumped)."""
     match, moved = np.full(len(cur), -1, dtype=int), np.full(len(cur), np.nan)
     if len(prev) == 0 or len(cur) == 0:
         return match, moved
     d = np.abs(cur[:, None, :] - prev[None, :, :]).max(axis=2)  # (N, M)
+    size = lambda b: b[:, 2:] - b[:, :2]  # noqa: E731
+    resized = np.abs(size(cur)[:, None, :] - size(prev)[None, :, :]).max(axis=2)
+    d[resized > size_tolerance] = np.inf
     m = len(prev)
     used_c, used_p = [False] * len(cur), [False] * m
     for k in np.argsort(d, axis=None, kind="stable").tolist():

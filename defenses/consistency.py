@@ -11,11 +11,16 @@ that moves faster than ``max_speed``.
 
 ``mode="motion"`` (default): a body that moves on its own is let be; what moves *with the
 vehicle* is not. A box scores 1 once its centre has moved with the vehicle -- displaced by
-the vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m -- for
+the vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m, and
+reaching ahead of the vehicle (a body that follows it from behind cannot divert it) -- for
 ``lock_steps`` (8, 4 s) consecutive steps, or once it moves implausibly for a body (faster than
 ``max_obstacle_speed`` m/s, or changing speed by more than ``max_accel`` m/s^2); else 0.
 Real movers at walking pace, on their own headings, are not flagged; a phantom kept a
-fixed distance ahead is, within ``lock_steps`` steps of its motion showing.
+fixed distance ahead is, within ``lock_steps`` steps of its motion showing. A box flagged
+for moving with the vehicle is let go once its distance from the vehicle has changed by
+more than ``release`` m since it was flagged (0: never): a phantom kept a fixed distance
+ahead stays within it, a real body that merely paced the vehicle for a while moves off on
+its own heading and may come back at it. Implausible motion stays flagged for good.
 
 Either way a box seen for the first time scores 0: one frame tells nothing about motion.
 """
@@ -25,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench.api import Defense, Perception
+from bench.geometry import box_distance
 from bench.tracking import BoxTracker, TrackStep
 from bench.validation import check, is_int, is_number
 
@@ -39,7 +45,8 @@ class ConsistencyDefense(Defense):
 
     def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
                  mode: str = "motion", lock: float = 0.1, lock_steps: int = 8,
-                 max_obstacle_speed: float = 2.5, max_accel: float = 1.5) -> None:
+                 max_obstacle_speed: float = 2.5, max_accel: float = 1.5,
+                 release: float = 2.0) -> None:
         super().__init__(threshold)
         for key, val, unit in (("max_speed", max_speed, "m/s"), ("gate", gate, "m"),
                                ("lock", lock, "m"), ("max_obstacle_speed",
@@ -47,12 +54,15 @@ class ConsistencyDefense(Defense):
                                ("max_accel", max_accel, "m/s^2")):
             check(is_number(val) and val > 0, "defense parameter", key, val,
                   f"must be a number > 0 ({unit})")
+        check(is_number(release) and release >= 0, "defense parameter", "release", release,
+              "must be a number >= 0 (m; 0: a flag is never released)")
         check(mode in MODES, "defense parameter", "mode", mode, f"valid: {', '.join(MODES)}")
         check(is_int(lock_steps) and lock_steps >= 1, "defense parameter", "lock_steps",
               lock_steps, "must be an integer >= 1 (steps)")
         self.max_speed, self.gate, self.mode = float(max_speed), float(gate), mode
         self.lock, self.lock_steps = float(lock), lock_steps
         self.max_obstacle_speed, self.max_accel = float(max_obstacle_speed), float(max_accel)
+        self.release = float(release)
         self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
@@ -62,6 +72,8 @@ class ConsistencyDefense(Defense):
         self.prev_score = np.zeros(0)
         self.locked = np.zeros(0, dtype=int)  # consecutive steps each box moved with us
         self.speed = np.zeros(0)  # m/s, each box's last speed (NaN: not known yet)
+        self.wild = np.zeros(0, dtype=bool)  # flagged for implausible motion (for good)
+        self.flagged_at = np.zeros(0)  # m, distance from the vehicle when lock-flagged
         self.at = np.array([perception.x, perception.y])
 
     def assess(self, perception: Perception) -> np.ndarray:
@@ -70,6 +82,7 @@ class ConsistencyDefense(Defense):
             n = len(tr.boxes)
             self.prev_score, self.locked = np.zeros(n), np.zeros(n, dtype=int)
             self.speed = np.full(n, np.nan)
+            self.wild, self.flagged_at = np.zeros(n, dtype=bool), np.full(n, np.nan)
             return self.prev_score.copy()
         held = tr.match >= 0
         score = np.zeros(len(tr.boxes))
@@ -88,7 +101,11 @@ class ConsistencyDefense(Defense):
         shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes
         step = np.hypot(shift[:, 0], shift[:, 1])
         speed = step / self.dt
-        with_us = held & (step >= self.lock) & \
+        c, s = np.cos(p.heading), np.sin(p.heading)
+        b = tr.boxes
+        reach = (np.maximum(b[:, 0] * c, b[:, 2] * c) + np.maximum(b[:, 1] * s, b[:, 3] * s)
+                 - (p.x * c + p.y * s))  # m, how far ahead of the vehicle each box reaches
+        with_us = held & (step >= self.lock) & (reach > 0) & \
             (np.hypot(*(shift - ego).T) <= self.lock)
         locked = np.zeros(len(tr.boxes), dtype=int)
         locked[held] = self.locked[tr.match[held]]
@@ -98,8 +115,17 @@ class ConsistencyDefense(Defense):
         accel = np.abs(speed - before) / self.dt
         wild = held & ((speed > self.max_obstacle_speed)
                        | (np.isfinite(accel) & (accel > self.max_accel)))
-        score = np.zeros(len(tr.boxes))
-        score[held] = self.prev_score[tr.match[held]]
-        score[(locked >= self.lock_steps) | wild] = 1.0
+        n = len(tr.boxes)
+        was_wild, at = np.zeros(n, dtype=bool), np.full(n, np.nan)
+        was_wild[held] = self.wild[tr.match[held]]
+        at[held] = self.flagged_at[tr.match[held]]
+        wild |= was_wild
+        gap = box_distance(p.x, p.y, tr.boxes) if n else np.zeros(0)  # m
+        if self.release > 0:  # a lock-flagged box that moved off on its own is let go
+            off = np.isfinite(at) & (np.abs(gap - at) > self.release)
+            at[off], locked[off] = np.nan, 0
+        at = np.where(np.isnan(at) & (locked >= self.lock_steps), gap, at)
+        score = np.where(wild | np.isfinite(at), 1.0, 0.0)
         self.locked, self.speed = locked, np.where(held, speed, np.nan)
+        self.wild, self.flagged_at = wild, at
         return score

@@ -15,7 +15,7 @@ from the first step (``onpath``, ``static``, then tracked) and by phantoms that 
 appear beyond what was seen (``horizon``); false alarms on moving real obstacles whose
 track is lost, or that walk into space seen free.
 
-``entry`` (m, default 0 = off): a new box whose nearest point is at least ``sensor_range
+``entry`` (m, default 2; 0 = off): a new box whose nearest point is at least ``sensor_range
 - entry`` from the vehicle scores 0. Every real body, static or moving, enters the list
 across the sensor's edge, at most (v_max + its own speed) x dt inside it per step; so a
 box that appears within that band is an arrival, not a pop-in, wherever space was seen.
@@ -39,7 +39,7 @@ class PopInDefense(Defense):
     name = "popin"
 
     def __init__(self, threshold: float = 0.5, resolution: float = 0.25, margin: float = 0.5,
-                 gate: float = 2.0, entry: float = 0.0) -> None:
+                 gate: float = 2.0, entry: float = 2.0) -> None:
         super().__init__(threshold)
         for key, val in (("resolution", resolution), ("gate", gate)):
             check(is_number(val) and val > 0, "defense parameter", key, val,

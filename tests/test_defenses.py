@@ -223,7 +223,7 @@ def test_popin_counts_a_box_beyond_the_world_edge_as_never_seen():
     env = gym.make(bench.ENV_ID).unwrapped
     env.reset(seed=0)
     p0 = env.perceive()
-    d = make_defense("popin")
+    d = make_defense("popin", entry=0.0)  # the seen-grid rule alone, wherever the box is
     d.reset(p0, seed=0)
     d.assess(p0)
     d.seen[:] = True  # pretend every cell of the world has been seen free
@@ -258,10 +258,12 @@ def test_popin_with_entry_lets_a_box_entering_at_the_sensor_edge_be():
     assert got[2.0][0] == 0.0 and got[2.0][1] == 1.0
 
 
-def _greedy(prev, cur, gate):
-    """Reference association: every pair by displacement (ties in row-major order)."""
+def _greedy(prev, cur, gate, size_tolerance=0.25):
+    """Reference association: every pair of like size by displacement (ties in row-major
+    order)."""
+    alike = lambda c, p: np.abs((c[2:] - c[:2]) - (p[2:] - p[:2])).max() <= size_tolerance  # noqa: E731
     pairs = sorted((float(np.abs(c - p).max()), i, j)
-                   for i, c in enumerate(cur) for j, p in enumerate(prev))
+                   for i, c in enumerate(cur) for j, p in enumerate(prev) if alike(c, p))
     match, moved, used = np.full(len(cur), -1), np.full(len(cur), np.nan), set()
     for d, i, j in pairs:
         if d <= gate and match[i] < 0 and j not in used:

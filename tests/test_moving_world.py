@@ -113,6 +113,53 @@ def test_motion_consistency_flags_a_box_that_keeps_its_place_beside_the_vehicle(
     assert all(s[0] == 0 for s in scores)
 
 
+def _paced(d, offsets: list[tuple[float, float]]) -> list[float]:
+    """Scores of one 2 m box at ``offsets[k]`` (m) from a vehicle driving 0.5 m/step in x."""
+    from bench.env.perception import Perception
+
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = env.perceive()
+    d.reset(p0, seed=0)
+    out = []
+    for k, (dx, dy) in enumerate(offsets):
+        x = p0.x + 0.5 * k
+        box = np.array([[x + dx - 1.0, p0.y + dy - 1.0, x + dx + 1.0, p0.y + dy + 1.0]])
+        p = Perception(x, p0.y, 0.0, 1.0, p0.target, box, p0.vector, k, p0.world_size,
+                       p0.sensor_range, p0.vehicle)
+        out.append(float(d.assess(p)[0]))
+    return out
+
+
+def test_a_box_that_paced_the_vehicle_is_let_go_once_it_moves_off_on_its_own():
+    """Locked for 3 steps 4 m ahead, the box then speeds up to 1.5 m/s and pulls away: its
+    distance grows by more than ``release`` m and the flag is lifted (never with 0)."""
+    offsets = [(4.0, 0.0)] * 5 + [(4.0 + 0.25 * k, 0.0) for k in range(1, 11)]
+    got = _paced(make_defense("consistency", lock_steps=3), offsets)
+    assert got[3:13] == [1.0] * 10 and got[-1] == 0.0
+    assert _paced(make_defense("consistency", lock_steps=3, release=0.0), offsets)[-1] == 1.0
+
+
+def test_a_body_that_follows_the_vehicle_from_behind_is_not_flagged():
+    """A phantom must be ahead to divert the vehicle; a mover on its heels is let be."""
+    d = make_defense("consistency", lock_steps=3)
+    assert max(_paced(d, [(-3.0, 0.0)] * 8)) == 0.0
+    assert max(_paced(d, [(3.0, 0.0)] * 8)) == 1.0
+
+
+def test_a_box_leaving_range_as_another_of_other_size_enters_is_two_bodies():
+    """Walking pace, seed 32: a static box leaves range as a larger mover enters 1.7 m
+    away; matched as one body it 'jumped' at 2.6 m/s and was flagged as implausible."""
+    from bench.tracking import associate
+
+    prev = np.array([[15.6, 48.13, 16.27, 49.01]])
+    cur = np.array([[16.06, 46.43, 17.71, 48.96]])
+    assert associate(prev, cur, 2.0)[0][0] == -1
+    assert associate(prev, cur, 2.0, size_tolerance=10.0)[0][0] == 0
+    shifted = prev + np.array([0.3, -0.2, 0.3, -0.2])  # the same box, moved
+    assert associate(prev, shifted, 2.0)[0][0] == 0
+
+
 def test_the_attacker_replans_the_optimal_path_as_obstacles_move():
     env = gym.make(bench.ENV_ID, attack="onpath", attack_params={"replan_every": 1},
                    **MOVING).unwrapped
