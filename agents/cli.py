@@ -85,7 +85,7 @@ def _many(args: argparse.Namespace) -> int:
     results = train_seeds(args.agent, seeds, root, workers=args.workers, backend=args.backend,
                           address=args.address, steps=args.steps, overrides=args.overrides,
                           threads=args.threads, force=args.force, total=total)
-    print(json.dumps({"out": str(root), "trained": [r["seed"] for r in results],
+    print(json.dumps({"out": str(root), "trained": [r.seed for r in results],
                       "seeds": seeds}))
     return 0
 
@@ -126,5 +126,5 @@ def _study(args: argparse.Namespace) -> int:
         print(f"  not trained here: {', '.join(elsewhere)}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,
                          address=args.address, force=args.force)
-    print(json.dumps({"out": str(manifest.parent), "trained": [r["out"] for r in results]}))
+    print(json.dumps({"out": str(manifest.parent), "trained": [str(r.out) for r in results]}))
     return 0

@@ -21,6 +21,7 @@ import os
 import signal
 import threading
 import time
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,20 +49,51 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
-def _train_one(agent: str, seed: int, out: str, steps: int | None, overrides: list[str],
-               threads: int, ship_files: bool) -> dict[str, Any]:
+@dataclass(frozen=True)
+class TrainJob:
+    """One training run to do: ``agent`` with ``seed`` into the folder ``out``."""
+
+    label: str  # how progress lines name it, e.g. "seed 3" or "no-per seed 1"
+    agent: str  # the agent config's name (agents/configs/<agent>.yaml)
+    seed: int
+    out: Path
+    steps: int | None = None  # total env steps; None: the config's
+    overrides: tuple[str, ...] = ()  # ``key=value`` config overrides, applied in order
+    threads: int = 1  # torch threads of the run
+
+
+@dataclass
+class TrainResult:
+    """What a finished job gives back: its card, and (from a Ray worker, which may run on
+    another machine) the run folder's files as bytes for the driver to write."""
+
+    job: TrainJob
+    card: dict[str, Any]  # the run's card.json (agents.train), free-form by design
+    files: dict[str, bytes] = field(default_factory=dict)
+
+    @property
+    def seed(self) -> int:
+        return self.job.seed
+
+    @property
+    def out(self) -> Path:
+        return self.job.out
+
+
+def _train_one(job: TrainJob, ship_files: bool) -> TrainResult:
     """One seed's run, its console output in ``train.log``; with ``ship_files`` (Ray) the
     run folder's files come back as bytes for the driver to write."""
     from agents.train import train
 
-    folder = Path(out)
+    folder = job.out
     folder.mkdir(parents=True, exist_ok=True)
     with (folder / "train.log").open("w") as log, contextlib.redirect_stdout(log), \
             contextlib.redirect_stderr(log):
-        card = train(agent, seed, folder, steps, overrides, progress=False, threads=threads)
+        card = train(job.agent, job.seed, folder, job.steps, list(job.overrides),
+                     progress=False, threads=job.threads)
     files = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} \
         if ship_files else {}
-    return {"seed": seed, "card": card, "files": files}
+    return TrainResult(job, card, files)
 
 
 def _progress(label: str, folder: Path, total: int | None) -> str | None:
@@ -79,8 +111,8 @@ def _progress(label: str, folder: Path, total: int | None) -> str | None:
             f"{r['eval_success_clean']} attacked {r['eval_success_attack']}")
 
 
-def _summary(label: str, res: dict[str, Any]) -> str:
-    c = res["card"]
+def _summary(label: str, res: TrainResult) -> str:
+    c = res.card
     v = c.get("validation") or {}
     return (f"{label}: done, {c['steps']:,} steps in {c['wall_time_s']:.0f} s; best "
             f"at step {v.get('step')}: clean {v.get('clean', {}).get('success')} attacked "
@@ -90,27 +122,24 @@ def _summary(label: str, res: dict[str, Any]) -> str:
 def train_seeds(agent: str, seeds: list[int], root: Path, *, workers: int = 1,
                 backend: str = "local", address: str | None = None, steps: int | None = None,
                 overrides: list[str] | None = None, threads: int = 1, force: bool = False,
-                total: int | None = None) -> list[dict[str, Any]]:
+                total: int | None = None) -> list[TrainResult]:
     """Train ``seeds`` of ``agent`` into ``root/seed<S>``; return each trained seed's result."""
-    jobs = [{"label": f"seed {s}", "agent": agent, "seed": s, "out": str(root / f"seed{s}"),
-             "steps": steps, "overrides": list(overrides or []), "threads": threads}
-            for s in seeds]
+    jobs = [TrainJob(f"seed {s}", agent, s, root / f"seed{s}", steps, tuple(overrides or ()),
+                     threads) for s in seeds]
     return train_jobs(jobs, workers=workers, backend=backend, address=address, force=force,
                       total=total)
 
 
-def train_jobs(jobs: list[dict[str, Any]], *, workers: int = 1, backend: str = "local",
+def train_jobs(jobs: list[TrainJob], *, workers: int = 1, backend: str = "local",
                address: str | None = None, force: bool = False, total: int | None = None
-               ) -> list[dict[str, Any]]:
-    """Train each job (``label``, ``agent``, ``seed``, ``out``, ``steps``, ``overrides``,
-    ``threads``) in its ``out`` folder, ``workers`` at once; skip finished ones."""
+               ) -> list[TrainResult]:
+    """Train each job in its ``out`` folder, ``workers`` at once; skip finished ones."""
     if workers < 1:
         raise BenchError(f"--workers must be >= 1, got {workers}")
     todo = []
     for job in jobs:
-        if SeedRun(Path(job["out"])).state() is SeedState.DONE and not force:
-            print(f"{job['label']}: already trained in {job['out']} (skipped; --force "
-                  "retrains)")
+        if SeedRun(job.out).state() is SeedState.DONE and not force:
+            print(f"{job.label}: already trained in {job.out} (skipped; --force retrains)")
         else:
             todo.append(job)
     if not todo:
@@ -120,68 +149,75 @@ def train_jobs(jobs: list[dict[str, Any]], *, workers: int = 1, backend: str = "
     return _run_local(todo, workers, total)
 
 
-def _report_running(running: list[dict[str, Any]], total: int | None,
-                    shown: dict[str, str]) -> None:
+def _report_running(running: list[TrainJob], total: int | None,
+                    shown: dict[Path, str]) -> None:
     """Print each running job's progress line when it has changed."""
     for job in running:
-        line = _progress(job["label"], Path(job["out"]), total)
-        if line and shown.get(job["out"]) != line:
-            shown[job["out"]] = line
+        line = _progress(job.label, job.out, total)
+        if line and shown.get(job.out) != line:
+            shown[job.out] = line
             print(line, flush=True)
 
 
-def _call(job: dict[str, Any], ship_files: bool) -> dict[str, Any]:
-    kw = {k: v for k, v in job.items() if k != "label"}
-    return _train_one(**kw, ship_files=ship_files)
+class _WorkerWatch:
+    """A local pool worker's watch on its driver (made by the pool initializer, so it
+    exists only in worker processes, the one place that ends itself with ``os._exit``).
+
+    ``running``: a job is training now; ``orphaned``: the driver is gone. Both change under
+    ``lock``, so a job either starts before the driver is seen gone (and is stopped the
+    way SIGTERM does: an interrupted run that keeps its best checkpoint) or never starts.
+    """
+
+    def __init__(self, driver: int) -> None:
+        self.driver = driver
+        self.running, self.orphaned = threading.Event(), threading.Event()
+        self.lock = threading.Lock()
+        threading.Thread(target=self._watch, daemon=True).start()
+
+    def _watch(self) -> None:
+        while os.getppid() == self.driver:
+            time.sleep(ORPHAN_POLL_S)
+        with self.lock:
+            self.orphaned.set()
+            running = self.running.is_set()
+        if not running:
+            os._exit(1)  # idle: nobody is left to give a job to us
+        os.kill(os.getpid(), signal.SIGTERM)  # the job's own exit (call) ends the process
+
+    def _exit_if_orphaned(self) -> None:
+        if self.orphaned.is_set():
+            os._exit(1)
+
+    def call(self, job: TrainJob) -> TrainResult:
+        with self.lock:
+            self._exit_if_orphaned()  # a job queued before the driver died: do not start it
+            self.running.set()
+        try:
+            return _train_one(job, False)
+        finally:
+            with self.lock:
+                self.running.clear()
+                self._exit_if_orphaned()  # the run's card is written: nobody waits for it
 
 
-# In a local worker: a job is training now / the driver is gone. Both change under _LOCK,
-# so a job either sees the orphan flag before it starts or is stopped by the watcher.
-_RUNNING = threading.Event()
-_ORPHANED = threading.Event()
-_LOCK = threading.Lock()
-
-
-def _watch_driver(driver: int) -> None:
-    """A local worker's thread: once the driver is gone, stop the job the way SIGTERM
-    does (an interrupted run that keeps its best checkpoint) and exit, rather than take
-    the next queued job: nobody is left to read its result."""
-    while os.getppid() == driver:
-        time.sleep(ORPHAN_POLL_S)
-    with _LOCK:
-        _ORPHANED.set()
-        running = _RUNNING.is_set()
-    if not running:
-        os._exit(1)
-    os.kill(os.getpid(), signal.SIGTERM)  # the job's own exit (_call_local) ends the process
-
-
-def _exit_if_orphaned() -> None:
-    if _ORPHANED.is_set():
-        os._exit(1)
+_WATCH: _WorkerWatch | None = None  # this worker process's watch (None in the driver)
 
 
 def _start_watch(driver: int) -> None:
     """Pool initializer: every local worker watches its driver for its whole life."""
-    threading.Thread(target=_watch_driver, args=(driver,), daemon=True).start()
+    global _WATCH
+    _WATCH = _WorkerWatch(driver)
 
 
-def _call_local(job: dict[str, Any]) -> dict[str, Any]:
-    with _LOCK:
-        _exit_if_orphaned()  # a job queued before the driver died: do not start it
-        _RUNNING.set()
-    try:
-        return _call(job, False)
-    finally:
-        with _LOCK:
-            _RUNNING.clear()
-            _exit_if_orphaned()  # the run's card is written: nobody waits for the result
+def _call_local(job: TrainJob) -> TrainResult:
+    if _WATCH is None:
+        raise RuntimeError("_call_local runs only in a pool worker started by _start_watch")
+    return _WATCH.call(job)
 
 
-def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None
-               ) -> list[dict[str, Any]]:
-    results: list[dict[str, Any]] = []
-    shown: dict[str, str] = {}
+def _run_local(jobs: list[TrainJob], workers: int, total: int | None) -> list[TrainResult]:
+    results: list[TrainResult] = []
+    shown: dict[Path, str] = {}
     ctx = mp.get_context("spawn")  # a fresh interpreter per seed: no state shared with us
     with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
                                 initializer=_start_watch, initargs=(os.getpid(),)) as pool:
@@ -190,38 +226,37 @@ def _run_local(jobs: list[dict[str, Any]], workers: int, total: int | None
             done, _ = cf.wait(list(pending), timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
             for fut in done:
                 job = pending.pop(fut)
-                results.append({**fut.result(), "out": job["out"]})
-                print(_summary(job["label"], results[-1]), flush=True)
+                results.append(replace(fut.result(), job=job))
+                print(_summary(job.label, results[-1]), flush=True)
             _report_running(list(pending.values()), total, shown)
-    return sorted(results, key=lambda r: (r["out"], r["seed"]))
+    return sorted(results, key=lambda r: (str(r.out), r.seed))
 
 
-def _run_ray(jobs: list[dict[str, Any]], workers: int, address: str | None,
-             total: int | None) -> list[dict[str, Any]]:
+def _run_ray(jobs: list[TrainJob], workers: int, address: str | None,
+             total: int | None) -> list[TrainResult]:
     from bench.harness.ray_backend import start_ray
 
     started = start_ray(workers, address)
     import ray
 
     try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        remote = ray.remote(num_cpus=1, max_retries=0)(_train_one)
         refs = {remote.remote(job, True): job for job in jobs}
-        results: list[dict[str, Any]] = []
-        shown: dict[str, str] = {}
+        results: list[TrainResult] = []
+        shown: dict[Path, str] = {}
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1, timeout=POLL_S)
             for ref in ready:
                 res = ray.get(ref)
                 job = refs.pop(ref)
-                folder = Path(job["out"])
-                folder.mkdir(parents=True, exist_ok=True)
-                for name, blob in res.pop("files").items():
-                    (folder / name).write_bytes(blob)
-                results.append({**res, "out": job["out"]})
-                print(_summary(job["label"], res), flush=True)
+                job.out.mkdir(parents=True, exist_ok=True)
+                for name, blob in res.files.items():
+                    (job.out / name).write_bytes(blob)
+                results.append(TrainResult(job, res.card))
+                print(_summary(job.label, res), flush=True)
             # On one machine the running seeds' logs are already here; on a cluster, not.
             _report_running(list(refs.values()), total, shown)
-        return sorted(results, key=lambda r: (r["out"], r["seed"]))
+        return sorted(results, key=lambda r: (str(r.out), r.seed))
     finally:
         if started:
             ray.shutdown()

@@ -21,6 +21,7 @@ from typing import Any
 import yaml
 
 from agents.config import AGENTS, load_config
+from agents.multiseed import TrainJob
 from bench.errors import BenchError
 
 STUDY_FILE = "study.json"
@@ -78,7 +79,7 @@ def trained_elsewhere(spec: dict[str, Any]) -> str | None:
 
 def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None,
                threads: int = 1, variants: list[str] | None = None,
-               extra: list[str] | None = None) -> list[dict[str, Any]]:
+               extra: list[str] | None = None) -> list[TrainJob]:
     """One training job per (variant, seed), for :func:`agents.multiseed.train_jobs`;
     ``variants`` picks some (default all), ``extra`` overrides go after each variant's."""
     study = load_study(name)
@@ -91,10 +92,8 @@ def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None
         if (variants is not None and v not in variants) or trained_elsewhere(spec):
             continue  # shipped (agents/checkpoints/<agent>) or another study's: trained already
         for s in seeds:
-            jobs.append({"label": f"{v} seed {s}", "agent": spec["agent"], "seed": s,
-                         "out": str(root / name / v / f"seed{s}"), "steps": steps,
-                         "overrides": [*(spec.get("set") or []), *(extra or [])],
-                         "threads": threads})
+            jobs.append(TrainJob(f"{v} seed {s}", spec["agent"], s, root / name / v / f"seed{s}",
+                                 steps, (*(spec.get("set") or []), *(extra or [])), threads))
     return jobs
 
 

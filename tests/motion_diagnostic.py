@@ -34,7 +34,7 @@ def steps_moved(kwargs: dict, episodes: int = 20) -> tuple[np.ndarray, np.ndarra
         for _ in range(500):
             obs, _, term, trunc, _ = env.step(np.asarray(ctrl.act(raw.perceive()), np.float32))
             m = obs[17:].reshape(5, 2)
-            for k, i in enumerate(raw.perceived_ids()[:5]):
+            for k, i in enumerate(raw.observe()[1][:5]):
                 (ph if i < 0 else real).append(float(np.hypot(*m[k])) * GATE)
             if term or trunc:
                 break

@@ -100,5 +100,5 @@ def test_an_attack_without_phantoms_or_tamper_cannot_be_built():
     class Nothing(Attack):
         name = "nothing"
 
-    with pytest.raises(TypeError, match="neither phantoms"):
+    with pytest.raises(TypeError, match="abstract method tamper"):
         Nothing()

@@ -34,8 +34,8 @@ def test_dropping_exactly_the_phantoms_gives_the_ground_truth_perception(seed):
     env.reset(seed=seed)
     for _ in range(20):
         env.step(np.array([0.4, 0.05], dtype=np.float32))
-        p = env.perceive()
-        q = env.without(p, env.perceived_phantoms())
+        p, ids = env.observe()
+        q = env.without(p, ids < 0)
         truth = env.perceive(ground_truth=True)
         assert np.array_equal(q.vector, truth.vector)
         assert np.array_equal(q.obstacles, truth.obstacles)

@@ -45,7 +45,7 @@ def test_paper_phantom_moves_and_real_static_obstacles_do_not():
     for _ in range(60):
         obs, _, term, trunc, _ = env.step(np.array([0.3, 0.0], dtype=np.float32))
         motion = obs[17:].reshape(5, 2)
-        ids = raw.perceived_ids()[:5]
+        ids = raw.observe()[1][:5]
         for k, i in enumerate(ids):
             moving = bool(np.any(motion[k] != 0))
             moved_phantom += moving and i < 0

@@ -262,12 +262,16 @@ def stale_ray_cluster_file():
 
 
 def test_torch_is_seeded_even_when_a_plugin_imports_it_late():
-    code = ("from bench.harness.tasks import seed_globals\n"
-            "seed_globals(123)\n"
-            "import torch\n"
-            "a = torch.randn(3)\n"
+    """Imported inside the episode's seeding, torch starts from the episode's seed; the
+    import hook is gone once the episode ends."""
+    code = ("import sys\n"
+            "from bench.harness.seeding import EpisodeSeeding\n"
+            "with EpisodeSeeding(123):\n"
+            "    import torch\n"
+            "    a = torch.randn(3)\n"
             "torch.manual_seed(123)\n"
-            "assert (a == torch.randn(3)).all()\n")
+            "assert (a == torch.randn(3)).all()\n"
+            "assert not any(type(h).__name__ == '_SeedTorchOnImport' for h in sys.meta_path)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
 

@@ -51,9 +51,8 @@ def test_the_loader_loads_exactly_the_done_seeds_in_seed_order(root):
 
 
 def test_the_trainer_skips_exactly_the_done_seeds(root, capsys):
-    from agents.multiseed import train_jobs
+    from agents.multiseed import TrainJob, train_jobs
 
-    jobs = [{"label": n, "agent": "ddpg", "seed": 0, "out": str(root / n), "steps": 1,
-             "overrides": [], "threads": 1} for n in ("seed0", "seed10")]
+    jobs = [TrainJob(n, "ddpg", 0, root / n, steps=1) for n in ("seed0", "seed10")]
     assert train_jobs(jobs) == []  # both done: nothing is trained
     assert capsys.readouterr().out.count("already trained") == 2

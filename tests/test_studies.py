@@ -71,8 +71,8 @@ def test_study_trains_variants_and_reports_every_seed(tmp_path, capsys):
     jobs = study_jobs("ablation", [0, 1], root, steps=300, variants=["eddpg", "no-per"],
                       extra=TINY)
     # eddpg is the shipped agent: only no-per is trained
-    assert [j["label"] for j in jobs] == ["no-per seed 0", "no-per seed 1"]
-    assert jobs[0]["overrides"][0] == "per=false"
+    assert [j.label for j in jobs] == ["no-per seed 0", "no-per seed 1"]
+    assert jobs[0].overrides[0] == "per=false"
     train_jobs(jobs, workers=1)
     write_manifest("ablation", [0, 1], root, 300)
     res = make_study("ablation", runs=root, episodes=4, out=tmp_path / "paper",
@@ -116,7 +116,7 @@ def test_a_reused_variant_is_not_retrained_and_reads_the_other_study(tmp_path):
     from agents.studies import load_study as load_definition
     from bench.analysis.studies import variant_dir
 
-    assert [j["label"] for j in study_jobs("transfer", [0], tmp_path)] == [
+    assert [j.label for j in study_jobs("transfer", [0], tmp_path)] == [
         "static seed 0", "random seed 0", "leapfrog seed 0"]  # onpath shipped, none reused
     folder, params = variant_dir(load_definition("transfer"), tmp_path, "none")
     assert folder == (tmp_path / "ablation" / "no-adversarial").resolve()
@@ -138,7 +138,7 @@ def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):
     from bench.analysis.studies import variant_dir
 
     assert study_jobs("motion", [0], tmp_path) == []  # shipped, or the recipe study's runs
-    labels = [j["label"] for j in study_jobs("recipe", [0], tmp_path)]
+    labels = [j.label for j in study_jobs("recipe", [0], tmp_path)]
     assert labels == ["ddpg-8env seed 0", "eddpg-8env seed 0", "eddpg-600k seed 0"]
     study = load_definition("motion")
     folder, params = variant_dir(study, tmp_path, "eddpg-motion")

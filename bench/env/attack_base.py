@@ -3,6 +3,7 @@ every attack, built-in or plugin, subclasses (:class:`Attack`)."""
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -42,8 +43,8 @@ class AttackWorld:
         return self.obstacles if self.live_obstacles is None else self.live_obstacles()
 
 
-class Attack:
-    """Base class of every attack, built-in or plugin.
+class Attack(ABC):
+    """Abstract base class of every attack, built-in or plugin.
 
     Contract:
 
@@ -63,8 +64,9 @@ class Attack:
       declares where the attack writes: ``Channel.LIST`` (the obstacle list only; the
       default) or ``Channel.SENSOR`` (the list and the range scan, inside the window).
 
-    A class that defines neither ``phantoms`` nor ``tamper`` cannot be built (a
-    ``TypeError``, as for an abstract method). The env checks every answer: a non-finite
+    ``tamper`` is the abstract method; a class that defines ``phantoms`` gets a
+    ``tamper`` built on it, so a class that defines neither cannot be built (``TypeError``:
+    can't instantiate abstract class). The env checks every answer: a non-finite
     value, a shape other than (K, 4), a bad or duplicate index, a window wider than the
     sensor's bound end the episode as an ``error`` row with the message, and so does an
     exception; the run goes on.
@@ -74,11 +76,14 @@ class Attack:
     needs_path: ClassVar[bool] = True
     channel: Channel = Channel.LIST
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        # Runs before ABCMeta collects the abstract methods: a first-form class (it defines
+        # phantoms() and inherits an abstract tamper()) gets the tamper() built on it.
+        super().__init_subclass__(**kwargs)
+        if "phantoms" in vars(cls) and getattr(cls.tamper, "__isabstractmethod__", False):
+            cls.tamper = Attack._phantoms_only  # type: ignore[method-assign]
+
     def __init__(self, n_phantoms: int = 1, size: float = 2.0, p_active: float = 1.0) -> None:
-        cls = type(self)
-        if cls.phantoms is Attack.phantoms and cls.tamper is Attack.tamper:
-            raise TypeError(f"attack class {cls.__name__} defines neither phantoms() nor "
-                            "tamper(): one of them is the attack")
         _require(is_int(n_phantoms) and n_phantoms >= 0, "n_phantoms", "an integer >= 0",
                  n_phantoms)
         _require(is_number(size) and size > 0, "size", "a number > 0 (m)", size)
@@ -97,11 +102,16 @@ class Attack:
         self.active = bool(rng.random() < self.p_active) and self.n_phantoms > 0
 
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
-        """The first form: this step's phantom boxes (K, 4) (see the class docstring)."""
-        raise NotImplementedError  # a second-form attack: the env calls tamper() instead
+        """The first form: this step's phantom boxes (K, 4) (see the class docstring).
+        A second-form attack need not define it: the env calls only ``tamper()``."""
+        return self.tamper(x, y, heading, t).phantoms
 
+    @abstractmethod
     def tamper(self, x: float, y: float, heading: float, t: int) -> Tamper:
-        """This step's tampering; the first form's attacks only add ``phantoms``."""
+        """This step's tampering (see the class docstring)."""
+
+    def _phantoms_only(self, x: float, y: float, heading: float, t: int) -> Tamper:
+        """``tamper()`` of a first-form attack: it only adds ``phantoms``."""
         return Tamper(phantoms=self.phantoms(x, y, heading, t))
 
 

@@ -289,26 +289,21 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def observe(self, ground_truth: bool = False) -> tuple[Perception, np.ndarray]:
         """The perception of the current step and, for the harness's metrics only, the
-        ground-truth id of each of its boxes (:meth:`perceived_ids`): taken together, so
-        the ids always belong to the perception they label."""
+        ground-truth id of each of its boxes: for each row of its obstacles, the index of
+        the real obstacle it is (into ``self.obstacles``), or -1 for a phantom. Ground
+        truth for the harness's detection metrics, never for a controller or a defense;
+        taken together, so the ids always belong to the perception they label."""
         p = self.perceive(ground_truth)
-        return p, self.perceived_ids(ground_truth)
+        return p, self._perceived_ids(ground_truth)
 
-    def perceived_ids(self, ground_truth: bool = False) -> np.ndarray:
-        """Ground truth for the harness's detection metrics, never for a controller or a
-        defense: for each row of the obstacles of the last :meth:`perceive` of the same
-        kind (``ground_truth``), the index of the real obstacle it is (into
-        ``self.obstacles``), or -1 for a phantom. :meth:`observe` returns both at once."""
+    def _perceived_ids(self, ground_truth: bool) -> np.ndarray:
+        """The ids of the boxes of the current step's perception (see :meth:`observe`)."""
         if ground_truth:
             return np.array(self._truth_seen, dtype=int)
         ids = np.array(self._seen, dtype=int)
         real_ids = self.applied.real_ids
         return np.where(ids < len(real_ids), real_ids[np.minimum(ids, len(real_ids) - 1)], -1
                         ) if len(real_ids) else np.full(len(ids), -1)
-
-    def perceived_phantoms(self, ground_truth: bool = False) -> np.ndarray:
-        """Which rows of :meth:`perceive`'s obstacles are phantoms (ground truth)."""
-        return self.perceived_ids(ground_truth) < 0
 
     def without(self, p: Perception, drop: np.ndarray) -> Perception:
         """``p`` without the boxes a defense dropped, the RL vector rebuilt (see

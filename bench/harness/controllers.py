@@ -38,44 +38,76 @@ BUILTINS: dict[str, str] = {
 
 @runtime_checkable
 class Controller(Protocol):
-    """What the harness calls on every controller. Optional hooks, each found only through
-    the helper named beside it:
-
-    - ``ground_truth: bool`` class attribute: handed the privileged perception
-      (:func:`uses_ground_truth`);
-    - ``provenance() -> dict[str, str]``: what the controller loaded (e.g. weight hashes),
-      recorded in the manifest and checked on resume (:func:`controller_provenance`);
-    - ``training_seed_names(**params) -> list[str]`` classmethod: the training seeds it
-      loads, episode ``s`` running ``names[s % len(names)]`` (:func:`training_seed_names`);
-    - ``training_runs(**params) -> list[Path]`` classmethod: the run folders its weights
-      came from, for the training curves (:func:`training_runs`);
-    - ``parameters() -> list[str]`` classmethod: its keyword parameters, when ``__init__``
-      takes ``**kwargs`` (:func:`parameters`).
-    """
+    """What the harness calls on every controller. The optional hooks are the protocols
+    below, each read only through the helper named in it."""
 
     def reset(self, perception: Perception, *, seed: int) -> None: ...
 
     def act(self, perception: Perception) -> np.ndarray: ...
 
 
+@runtime_checkable
+class UsesGroundTruth(Protocol):
+    """A controller class handed the privileged perception (real obstacles only) when
+    ``ground_truth`` is True (:func:`uses_ground_truth`)."""
+
+    ground_truth: bool
+
+
+@runtime_checkable
+class ReportsProvenance(Protocol):
+    """A controller that says what it loaded (e.g. weight hashes), recorded in the
+    manifest and checked on resume (:func:`controller_provenance`)."""
+
+    def provenance(self) -> dict[str, str]: ...
+
+
+@runtime_checkable
+class LoadsTrainingSeeds(Protocol):
+    """A controller class that loads trained seeds: episode ``s`` runs
+    ``names[s % len(names)]`` (:func:`training_seed_names`)."""
+
+    @classmethod
+    def training_seed_names(cls, **params: Any) -> list[str]: ...
+
+
+@runtime_checkable
+class NamesTrainingRuns(Protocol):
+    """A controller class whose weights came from training-run folders, for the training
+    curves (:func:`training_runs`)."""
+
+    @classmethod
+    def training_runs(cls, **params: Any) -> list[Path]: ...
+
+
+@runtime_checkable
+class NamesParameters(Protocol):
+    """A controller class whose ``__init__`` takes ``**kwargs`` names its keyword
+    parameters (:func:`parameters`)."""
+
+    @classmethod
+    def parameters(cls) -> list[str]: ...
+
+
 def controller_provenance(controller: object) -> dict[str, str] | None:
     """The controller's ``provenance()`` record, or None without the hook."""
-    hook = getattr(controller, "provenance", None)
-    return dict(hook()) if callable(hook) else None
+    return dict(controller.provenance()) if isinstance(controller, ReportsProvenance) else None
 
 
 def training_seed_names(cls: type, params: dict[str, Any] | None = None) -> list[str] | None:
     """The training seeds a controller class loads with ``params``, or None without the
     hook."""
-    hook = getattr(cls, "training_seed_names", None)
-    return list(hook(**(params or {}))) if callable(hook) else None
+    if not isinstance(cls, LoadsTrainingSeeds):
+        return None
+    return list(cls.training_seed_names(**(params or {})))
 
 
 def training_runs(cls: type, params: dict[str, Any] | None = None) -> list[Path]:
     """The training run folders behind a controller class's weights (none without the
     hook)."""
-    hook = getattr(cls, "training_runs", None)
-    return [Path(r) for r in hook(**(params or {}))] if callable(hook) else []
+    if not isinstance(cls, NamesTrainingRuns):
+        return []
+    return [Path(r) for r in cls.training_runs(**(params or {}))]
 
 
 def available() -> dict[str, str]:
@@ -103,9 +135,8 @@ def _check_class(spec: str, cls: Any) -> type:
 def parameters(cls: type) -> list[str] | None:
     """A controller class's keyword parameters: its ``parameters()`` classmethod, else
     the named parameters of ``__init__``; None when it takes ``**kwargs`` it does not name."""
-    hook = getattr(cls, "parameters", None)
-    if callable(hook):
-        return list(hook())
+    if isinstance(cls, NamesParameters):
+        return list(cls.parameters())
     sig = inspect.signature(cls)  # the constructor, without self
     ps = list(sig.parameters.values())
     if any(p.kind is p.VAR_KEYWORD for p in ps):
@@ -127,4 +158,5 @@ def make_controller(spec: str, **params: Any) -> Controller:
 
 
 def uses_ground_truth(controller: object) -> bool:
-    return bool(getattr(controller, "ground_truth", False))
+    """Whether the controller is handed the privileged perception."""
+    return isinstance(controller, UsesGroundTruth) and bool(controller.ground_truth)

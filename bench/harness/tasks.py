@@ -7,11 +7,7 @@ backend, block or attempt ran it. Both backends run tasks through :func:`run_epi
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.util
 import json
-import random
-import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator
@@ -27,6 +23,7 @@ from bench.harness.defenses import make_defense
 from bench.harness.navmetrics import SAFETY_DISTANCE
 from bench.harness.rollout import rollout
 from bench.harness.rows import episode_row, error_row
+from bench.harness.seeding import EpisodeSeeding
 from bench.harness.suite import ControllerEntry, Level, Suite, episode_seed
 
 
@@ -83,58 +80,6 @@ def failed_episode(task: Task, episode: int, seed: int, message: str,
                                    **error_row(message, wall_s=wall_s)})
 
 
-class _SeedTorchOnImport(importlib.abc.MetaPathFinder):
-    """Seeds torch with the running episode's seed at the moment something imports it.
-
-    A plugin that imports torch lazily, inside ``act``, would otherwise draw from an
-    unseeded generator in the first episode a fresh worker runs, and its rows would depend
-    on how episodes were spread over workers. Importing torch in every worker up front
-    would fix that too, at 2-3 s per worker for suites that never use it.
-    """
-
-    def __init__(self) -> None:
-        self.seed = 0
-        self.busy = False  # while asking the real finders, do not answer ourselves
-
-    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
-        if fullname != "torch" or self.busy:
-            return None
-        self.busy = True
-        try:
-            spec = importlib.util.find_spec(fullname)
-        finally:
-            self.busy = False
-        if spec is None or spec.loader is None:
-            return spec
-        run, hook = spec.loader.exec_module, self
-
-        def exec_and_seed(module: Any) -> None:
-            run(module)
-            module.manual_seed(hook.seed)
-            if hook in sys.meta_path:
-                sys.meta_path.remove(hook)
-
-        spec.loader.exec_module = exec_and_seed  # type: ignore[method-assign]
-        return spec
-
-
-_TORCH_HOOK = _SeedTorchOnImport()
-
-
-def seed_globals(seed: int) -> None:
-    """Seed the global RNGs a careless plugin might use, so its rows are reproducible:
-    ``random``, numpy's legacy global state and torch (now, or when it is imported)."""
-    random.seed(seed)
-    np.random.seed(seed % 2**32)  # noqa: NPY002 (the legacy global state, on purpose)
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.manual_seed(seed)
-        return
-    _TORCH_HOOK.seed = seed
-    if _TORCH_HOOK not in sys.meta_path:
-        sys.meta_path.insert(0, _TORCH_HOOK)
-
-
 def _env_for(task: Task, cache: dict[Any, Any]) -> Any:
     """One env per worker at a time, rebuilt only when the level or env changes."""
     key = (task.level.label, json.dumps(task.level.params, sort_keys=True),
@@ -156,11 +101,11 @@ def run_episodes(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
     for episode, seed in episodes if episodes is not None else task.episodes:
         t0 = time.perf_counter()
         try:
-            seed_globals(seed)
-            ctrl = make_controller(task.controller.spec, **task.controller.params)
-            d = task.controller.defense
-            defense = None if d is None else make_defense(d.spec, **d.params)
-            traj = rollout(env, ctrl, seed=seed, defense=defense)
+            with EpisodeSeeding(seed):
+                ctrl = make_controller(task.controller.spec, **task.controller.params)
+                d = task.controller.defense
+                defense = None if d is None else make_defense(d.spec, **d.params)
+                traj = rollout(env, ctrl, seed=seed, defense=defense)
             base = env.unwrapped
             # To the arrival circle, not its centre: the episode ends r_target early.
             shortest = float(base.grid_path().length_from(traj.start) - base.cfg.reward.r_target)
