@@ -5,7 +5,7 @@ from bench.harness.suite import load_suite
 
 
 def test_aoi_levels_give_one_series_per_varying_axis():
-    levels = load_suite("aoi").to_dict()["levels"]
+    levels = load_suite("aoi").levels
     got = {(kind, axis): pts for kind, axis, pts in series(levels)}
     assert set(got) == {("onpath", "n_phantoms"), ("onpath", "lookahead"),
                         ("static", "n_phantoms")}
@@ -21,7 +21,7 @@ def test_aoi_levels_give_one_series_per_varying_axis():
 def test_aoi_budget_suite_has_the_issue_grid():
     s = load_suite("aoi-budget")
     got = {(kind, axis): [v for _, v in pts] for kind, axis, pts in
-           series(s.to_dict()["levels"])}
+           series(s.levels)}
     assert got[("onpath", "lookahead")] == [1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0]
     assert got[("onpath", "n_phantoms")] == [0.0, 1.0, 2.0, 4.0, 8.0]
     assert s.episodes == 100 and len(s.controllers) == 6

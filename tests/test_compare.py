@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -17,7 +18,7 @@ from conftest import bench
 from bench.analysis.compare import check_covers
 from bench.analysis.report import generate, load_manifest
 from bench.errors import BenchError
-from bench.harness.suite import load_suite
+from bench.harness.suite import ControllerEntry, load_suite
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "results" / "reference" / "aoi"
@@ -82,9 +83,9 @@ def test_a_reference_that_is_not_paired_is_refused(runs, tmp_path, edit, reason)
 def test_a_reference_run_with_other_weights_is_refused(runs, tmp_path):
     _, mine = runs
     man = load_manifest(mine)
-    ref = {**man, "suite": {**man["suite"], "controllers": [{"name": "ddpg", "spec": "ddpg",
-                                                             "params": {}}]},
-           "controller_provenance": {"ddpg": {"agents/checkpoints/ddpg/seed0": "0" * 64}}}
+    assert man is not None
+    ref = replace(man, suite=replace(man.suite, controllers=(ControllerEntry("ddpg", "ddpg"),)),
+                  controller_provenance={"ddpg": {"agents/checkpoints/ddpg/seed0": "0" * 64}})
     with pytest.raises(BenchError, match="other weights for ddpg than the ones installed now"):
         check_covers(man, ref, tmp_path)
 
@@ -97,9 +98,10 @@ def test_the_committed_reference_matches_this_checkout(tmp_path, suite_name):
     ref = REFERENCE.parent / suite_name
     man = load_manifest(ref)
     suite = load_suite(suite_name)
-    assert man["suite_hash"] == suite.hash, f"{ref} is not today's {suite_name} suite"
-    assert man.get("git_dirty_code") == [], f"{ref} was made from uncommitted code"
-    check_covers({"suite": suite.to_dict()}, man, ref)
+    assert man is not None and man.suite_hash == suite.hash, \
+        f"{ref} is not today's {suite_name} suite"
+    assert man.git_dirty_code == [], f"{ref} was made from uncommitted code"
+    check_covers(replace(man, suite=suite), man, ref)
     copy = tmp_path / "ref"  # the run's inputs only: every table is made anew from them
     copy.mkdir()
     for name in ("episodes.csv", "manifest.json"):

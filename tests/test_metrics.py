@@ -111,8 +111,10 @@ def test_robustness_over_training_seeds_splits_episodes_by_agent(tmp_path):
         (tmp_path / f"seed{k}").mkdir()
         (tmp_path / f"seed{k}" / "card.json").write_text('{"complete": true}')
         (tmp_path / f"seed{k}" / "actor.safetensors").write_bytes(b"")  # only its presence
-    ctrls = [{"name": "ddpg", "spec": "ddpg", "params": {"checkpoint_dir": str(tmp_path)}},
-             {"name": "apf", "spec": "apf"}]
+    from bench.harness.suite import ControllerEntry
+
+    ctrls = [ControllerEntry("ddpg", "ddpg", {"checkpoint_dir": str(tmp_path)}),
+             ControllerEntry("apf", "apf")]
     assert agent_names(ctrls) == {"ddpg": ["seed0", "seed1", "seed2"]}  # apf: no hook
     # Episode seed s runs agent s % 3: agent seed0 always succeeds, seed1 never, seed2 half.
     outcomes = ["success", "collision", "success", "success", "collision", "collision"] * 2

@@ -344,10 +344,12 @@ def test_nothing_read_from_disk_is_unpickled(tmp_path, monkeypatch):
     from bench.analysis.tables import load_reference
     from bench.harness.controllers import make_controller
     from bench.harness.store import done_tasks, load_trajectories, merge, task_lookup
-    from bench.harness.suite import load_suite, parse_suite
+    from bench.harness.suite import load_suite
     from bench.harness.tasks import plan
 
-    suite = parse_suite(load_manifest(out)["suite"])
+    recorded = load_manifest(out)
+    assert recorded is not None
+    suite = recorded.suite
     assert suite.hash == load_suite("smoke").hash
     tasks = plan(suite)
     assert done_tasks(out, tasks) == {t.id for t in tasks}

@@ -15,6 +15,7 @@ from bench.analysis.figures import fig_training
 from bench.analysis.report import training_logs
 from bench.analysis.tables import load_reference, write_tables
 from bench.errors import BenchError
+from bench.harness.manifest import RunManifest
 from bench.harness.rows import COLUMNS
 from bench.harness.suite import ControllerEntry
 from bench.workflows.paper import default_run_dir, paper_suite, usable
@@ -36,12 +37,16 @@ def fake_episodes(rates: dict[str, float], n: int = 50) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-MANIFEST = {"suite": {"name": "t", "seed": 0, "controllers": [
-    {"name": "apf", "spec": "apf"}, {"name": "ddpg", "spec": "ddpg"},
-    {"name": "eddpg", "spec": "eddpg"}],
-    "levels": [{"label": "clean", "attack": "none", "params": {}},
-               {"label": "paper", "attack": "onpath", "params": {"n_phantoms": 1}}]},
-    "suite_hash": "ab" * 32, "argv": ["bench", "run", "--suite", "t.yaml"], "episodes": 300}
+MANIFEST = RunManifest.from_json({
+    "suite": {"name": "t", "seed": 0, "controllers": [
+        {"name": "apf", "spec": "apf"}, {"name": "ddpg", "spec": "ddpg"},
+        {"name": "eddpg", "spec": "eddpg"}],
+        "levels": [{"label": "clean", "attack": "none", "params": {}, "intensity": 0},
+                   {"label": "paper", "attack": "onpath", "params": {"n_phantoms": 1},
+                    "intensity": 1}]},
+    "suite_hash": "ab" * 32, "seeds": {"base": 0, "rule": "", "first": 0, "last": 149},
+    "tasks": 6, "episodes": 300, "backend": "local", "workers": 1,
+    "argv": ["bench", "run", "--suite", "t.yaml"], "start_time": "2026-01-01T00:00:00"})
 
 
 def test_reference_file_holds_table1():
@@ -92,7 +97,7 @@ def test_training_curves_from_logs(tmp_path):
                           "eval_return_attack": k, "eval_steps_clean": 100,
                           "eval_steps_attack": 120}).to_csv(d / "train_log.csv", index=False)
     (tmp_path / "ddpg" / "seed9").mkdir()  # a seed folder without logs is ignored
-    logs = training_logs([{"name": a, "spec": a, "params": {"checkpoint_dir": str(tmp_path / a)}}
+    logs = training_logs([ControllerEntry(a, a, {"checkpoint_dir": str(tmp_path / a)})
                           for a in ("ddpg", "eddpg", "apf")])
     assert {a: len(s) for a, s in logs.items()} == {"ddpg": 2, "eddpg": 2}
     assert fig_training(logs, tmp_path / "fig3.png")

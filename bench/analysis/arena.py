@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 from bench.analysis.report import load_episodes, load_manifest
 from bench.env.config import make_config
 from bench.errors import BenchError
+from bench.harness.manifest import RunManifest
 from bench.harness.rows import OUTCOMES
 
 if TYPE_CHECKING:
@@ -107,20 +108,11 @@ def _param_value(v: Any) -> Any:
     return json.dumps(v) if isinstance(v, (dict, list, tuple, bool)) else v
 
 
-def _suite(run: Path, manifest: dict[str, Any]) -> Suite:
-    from bench.harness.suite import parse_suite
-
-    if "suite" not in manifest:
-        raise BenchError(f"{run} has no manifest.json with its suite (a 'bench run' folder?)")
-    # As written to disk: an in-memory manifest holds tuples where JSON has lists.
-    return parse_suite(json.loads(json.dumps(manifest["suite"])))
-
-
 def _experiments(con: sqlite3.Connection, df: pd.DataFrame, suite: Suite,
-                 manifest: dict[str, Any]) -> dict[tuple[str, str], int]:
+                 manifest: RunManifest) -> dict[tuple[str, str], int]:
     """One experiments row per (level, defense); their ids."""
     levels = {lv.label: lv for lv in suite.levels}
-    version = f"aoi-bench ({str(manifest.get('git_commit', 'unknown'))[:12]})"
+    version = f"aoi-bench ({(manifest.git_commit or 'unknown')[:12]})"
     ids = {}
     for (level, defense), g in df.groupby(["level", "defense"], sort=False):
         lv = levels[level]
@@ -128,8 +120,9 @@ def _experiments(con: sqlite3.Connection, df: pd.DataFrame, suite: Suite,
         row.update({f"attack_{k}": _param_value(v) for k, v in lv.params.items()})
         row.update({f"env_{k}": _param_value(v) for k, v in lv.env.items()})
         head = (level, float(g["wall_s"].sum()), suite.episode_timeout_s, 0.0,
-                int(g.groupby("controller").size().max()), version, manifest.get("host", ""),
-                manifest.get("cpu", ""), manifest.get("start_time", ""), suite.seed,
+                int(g.groupby("controller").size().max()), version,
+                manifest.provenance.get("host") or "", manifest.provenance.get("cpu") or "",
+                manifest.start_time, suite.seed,
                 json.dumps({"suite": suite.name, **asdict(lv)}, sort_keys=True))
         cols = "".join(f', "{k}"' for k in row)
         cur = con.execute(
@@ -162,7 +155,9 @@ def export_ompl_db(run: Path, db: Path, *, df: pd.DataFrame | None = None) -> di
     schema; returns the counts written (experiments, planners, runs)."""
     df = load_episodes(run) if df is None else df
     manifest = load_manifest(run)
-    suite = _suite(run, manifest)
+    if manifest is None:
+        raise BenchError(f"{run} has no manifest.json with its suite (a 'bench run' folder?)")
+    suite = manifest.suite
     missing = sorted(set(df["level"]) - {lv.label for lv in suite.levels})
     if missing:
         raise BenchError(f"{run}: the manifest does not describe level(s) {missing}")

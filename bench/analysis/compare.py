@@ -12,44 +12,46 @@ table never mixes two agents.
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from bench.analysis.report import load_episodes, load_manifest
 from bench.errors import BenchError
 from bench.harness.controllers import controller_provenance, make_controller
+from bench.harness.manifest import MergedFrom, RunManifest
 from bench.harness.provenance import same_weights
+from bench.harness.suite import ControllerEntry, Suite
 
 if TYPE_CHECKING:
     import pandas as pd
 
 
-def _cells(suite: dict[str, Any]) -> tuple[Any, Any, Any, dict[str, Any]]:
-    levels = {lv["label"]: (lv.get("attack", "none"), lv.get("params") or {})
-              for lv in suite.get("levels", [])}
-    return suite.get("seed"), suite.get("episodes"), suite.get("env") or {}, levels
+def _cells(suite: Suite) -> tuple[int, int, dict[str, Any], dict[str, Any]]:
+    levels = {lv.label: (lv.attack, lv.params) for lv in suite.levels}
+    return suite.seed, suite.episodes, suite.env, levels
 
 
-def current_weights(manifest: dict[str, Any]) -> dict[str, Any]:
+def current_weights(manifest: RunManifest) -> dict[str, Any]:
     """What the run's RL controllers would report of their weights now (``provenance``)."""
-    recorded = manifest.get("controller_provenance") or {}
+    recorded = manifest.controller_provenance or {}
     now: dict[str, Any] = {}
-    for c in manifest.get("suite", {}).get("controllers", []):
-        if c["name"] not in recorded:
+    for c in manifest.suite.controllers:
+        if c.name not in recorded:
             continue
         try:
-            ctrl = make_controller(c["spec"], **(c.get("params") or {}))
+            ctrl = make_controller(c.spec, **c.params)
         except BenchError as e:
-            raise BenchError(f"cannot check the weights {c['name']!r} was run with: {e}") from e
-        now[c["name"]] = controller_provenance(ctrl)
+            raise BenchError(f"cannot check the weights {c.name!r} was run with: {e}") from e
+        now[c.name] = controller_provenance(ctrl)
     return now
 
 
-def check_covers(run: dict[str, Any], ref: dict[str, Any], ref_dir: Path) -> None:
+def check_covers(run: RunManifest, ref: RunManifest, ref_dir: Path) -> None:
     """Refuse, with the reason, a reference whose episodes are not paired with the run's."""
-    seed, episodes, env, levels = _cells(run.get("suite", {}))
-    rseed, repisodes, renv, rlevels = _cells(ref.get("suite", {}))
-    if seed != rseed or not isinstance(repisodes, int) or episodes > repisodes:
+    seed, episodes, env, levels = _cells(run.suite)
+    rseed, repisodes, renv, rlevels = _cells(ref.suite)
+    if seed != rseed or episodes > repisodes:
         raise BenchError(f"{ref_dir} has other seeds (base seed {rseed}, {repisodes} episodes "
                          f"per cell) than this run (base seed {seed}, {episodes}): its "
                          "episodes are not paired with yours")
@@ -60,7 +62,7 @@ def check_covers(run: dict[str, Any], ref: dict[str, Any], ref_dir: Path) -> Non
         if rlevels.get(label) != cell:
             raise BenchError(f"{ref_dir} has no level {label!r} with attack {cell[0]} "
                              f"{cell[1]}: it is another suite (levels: {', '.join(rlevels)})")
-    recorded = ref.get("controller_provenance") or {}
+    recorded = ref.controller_provenance or {}
     changed = sorted(k for k, v in current_weights(ref).items()
                      if not same_weights(recorded.get(k), v))
     if changed:
@@ -69,45 +71,43 @@ def check_covers(run: dict[str, Any], ref: dict[str, Any], ref_dir: Path) -> Non
                          f"with --force, or compare against a run of these weights")
 
 
-def merge_runs(run_dir: Path, refs: list[Path]) -> tuple[pd.DataFrame, dict[str, Any]]:
+def merge_runs(run_dir: Path, refs: list[Path]) -> tuple[pd.DataFrame, RunManifest]:
     """The run's rows plus each reference's rows for the controllers the run lacks, on the
     run's levels and episodes; and the merged manifest the tables read."""
     import pandas as pd
 
     man = load_manifest(run_dir)
-    if "suite" not in man:
+    if man is None:
         raise BenchError(f"{run_dir} has no manifest.json with its suite: cannot pair it")
-    frames, entries = [load_episodes(run_dir)], list(man["suite"].get("controllers", []))
-    names = {c["name"] for c in entries}
-    _, episodes, _, levels = _cells(man["suite"])
-    prov = dict(man.get("controller_provenance") or {})
-    privileged = set(man.get("privileged_controllers") or [])
-    sources = [{"dir": str(run_dir), "suite_hash": man.get("suite_hash"),
-                "git_commit": man.get("git_commit")}]
-    base: list[dict[str, Any]] = []
+    frames, entries = [load_episodes(run_dir)], list(man.suite.controllers)
+    names = {c.name for c in entries}
+    _, episodes, _, levels = _cells(man.suite)
+    prov = dict(man.controller_provenance or {})
+    privileged = set(man.privileged_controllers)
+    sources = [MergedFrom(str(run_dir), man.suite_hash, man.git_commit)]
+    base: list[ControllerEntry] = []
     for ref_dir in refs:
         ref = load_manifest(ref_dir)
-        if "suite" not in ref:
+        if ref is None:
             raise BenchError(f"{ref_dir} has no manifest.json: not a 'bench run' folder")
         check_covers(man, ref, ref_dir)
-        take = [c for c in ref["suite"].get("controllers", []) if c["name"] not in names]
-        skip = sorted(names & {c["name"] for c in ref["suite"].get("controllers", [])})
+        take = [c for c in ref.suite.controllers if c.name not in names]
+        skip = sorted(names & {c.name for c in ref.suite.controllers})
         if skip:
             print(f"bench report: {', '.join(skip)}: this run's rows, not {ref_dir}'s",
                   file=sys.stderr)
         df = load_episodes(ref_dir)
-        keep = (df["controller"].isin([c["name"] for c in take]) & df["level"].isin(levels)
+        keep = (df["controller"].isin([c.name for c in take]) & df["level"].isin(levels)
                 & (df["episode"] < episodes))
         frames.append(df[keep])
         base += take
-        names |= {c["name"] for c in take}
-        prov.update({k: v for k, v in (ref.get("controller_provenance") or {}).items()
-                     if k in {c["name"] for c in take}})
-        privileged |= set(ref.get("privileged_controllers") or []) & names
-        sources.append({"dir": str(ref_dir), "suite_hash": ref.get("suite_hash"),
-                        "git_commit": ref.get("git_commit")})
+        names |= {c.name for c in take}
+        prov.update({k: v for k, v in (ref.controller_provenance or {}).items()
+                     if k in {c.name for c in take}})
+        privileged |= set(ref.privileged_controllers) & names
+        sources.append(MergedFrom(str(ref_dir), ref.suite_hash, ref.git_commit))
     merged = pd.concat(frames, ignore_index=True)
-    manifest = {**man, "suite": {**man["suite"], "controllers": base + entries},
-                "controller_provenance": prov, "privileged_controllers": sorted(privileged),
-                "episodes": len(merged), "merged_from": sources}
+    manifest = replace(man, suite=replace(man.suite, controllers=(*base, *entries)),
+                       controller_provenance=prov, privileged_controllers=sorted(privileged),
+                       episodes=len(merged), merged_from=sources)
     return merged, manifest

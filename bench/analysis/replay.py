@@ -100,10 +100,11 @@ def replay(out: Path, controller: str, level: str, episode: int | None, dest: Pa
         raise BenchError("an .mp4 needs ffmpeg on the PATH; write a .gif instead")
     dest.parent.mkdir(parents=True, exist_ok=True)
     steps = len(a["poses"]) - 1
-    suite = load_manifest(out).get("suite", {})
-    lv: dict[str, Any] = next((x for x in suite.get("levels", [])
-                               if x.get("label") == level), {})
-    env = {**suite.get("env", {}), **(lv.get("env") or {})}
+    recorded = load_manifest(out)
+    lv = next((x for x in recorded.suite.levels if x.label == level), None) \
+        if recorded is not None else None
+    env = {**(recorded.suite.env if recorded is not None else {}),
+           **(lv.env if lv is not None else {})}
     r_target = arrival_radius(env)
     try:
         sensor_range = make_config(**env).sensor.sensor_range

@@ -8,7 +8,7 @@ beside the paper's own numbers, then every level) and ``figures/``.
 
 from __future__ import annotations
 
-import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,8 +33,10 @@ from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs
+from bench.harness.manifest import RunManifest
 from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NAV_COLUMNS, NO_DEFENSE, NO_TAMPER
 from bench.harness.store import EPISODES_CSV, MANIFEST, task_lookup
+from bench.harness.suite import ControllerEntry, Suite
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -70,32 +72,24 @@ def load_episodes(out: Path) -> pd.DataFrame:
     return df
 
 
-def load_manifest(out: Path) -> dict[str, Any]:
+def load_manifest(out: Path) -> RunManifest | None:
+    """The run folder's manifest, None if it has none (a damaged one is an error)."""
     p = out / MANIFEST
-    if not p.exists():
-        return {}
-    try:
-        m = json.loads(p.read_text())
-    except (OSError, ValueError) as e:
-        raise BenchError(f"{p} is damaged: {e}") from e
-    if not isinstance(m, dict):
-        raise BenchError(f"{p} is damaged: not a JSON object")
-    return m
+    return RunManifest.load(p) if p.exists() else None
 
 
-def training_logs(controllers: list[dict[str, Any]]) -> dict[str, list[Path]]:
+def training_logs(controllers: Sequence[ControllerEntry]) -> dict[str, list[Path]]:
     """Controller name -> its training-run folders, from each controller class's optional
-    ``training_runs(**params)`` hook (suite entries: ``{name, spec, params}``). A spec
-    that no longer resolves, or a class without the hook, contributes nothing."""
+    ``training_runs(**params)`` hook. A spec that no longer resolves, or a class without
+    the hook, contributes nothing."""
     found: dict[str, list[Path]] = {}
     for c in controllers:
-        spec = c.get("spec", c.get("name"))
         try:
-            runs = training_runs(resolve(str(spec)), c.get("params"))
+            runs = training_runs(resolve(c.spec), c.params)
         except BenchError:
             continue
         if runs:
-            found[str(c.get("name", spec))] = [Path(r) for r in runs]
+            found[c.name] = [Path(r) for r in runs]
     return found
 
 
@@ -121,18 +115,15 @@ def arrival_radius(env: dict[str, Any]) -> float:
 
 
 def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
-                     suite: dict[str, Any], privileged: list[str]) -> list[str]:
+                     suite: Suite | None, privileged: list[str]) -> list[str]:
     """resilience.md, the arms-race figure, damage against detection and, from the stored
     scores, the ROC curves."""
-    from bench.harness.suite import parse_suite
-
-    name = suite.get("name", "")
-    try:  # as written to disk: an in-memory manifest holds tuples where JSON has lists
-        s = parse_suite(json.loads(json.dumps(suite)))
-        clean = {lv.label: s.clean_of(lv) for lv in s.levels}
-    except BenchError:  # a manifest this installation cannot read: first clean level
-        first = next((lv["label"] for lv in suite.get("levels", [])
-                      if lv.get("attack", "none") == "none"), None)
+    name = suite.name if suite is not None else ""
+    if suite is not None:
+        clean = {lv.label: suite.clean_of(lv) for lv in suite.levels}
+    else:  # no manifest: the clean level is the one without an attack
+        first = next((str(lv) for lv, a in zip(summary["level"], summary["attack"],
+                                                strict=True) if a == "none"), None)
         clean = {lv: first for lv in summary["level"]}
     (out / "resilience.md").write_text(resilience_md(summary, clean, name))
     fig_arms_race(summary, out / "figures" / "arms_race.png", name)
@@ -152,7 +143,7 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
 
 
 def generate(out: Path, *, df: pd.DataFrame | None = None,
-             manifest: dict[str, Any] | None = None, reference: Path | None = None,
+             manifest: RunManifest | None = None, reference: Path | None = None,
              fig_episodes: list[int] | None = None, quiet: bool = False,
              failures: int = 0) -> dict[str, Any]:
     """Every table and figure of a run folder; returns what was written. With
@@ -160,27 +151,27 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
     out = Path(out)
     df = load_episodes(out) if df is None else df
     manifest = load_manifest(out) if manifest is None else manifest
+    suite = manifest.suite if manifest is not None else None
+    name = suite.name if suite is not None else ""
     ref = load_reference(reference)
     summary, t1 = write_tables(out, df, manifest, ref)
     figs = out / "figures"
     figs.mkdir(exist_ok=True)
     written = ["summary.csv", "paired.csv", "table1.md", "table1.tex"]
-    fig_success_by_level(summary, figs / "success_by_level.png",
-                         manifest.get("suite", {}).get("name", ""))
+    fig_success_by_level(summary, figs / "success_by_level.png", name)
     written.append("figures/success_by_level.png")
     (figs / "success_vs_intensity.png").unlink(missing_ok=True)  # an earlier report's
-    suite = manifest.get("suite", {})
-    budget = budget_table(summary, manifest)
+    budget = budget_table(summary, suite)
     if len(budget):
         budget.to_csv(out / "budget.csv", index=False)
-        fig_budget(budget, figs / "budget.png", suite.get("name", ""))
+        fig_budget(budget, figs / "budget.png", name)
         written += ["budget.csv", "figures/budget.png"]
     else:  # none now: a file left by an earlier report of this folder would be stale
         for stale in (out / "budget.csv", figs / "budget.png"):
             stale.unlink(missing_ok=True)
-    lvl = paper_level(manifest, ref, list(dict.fromkeys(summary["level"])))
+    lvl = paper_level(suite, ref, list(dict.fromkeys(summary["level"])))
     controllers = list(dict.fromkeys(summary["controller"]))
-    r_target = arrival_radius(suite.get("env", {}))
+    r_target = arrival_radius(suite.env if suite is not None else {})
     if lvl is not None and (out / "shards").is_dir():
         episodes = set(df["episode"])
         eps = fig_episodes if fig_episodes is not None else sorted(episodes)[:1]
@@ -196,8 +187,9 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
         written += _failure_figures(out, df, failures, r_target)
     if has_defenses(df):
         written += _defense_outputs(out, df, summary, suite,
-                                    manifest.get("privileged_controllers", []))
-    if fig_training(training_logs(suite.get("controllers", [])), figs / "training_curves.png"):
+                                    manifest.privileged_controllers if manifest else [])
+    if fig_training(training_logs(suite.controllers if suite is not None else ()),
+                    figs / "training_curves.png"):
         written.append("figures/training_curves.png")
     if not quiet:
         print(f"Table I view (level {lvl}):\n{t1}")

@@ -12,34 +12,35 @@ mean: 3 is far too few for a claim about the recipe, which is what this section 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bench.analysis.bootstrap import stratified_iqm_ci
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_seed_names
+from bench.harness.suite import ControllerEntry
 
 if TYPE_CHECKING:
     import pandas as pd
 
 
 
-def agent_names(controllers: list[dict[str, Any]]) -> dict[str, list[str]]:
+def agent_names(controllers: Sequence[ControllerEntry]) -> dict[str, list[str]]:
     """Controller name -> its agents' names, from each class's optional hook."""
     out: dict[str, list[str]] = {}
     for c in controllers:
-        spec = str(c.get("spec", c.get("name")))
         try:
-            names = training_seed_names(resolve(spec), c.get("params")) or []
+            names = training_seed_names(resolve(c.spec), c.params) or []
         except BenchError:
             continue
         if len(names) > 1:
-            out[str(c.get("name", spec))] = list(names)
+            out[c.name] = list(names)
     return out
 
 
-def robustness_md(df: pd.DataFrame, controllers: list[dict[str, Any]], levels: list[str],
+def robustness_md(df: pd.DataFrame, controllers: Sequence[ControllerEntry], levels: list[str],
                   attacked: list[str]) -> str:
     """The table1.md section: one table per multi-agent controller (empty string if none)."""
     blocks = []

@@ -17,6 +17,8 @@ from bench.analysis.metrics import paired_differences, summarize
 from bench.analysis.resilience import base_controller
 from bench.analysis.robustness import robustness_md
 from bench.errors import BenchError
+from bench.harness.manifest import RunManifest
+from bench.harness.suite import Suite
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -127,15 +129,14 @@ def levels_rows(summary: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def paper_level(manifest: dict[str, Any], ref: dict[str, Any] | None,
+def paper_level(suite: Suite | None, ref: dict[str, Any] | None,
                 levels: list[str]) -> str | None:
     """The level to show as Table I: the reference's (``paper``), else the first attack."""
     want = (ref or {}).get("level", "paper")
     if want in levels:
         return want
-    suite_levels = manifest.get("suite", {}).get("levels", [])
-    attacked = [lv["label"] for lv in suite_levels if lv.get("attack") != "none"
-                and lv["label"] in levels]
+    attacked = [lv.label for lv in (suite.levels if suite else ()) if lv.attack != "none"
+                and lv.label in levels]
     return attacked[0] if attacked else (levels[0] if levels else None)
 
 
@@ -148,63 +149,60 @@ PRIVILEGED_NOTE = ("†: privileged, given the real obstacles (ground truth) ins
                    "attacked perception: a bound, not a competitor.")
 
 
-def _dirty(manifest: dict[str, Any]) -> str:
+def _dirty(manifest: RunManifest) -> str:
     """`` (uncommitted code: a.py, b.py)`` when the run's code was not the commit's; a
     manifest from before ``git_dirty_code`` existed says ``(dirty)`` for any change."""
-    if "git_dirty_code" in manifest:
-        code = manifest["git_dirty_code"] or []
+    code = manifest.git_dirty_code
+    if code is not None:
         return f" (uncommitted code: {', '.join(code[:3])})" if code else ""
-    return " (dirty)" if manifest.get("git_dirty") else ""
+    return " (dirty)" if manifest.git_dirty else ""
 
 
-def _run_line(manifest: dict[str, Any], n: int) -> str:
-    suite = manifest.get("suite", {})
-    shash = str(manifest.get("suite_hash", ""))[:12]
-    cmd = " ".join(manifest.get("argv", [])) or "?"
-    return (f"Made by `{cmd}`; suite `{suite.get('name', '?')}` (hash `{shash}`), "
-            f"commit `{str(manifest.get('git_commit') or '?')[:10]}`"
-            f"{_dirty(manifest)}, "
-            f"{manifest.get('episodes', n)} episodes, seed {suite.get('seed', '?')}, "
-            f"backend {manifest.get('backend', '?')}")
+def _run_line(manifest: RunManifest | None, n: int) -> str:
+    if manifest is None:
+        return f"Made by `?`; no manifest, {n} episodes"
+    m = manifest
+    return (f"Made by `{' '.join(m.argv) or '?'}`; suite `{m.suite.name}` (hash "
+            f"`{m.suite_hash[:12]}`), commit `{(m.git_commit or '?')[:10]}`{_dirty(m)}, "
+            f"{m.episodes} episodes, seed {m.suite.seed}, backend {m.backend}")
 
 
-def _order(df: pd.DataFrame, manifest: dict[str, Any]) -> tuple[list[str], list[str]]:
+def _order(df: pd.DataFrame, suite: Suite | None) -> tuple[list[str], list[str]]:
     """Controllers (cells: ``apf``, ``apf+scan``, ...) and levels in the suite's order,
     those with rows only. The suite's controllers come first, in its order, each followed
     by its defended cells; any other name (a merged reference's) after them."""
-    suite = manifest.get("suite", {})
     defense = dict(zip(df["controller"], df["defense"].astype(str), strict=True))
     names = list(defense)
-    rank = {c["name"]: i for i, c in enumerate(suite.get("controllers", []))}
+    rank = {c.name: i for i, c in enumerate(suite.controllers if suite else ())}
     base = [rank.get(n, rank.get(base_controller(n, defense[n]), len(rank))) for n in names]
     controllers = [n for _, _, n in sorted(zip(base, range(len(names)), names, strict=True))]
-    levels = [lv["label"] for lv in suite.get("levels", []) if (df["level"] == lv["label"]).any()]
+    levels = [lv.label for lv in (suite.levels if suite else ()) if (df["level"] == lv.label).any()]
     return (controllers or list(dict.fromkeys(df["controller"])),
             levels or list(dict.fromkeys(df["level"])))
 
 
-def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
+def write_tables(out: Path, df: pd.DataFrame, manifest: RunManifest | None,
                  ref: dict[str, Any] | None) -> tuple[pd.DataFrame, str]:
     """summary.csv, paired.csv, table1.md, table1.tex; returns the summary and Table I."""
     import pandas as pd
 
-    controllers, levels = _order(df, manifest)
+    suite = manifest.suite if manifest is not None else None
+    controllers, levels = _order(df, suite)
     summary = summarize(df, controllers, levels)
-    privileged = set(manifest.get("privileged_controllers", []))
+    privileged = set(manifest.privileged_controllers if manifest is not None else [])
     summary.insert(1, "privileged", summary["controller"].isin(privileged))
     summary.to_csv(out / "summary.csv", index=False)
     paired = [paired_differences(df, lv, controllers) for lv in levels]
     pd.concat(paired, ignore_index=True).to_csv(out / "paired.csv", index=False)
-    lvl = paper_level(manifest, ref, levels)
+    lvl = paper_level(suite, ref, levels)
     # The paper's figures sit only beside the paper's level, never beside another attack.
     want = (ref or {}).get("level", "paper")
     same = ref if lvl == want else None
     h1, r1 = table1_rows(summary, lvl, same) if lvl else ([], [])
     h2, r2 = levels_rows(summary)
-    level_desc: dict[str, Any] = next(
-        (lv for lv in manifest.get("suite", {}).get("levels", []) if lv["label"] == lvl), {})
-    attack = (f"`{level_desc.get('attack')}` {json.dumps(level_desc.get('params', {}))}"
-              if level_desc else "")
+    level_desc = next((lv for lv in (suite.levels if suite else ()) if lv.label == lvl), None)
+    attack = (f"`{level_desc.attack}` {json.dumps(level_desc.params)}"
+              if level_desc is not None else "")
     run_line = _run_line(manifest, len(df))
     notes = NOTES + (" " + PRIVILEGED_NOTE if privileged & set(controllers) else "")
     t1 = _md_table(h1, r1) if r1 else "(no episodes at this level)"
@@ -212,9 +210,8 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: dict[str, Any],
           "Paper column: " + ((ref or {}).get("source", "no reference file found")
                               if same else f"none, this run has no level `{want}`") + ".", "",
           "## All levels", "", _md_table(h2, r2), "", notes, "", f"{run_line}.", ""]
-    suite_levels = manifest.get("suite", {}).get("levels", [])
-    attacked = [lv["label"] for lv in suite_levels if lv.get("attack", "none") != "none"]
-    rob = robustness_md(df, manifest.get("suite", {}).get("controllers", []), levels, attacked)
+    attacked = [lv.label for lv in (suite.levels if suite else ()) if lv.attack != "none"]
+    rob = robustness_md(df, suite.controllers if suite else (), levels, attacked)
     if rob:
         md += [rob]
     (out / "table1.md").write_text("\n".join(md))

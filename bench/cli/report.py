@@ -53,7 +53,7 @@ def main(args: argparse.Namespace) -> int:
     except OSError as e:
         raise BenchError(f"cannot create {out}: {e.strerror or e}") from e
     df.to_csv(out / EPISODES_CSV, index=False)
-    write_json(out / MANIFEST, manifest)
+    write_json(out / MANIFEST, manifest.to_json())
     res = generate(out, df=df, manifest=manifest, reference=args.reference)
     print(f"bench report: {args.dir} with {', '.join(map(str, args.refs))}: wrote "
           f"{', '.join([EPISODES_CSV, MANIFEST, *res['written']])} in {out}/")

@@ -27,6 +27,7 @@ from typing import Any
 from bench.errors import BenchError, SuiteMismatchError
 from bench.harness.backends import BackendKind, backend_kind, make_backend
 from bench.harness.controllers import controller_provenance, make_controller, uses_ground_truth
+from bench.harness.manifest import RunManifest, RunSegment, RunStatus, SeedRule
 from bench.harness.provenance import now, provenance, same_weights
 from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
 from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
@@ -47,7 +48,7 @@ class RunResult:
     tasks_run: int
     episodes_run: int
     df: Any = None
-    manifest: dict[str, Any] | None = None
+    manifest: RunManifest | None = None
 
 
 def default_out(suite: Suite) -> Path:
@@ -92,17 +93,17 @@ def _clear(out: Path) -> None:
             p.unlink()
 
 
-def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> dict[str, Any] | None:
+def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> RunManifest | None:
     """Check the folder; the previous manifest when resuming."""
     _writable_folder(out)
     man = out / MANIFEST
     old = None
     if man.exists():
         try:
-            old = json.loads(man.read_text())
-        except (OSError, ValueError) as e:
+            old = RunManifest.load(man)
+        except BenchError as e:
             if not force:
-                raise BenchError(f"{man} is unreadable ({e}); use --force to overwrite") from e
+                raise BenchError(f"{e}; use --force to overwrite") from e
     has_shards = (out / "shards").is_dir() and any((out / "shards").iterdir())
     if force:
         _clear(out)
@@ -116,9 +117,9 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> dict[str
         if has_shards:
             raise BenchError(f"{out} has shards but no manifest; use --force to start over")
         return None
-    if old.get("suite_hash") != suite.hash:
+    if old.suite_hash != suite.hash:
         raise SuiteMismatchError(f"{out} was made from a different suite (hash "
-                         f"{str(old.get('suite_hash'))[:12]} != {suite.hash[:12]}): resume "
+                         f"{old.suite_hash[:12]} != {suite.hash[:12]}): resume "
                          "with the same suite and options, or use --force")
     return old
 
@@ -153,9 +154,9 @@ def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
     return prov, privileged
 
 
-def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]) -> None:
+def _check_same_controllers(out: Path, old: RunManifest, prov: dict[str, Any]) -> None:
     """Resuming with retrained weights would mix two agents in one table: refuse."""
-    before = old.get("controller_provenance")
+    before = old.controller_provenance
     if before is None:
         if prov:  # a run from before weights were hashed: cannot tell, so do not mix
             raise BenchError(f"{out} does not record which weights {', '.join(sorted(prov))} "
@@ -169,24 +170,21 @@ def _check_same_controllers(out: Path, old: dict[str, Any], prov: dict[str, Any]
 
 
 def _manifest(suite: Suite, tasks: list[Task], todo: list[Task],
-              checked: tuple[dict[str, Any], list[str]], old: dict[str, Any] | None,
-              backend: str, workers: int, argv: list[str] | None) -> dict[str, Any]:
+              checked: tuple[dict[str, Any], list[str]], old: RunManifest | None,
+              backend: str, workers: int, argv: list[str] | None) -> RunManifest:
     start, prov = now(), provenance()
-    return {
-        "suite": suite.to_dict(), "suite_hash": suite.hash, "suite_source": suite.source,
-        "seeds": {"base": suite.seed, "rule": f"seed * {SEED_STRIDE} + episode",
-                  "first": episode_seed(suite.seed, 0),
-                  "last": episode_seed(suite.seed, suite.episodes - 1)},
-        "tasks": len(tasks), "episodes": sum(len(t.episodes) for t in tasks),
-        **prov, "controller_provenance": checked[0],
-        "privileged_controllers": checked[1],
-        "backend": backend, "workers": workers, "argv": argv if argv is not None else sys.argv,
-        "start_time": (old or {}).get("start_time", start),
-        "runs": [*(old or {}).get("runs", []),
-                 {"start_time": start, "backend": backend, "workers": workers,
-                  "tasks_todo": len(todo), "git_commit": prov.get("git_commit")}],
-        "end_time": None, "status": "running",
-    }
+    return RunManifest(
+        suite=suite, suite_hash=suite.hash, suite_source=suite.source,
+        seeds=SeedRule(base=suite.seed, rule=f"seed * {SEED_STRIDE} + episode",
+                       first=episode_seed(suite.seed, 0),
+                       last=episode_seed(suite.seed, suite.episodes - 1)),
+        tasks=len(tasks), episodes=sum(len(t.episodes) for t in tasks), provenance=prov,
+        controller_provenance=checked[0], privileged_controllers=checked[1],
+        backend=backend, workers=workers, argv=list(argv if argv is not None else sys.argv),
+        start_time=old.start_time if old is not None else start,
+        runs=[*(old.runs if old is not None else []),
+              RunSegment(start_time=start, backend=backend, workers=workers,
+                         tasks_todo=len(todo), git_commit=prov.get("git_commit"))])
 
 
 def _execute(todo: list[Task], out: Path, kind: BackendKind, workers: int,
@@ -220,14 +218,14 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None,
         done = done_tasks(out, tasks) if old is not None or resume else set()
         todo = [t for t in tasks if t.id not in done]
         manifest = _manifest(suite, tasks, todo, checked, old, kind.value, workers, argv)
-        write_json(out / MANIFEST, manifest)
+        write_json(out / MANIFEST, manifest.to_json())
         total = sum(len(t.episodes) for t in tasks)
         bar = tqdm(total=total, initial=total - sum(len(t.episodes) for t in todo), unit="ep",
                    desc=f"{suite.name}", disable=not progress, file=sys.stderr,
                    dynamic_ncols=True, smoothing=0.05)
         t0 = time.monotonic()
         try:
-            manifest.update(_execute(todo, out, kind, workers, address, bar.update))
+            manifest.ray = _execute(todo, out, kind, workers, address, bar.update).get("ray")
         except BenchError:
             if old is None and not any((out / "shards").glob("*.json")):
                 (out / MANIFEST).unlink(missing_ok=True)  # nothing ran: let a rerun start
@@ -237,8 +235,8 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None,
         wall = time.monotonic() - t0
         df = merge(out, suite, tasks)
         errors = int((df["outcome"] == "error").sum())
-        manifest["runs"][-1].update({"end_time": now(), "wall_s": round(wall, 3)})
-        manifest.update({"end_time": now(), "status": "complete", "errors": errors})
-        write_json(out / MANIFEST, manifest)
+        manifest.runs[-1].end_time, manifest.runs[-1].wall_s = now(), round(wall, 3)
+        manifest.end_time, manifest.status, manifest.errors = now(), RunStatus.COMPLETE, errors
+        write_json(out / MANIFEST, manifest.to_json())
     return RunResult(out, len(df), errors, wall, len(todo),
                      sum(len(t.episodes) for t in todo), df, manifest)

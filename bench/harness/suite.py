@@ -224,8 +224,12 @@ def load_suite(ref: str | Path) -> Suite:
     return parse_suite(data, source=source)
 
 
-def parse_suite(data: Any, source: str = "") -> Suite:
-    """Validate a suite mapping (as loaded from YAML) into a :class:`Suite`."""
+def parse_suite(data: Any, source: str = "", *, plugins: bool = True) -> Suite:
+    """Validate a suite mapping (as loaded from YAML) into a :class:`Suite`.
+
+    ``plugins=False`` reads a suite a run recorded (its manifest) without loading the
+    controllers, attacks and defenses it names: a report on a run stays readable where a
+    plugin it used is not installed."""
     if not isinstance(data, dict):
         raise BenchError(f"suite must be a mapping with keys {', '.join(SUITE_KEYS)}")
     _keys(data, SUITE_KEYS, "suite")
@@ -236,29 +240,30 @@ def parse_suite(data: Any, source: str = "") -> Suite:
     ctrls = data["controllers"]
     _check(isinstance(ctrls, list) and len(ctrls) > 0, "controllers",
            "must be a non-empty list", ctrls)
-    controllers = tuple(_controller(c, f"controllers[{i}]") for i, c in enumerate(ctrls))
+    controllers = tuple(_controller(c, f"controllers[{i}]", plugins)
+                        for i, c in enumerate(ctrls))
     _unique([c.name for c in controllers], "controller name")
     lvls = data["levels"]
     _check(isinstance(lvls, list) and len(lvls) > 0, "levels", "must be a non-empty list", lvls)
-    levels = tuple(_level(lv, f"levels[{i}]") for i, lv in enumerate(lvls))
+    levels = tuple(_level(lv, f"levels[{i}]", plugins) for i, lv in enumerate(lvls))
     _unique([lv.label for lv in levels], "level label")
     for lv in levels:
         _env_ok({**scalars["env"], **lv.env}, f"level {lv.label!r}: env")
     defs = data.get("defenses", ["none"])
     _check(isinstance(defs, list) and len(defs) > 0, "defenses", "must be a non-empty list",
            defs)
-    defenses = tuple(_defense(d, f"defenses[{i}]") for i, d in enumerate(defs))
+    defenses = tuple(_defense(d, f"defenses[{i}]", plugins) for i, d in enumerate(defs))
     quick = _quick(data.get("quick") or {}, levels, controllers)
     suite = Suite(controllers=controllers, levels=levels, defenses=defenses, quick=quick,
                   source=source, **scalars)
-    _check_cells(suite)
+    _check_cells(suite, plugins)
     return suite
 
 
-def _check_cells(s: Suite) -> None:
+def _check_cells(s: Suite, plugins: bool = True) -> None:
     """Cell names are unique, and a defense that reads the scan has one in every level."""
     _unique([c.name for c in s.cells], "controller+defense cell")
-    for c in s.cells:
+    for c in s.cells if plugins else ():
         if c.defense is None or not getattr(resolve_defense(c.defense.spec), "needs_scan",
                                             False):
             continue

@@ -79,7 +79,7 @@ def _env_ok(env: dict[str, Any], where: str) -> None:
         raise BenchError(f"{where}: {e}") from e
 
 
-def _controller(c: Any, where: str) -> ControllerEntry:
+def _controller(c: Any, where: str, plugins: bool = True) -> ControllerEntry:
     if isinstance(c, str):
         c = {"spec": c}
     if not isinstance(c, dict):
@@ -89,20 +89,21 @@ def _controller(c: Any, where: str) -> ControllerEntry:
     if "name" not in c and "spec" not in c:
         raise BenchError(f"{where}: needs 'name' (or 'spec')")
     spec = _spec(c.get("spec", c.get("name")), where, "spec", "a controller")
-    if ":" not in spec and spec not in available():
+    if plugins and ":" not in spec and spec not in available():
         raise UnknownNameError("controller", spec, available())
     name = _entry_name(c, spec, where)
     params = c.get("params") or {}
     _check(isinstance(params, dict) and all(isinstance(k, str) for k in params),
            f"{where}.params", "must be a mapping of parameter names to values", params)
-    defense = _defense(c["defense"], f"{where}.defense") if "defense" in c else None
+    defense = _defense(c["defense"], f"{where}.defense", plugins) if "defense" in c else None
     if defense is not None:
         name = f"{name}+{defense.name}"
     return ControllerEntry(name=name, spec=spec, params=dict(params), defense=defense)
 
 
-def _defense(d: Any, where: str) -> DefenseEntry | None:
-    """A defense entry: ``none`` (None), a name / ``module:Class``, or a mapping."""
+def _defense(d: Any, where: str, plugins: bool = True) -> DefenseEntry | None:
+    """A defense entry: ``none`` (None), a name / ``module:Class``, or a mapping; with
+    ``plugins`` its class is loaded and built with its parameters."""
     if d is None or d == "none":
         return None
     if isinstance(d, str):
@@ -112,18 +113,19 @@ def _defense(d: Any, where: str) -> DefenseEntry | None:
                          f"{', '.join(DEFENSE_KEYS)}")
     _keys(d, DEFENSE_KEYS, where)
     spec = _spec(d.get("spec", d.get("name")), where, "spec", "a defense")
-    _resolves(spec, "defense", where, resolve_defense)
     name = _entry_name(d, spec, where)
     params = d.get("params") or {}
     _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
-    try:
-        make_defense(spec, **params)
-    except (ValueError, TypeError) as e:
-        raise BenchError(f"{where}: {e}") from e
+    if plugins:
+        _resolves(spec, "defense", where, resolve_defense)
+        try:
+            make_defense(spec, **params)
+        except (ValueError, TypeError) as e:
+            raise BenchError(f"{where}: {e}") from e
     return DefenseEntry(name=name, spec=spec, params=dict(params))
 
 
-def _level(lv: Any, where: str) -> Level:
+def _level(lv: Any, where: str, plugins: bool = True) -> Level:
     if not isinstance(lv, dict):
         raise BenchError(f"{where}: must be a mapping with keys {', '.join(LEVEL_KEYS)}")
     _keys(lv, LEVEL_KEYS, where)
@@ -134,15 +136,20 @@ def _level(lv: Any, where: str) -> Level:
     attack = lv.get("attack", "none")
     attack = "none" if attack is None else attack
     if attack != "none":
-        _resolves(_spec(attack, where, "attack", "an attack"), "attack", where, resolve_attack)
+        _spec(attack, where, "attack", "an attack")
+        if plugins:
+            _resolves(attack, "attack", where, resolve_attack)
     params = lv.get("params") or {}
     _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
-    try:
-        atk = make_attack(None if attack == "none" else attack, **params)
-    except (ValueError, TypeError) as e:
-        raise BenchError(f"{where}: {e}") from e
-    default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
-    intensity = lv.get("intensity", default)
+    if plugins:
+        try:
+            atk = make_attack(None if attack == "none" else attack, **params)
+        except (ValueError, TypeError) as e:
+            raise BenchError(f"{where}: {e}") from e
+        default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
+    elif "intensity" not in lv:
+        raise BenchError(f"suite: {where}: a recorded level must hold its intensity")
+    intensity = lv.get("intensity", default) if plugins else lv["intensity"]
     _check(is_number(intensity) and intensity >= 0, f"{where}.intensity",
            "must be a number >= 0", intensity)
     desc = lv.get("description", "")

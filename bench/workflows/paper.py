@@ -24,7 +24,7 @@ from bench.harness.controllers import make_controller
 from bench.harness.provenance import dirty_code
 from bench.harness.runner import run_suite
 from bench.harness.store import MANIFEST
-from bench.harness.suite import Suite, load_suite
+from bench.harness.suite import ControllerEntry, Suite, load_suite
 
 PAPER_CONTROLLERS = ("apf", "ddpg", "eddpg")
 BASELINES = ("oracle", "blind")
@@ -93,17 +93,18 @@ def make_paper(*, episodes: int, baselines: bool, out: Path, run_dir: Path | Non
     for name in ("table1.md", "table1.tex", "summary.csv"):
         shutil.copyfile(run_dir / name, out / name)
         written.append(name)
-    made = load_manifest(run_dir).get("git_dirty_code")
-    if made:  # the run folder's episodes came from uncommitted code: say so, loudly
+    recorded = load_manifest(run_dir)
+    made = recorded.git_dirty_code if recorded is not None else None
+    if made and recorded is not None:  # episodes from uncommitted code: say so, loudly
         mark = (f"**Not reproducible from a commit: made with uncommitted changes to "
-                f"{', '.join(made[:5])} (on top of {load_manifest(run_dir).get('git_commit')}).**")
+                f"{', '.join(made[:5])} (on top of {recorded.git_commit}).**")
         for name, prefix in (("table1.md", ""), ("table1.tex", "% ")):
             (out / name).write_text(f"{prefix}{mark}\n\n" + (out / name).read_text())
     fig4 = run_dir / "figures" / f"trajectories_paper_ep{fig_episode}.png"
     if fig4.exists():
         shutil.copyfile(fig4, out / "fig4_trajectories.png")
         written.append("fig4_trajectories.png")
-    agents = [{"name": a, "spec": a} for a in PAPER_CONTROLLERS[1:]]
+    agents = [ControllerEntry(name=a, spec=a) for a in PAPER_CONTROLLERS[1:]]
     if fig_training(training_logs(agents), out / "fig3_training.png"):
         written.append("fig3_training.png")
     else:

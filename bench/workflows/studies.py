@@ -94,7 +94,8 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
     if (table.groupby("variant")["seed"].nunique() < 2).any():
         header += (" A variant with one training seed has no interval over seeds: its "
                    "cells (and any P(improvement) against it) are the point alone.")
-    made = load_manifest(run_dir).get("git_dirty_code")
+    recorded = load_manifest(run_dir)
+    made = recorded.git_dirty_code if recorded is not None else None
     if made:  # episodes from uncommitted code: say so, loudly
         header = (f"**Not reproducible from a commit: made with uncommitted changes to "
                   f"{', '.join(made[:5])}.**\n\n" + header)
