@@ -100,7 +100,6 @@ def _study(args: argparse.Namespace) -> int:
         DEFAULT_ROOT,
         load_study,
         study_jobs,
-        trained_elsewhere,
         write_manifest,
     )
 
@@ -120,8 +119,8 @@ def _study(args: argparse.Namespace) -> int:
     n = len(jobs) // len(seeds)
     print(f"bench train --study {args.study}: {_count(len(jobs), 'run')} ({_count(n, 'variant')} "
           f"x {_count(len(seeds), 'seed')}) into {manifest.parent}", flush=True)
-    elsewhere = [f"{v} ({src})" for v, spec in load_study(args.study)["variants"].items()
-                 if (src := trained_elsewhere(spec))]
+    elsewhere = [f"{v} ({src})" for v, spec in load_study(args.study).variants.items()
+                 if (src := spec.trained_elsewhere())]
     if elsewhere:
         print(f"  not trained here: {', '.join(elsewhere)}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,

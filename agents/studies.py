@@ -23,6 +23,7 @@ import yaml
 from agents.config import AGENTS, load_config
 from agents.multiseed import TrainJob
 from bench.errors import BenchError
+from bench.harness.study_record import Study, Variant
 
 STUDY_FILE = "study.json"
 DEFAULT_ROOT = Path("runs") / "studies"
@@ -32,49 +33,40 @@ def studies() -> dict[str, Any]:
     return yaml.safe_load((resources.files("agents") / "studies.yaml").read_text()) or {}
 
 
-def load_study(name: str) -> dict[str, Any]:
+def load_study(name: str) -> Study:
     """The study's checked definition: every variant's recipe loads."""
     known = studies()
     if name not in known:
         raise BenchError(f"unknown study {name!r}; valid: {', '.join(sorted(known))}")
-    study = known[name]
-    variants = study.get("variants") or {}
-    if study.get("baseline") not in variants:
-        raise BenchError(f"study {name}: baseline {study.get('baseline')!r} is not a variant")
-    for v, spec in variants.items():
-        if spec.get("agent") not in AGENTS:
-            raise BenchError(f"study {name} variant {v}: agent {spec.get('agent')!r}; valid: "
+    study = Study.from_json({"study": name, **known[name]}, f"study {name}")
+    if study.baseline not in study.variants:
+        raise BenchError(f"study {name}: baseline {study.baseline!r} is not a variant")
+    for v, spec in study.variants.items():
+        if spec.agent not in AGENTS:
+            raise BenchError(f"study {name} variant {v}: agent {spec.agent!r}; valid: "
                              f"{', '.join(AGENTS)}")
-        if spec.get("shipped") and spec.get("set"):
+        if spec.shipped and spec.set:
             raise BenchError(f"study {name} variant {v}: a shipped variant takes no 'set'")
-        if spec.get("from") is not None:
+        if spec.source is not None:
             _check_from(known, name, v, spec)
-        if spec.get("vs", study["baseline"]) not in variants:
-            raise BenchError(f"study {name} variant {v}: vs {spec.get('vs')!r} is not a variant")
-        load_config(spec["agent"], list(spec.get("set") or []))  # a bad override fails here
-    return {"study": name, **study}
+        if study.vs(v) not in study.variants:
+            raise BenchError(f"study {name} variant {v}: vs {spec.vs!r} is not a variant")
+        load_config(spec.agent, list(spec.set))  # a bad override fails here
+    return study
 
 
-def _check_from(known: dict[str, Any], name: str, v: str, spec: dict[str, Any]) -> None:
+def _check_from(known: dict[str, Any], name: str, v: str, spec: Variant) -> None:
     """``from: STUDY/VARIANT`` must name a trained variant of the very same recipe."""
-    study, _, other = str(spec["from"]).partition("/")
-    src = (known.get(study) or {}).get("variants", {}).get(other)
-    where = f"study {name} variant {v}: from {spec['from']!r}"
-    if src is None:
+    study, _, other = str(spec.source).partition("/")
+    raw = (known.get(study) or {}).get("variants", {}).get(other)
+    where = f"study {name} variant {v}: from {spec.source!r}"
+    if raw is None:
         raise BenchError(f"{where} names no variant (write STUDY/VARIANT of agents/studies.yaml)")
-    if spec.get("shipped") or src.get("shipped") or src.get("from"):
+    src = Variant.from_json(raw, f"study {study} variant {other}")
+    if spec.shipped or src.shipped or src.source:
         raise BenchError(f"{where}: reuse a trained variant, not a shipped or reused one")
-    if (src.get("agent"), list(src.get("set") or [])) != (spec.get("agent"),
-                                                           list(spec.get("set") or [])):
+    if (src.agent, src.set) != (spec.agent, spec.set):
         raise BenchError(f"{where} is another recipe (agent and set must be the same)")
-
-
-def trained_elsewhere(spec: dict[str, Any]) -> str | None:
-    """Where a variant's seeds come from when its study does not train them: ``shipped``
-    (the agent's shipped checkpoints) or ``from STUDY/VARIANT``; None: the study trains it."""
-    if spec.get("shipped"):
-        return "shipped"
-    return f"from {spec['from']}" if spec.get("from") else None
 
 
 def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None,
@@ -83,17 +75,17 @@ def study_jobs(name: str, seeds: list[int], root: Path, steps: int | None = None
     """One training job per (variant, seed), for :func:`agents.multiseed.train_jobs`;
     ``variants`` picks some (default all), ``extra`` overrides go after each variant's."""
     study = load_study(name)
-    unknown = sorted(set(variants or []) - set(study["variants"]))
+    unknown = sorted(set(variants or []) - set(study.variants))
     if unknown:
         raise BenchError(f"study {name}: unknown variant(s) {unknown}; valid: "
-                         f"{', '.join(study['variants'])}")
+                         f"{', '.join(study.variants)}")
     jobs = []
-    for v, spec in study["variants"].items():
-        if (variants is not None and v not in variants) or trained_elsewhere(spec):
+    for v, spec in study.variants.items():
+        if (variants is not None and v not in variants) or spec.trained_elsewhere():
             continue  # shipped (agents/checkpoints/<agent>) or another study's: trained already
         for s in seeds:
-            jobs.append(TrainJob(f"{v} seed {s}", spec["agent"], s, root / name / v / f"seed{s}",
-                                 steps, (*(spec.get("set") or []), *(extra or [])), threads))
+            jobs.append(TrainJob(f"{v} seed {s}", spec.agent, s, root / name / v / f"seed{s}",
+                                 steps, (*spec.set, *(extra or [])), threads))
     return jobs
 
 
@@ -101,8 +93,9 @@ def write_manifest(name: str, seeds: list[int], root: Path, steps: int | None) -
     """``<root>/<study>/study.json``: the study as trained (seeds merged with earlier runs)."""
     study = load_study(name)
     path = root / name / STUDY_FILE
-    old = json.loads(path.read_text()) if path.exists() else {}
-    merged = sorted(set(old.get("seeds", [])) | set(seeds))
+    old = Study.from_json(json.loads(path.read_text()), str(path)).seeds \
+        if path.exists() else ()
+    study.seeds, study.steps = tuple(sorted(set(old) | set(seeds))), steps
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({**study, "seeds": merged, "steps": steps}, indent=2) + "\n")
+    path.write_text(json.dumps(study.to_json(), indent=2) + "\n")
     return path

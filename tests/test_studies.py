@@ -11,16 +11,37 @@ from agents.multiseed import train_jobs
 from agents.studies import load_study, study_jobs, write_manifest
 from bench.cli import main
 from bench.errors import BenchError
+from bench.harness.study_record import Study, Variant
 from bench.workflows.studies import make_study
 
 TINY = ["learning_starts=100", "eval.freq=200", "eval.episodes=2", "buffer_size=1000",
         "n_envs=2", "batch_size=16", "net_arch=[16]"]
 
 
+def test_a_study_record_reads_back_what_was_written_and_refuses_a_newer_one(tmp_path):
+    write_manifest("ablation", [0, 2], tmp_path, 300)
+    write_manifest("ablation", [1], tmp_path, 300)  # seeds merge with the earlier runs
+    from bench.analysis.studies import read_study
+
+    got = read_study(tmp_path, "ablation")
+    assert got.seeds == (0, 1, 2) and got.steps == 300 and got.baseline == "eddpg"
+    assert got.variants == load_study("ablation").variants
+    path = tmp_path / "ablation" / "study.json"
+    data = json.loads(path.read_text())
+    assert data["schema_version"] == 2 and data["variants"]["no-per"]["set"] == ["per=false"]
+    data["schema_version"] = 3
+    path.write_text(json.dumps(data))
+    with pytest.raises(BenchError, match=r"schema_version 3.*upgrade"):
+        read_study(tmp_path, "ablation")
+    data.pop("schema_version")  # a record from before the version was written
+    path.write_text(json.dumps(data))
+    assert read_study(tmp_path, "ablation").seeds == (0, 1, 2)
+
+
 def test_every_shipped_study_loads_and_names_its_baseline():
     for name in ("ablation", "transfer", "motion", "recipe"):
         s = load_study(name)
-        assert s["baseline"] in s["variants"] and s["levels"]
+        assert s.baseline in s.variants and s.levels
     valid = "valid: ablation, motion, recipe, transfer"
     with pytest.raises(BenchError, match=f"unknown study 'nope'; {valid}"):
         load_study("nope")
@@ -57,11 +78,12 @@ def test_worst_attacked_level_is_each_seeds_own_minimum():
     assert extra == [WORST]  # the clean level is not an attack
     assert gw[gw["level"] == WORST]["success"].tolist() == [0.4, 0.3]
     assert with_worst(g, ["x"])[1] == []  # one attacked level: that column is the worst
-    md = study_md(g, {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"])
+    study = Study("s", "", ("x", "y"), "a", {"a": Variant("ddpg")})
+    md = study_md(g, study, "h", ["x", "y"])
     assert f"| clean | x | y | {WORST} |" in md and "| a | 2 | 15 [10, 20] |" in md
-    md = study_md(g[g["seed"] == 0], {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"])
+    md = study_md(g[g["seed"] == 0], study, "h", ["x", "y"])
     assert "| a | 1 | 10 | 90 | 40 | 40 |" in md  # one seed: the point, no [lo, hi]
-    md = study_md(g, {"baseline": "a", "variants": {"a": {}}}, "h", ["x", "y"], "abl")
+    md = study_md(g, study, "h", ["x", "y"], "abl")
     heads = [ln for ln in md.splitlines() if ln.startswith("### ")]
     assert heads[0] == "### `abl`, suite seeds: success %" and len(set(heads)) == len(heads)
 
@@ -129,7 +151,7 @@ def test_a_reused_variant_is_not_retrained_and_reads_the_other_study(tmp_path):
          "another recipe"),
     ]:
         with pytest.raises(BenchError, match=pattern):
-            _check_from(known, "transfer", "x", spec)
+            _check_from(known, "transfer", "x", Variant.from_json(spec, "x"))
 
 
 def test_shipped_variant_is_not_trained_and_loads_the_shipped_seeds(tmp_path):

@@ -26,6 +26,7 @@ import pandas as pd
 from bench.analysis.bootstrap import iqm_ci, poi_ci
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs, training_seed_names
+from bench.harness.study_record import Study, Variant
 
 STUDY_FILE = "study.json"
 WORST = "worst attacked"  # the column of each seed's lowest success over the attacked levels
@@ -33,54 +34,59 @@ COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "s
            "collision", "phantom_contact", "mean_steps", "train_steps", "best_step"]
 
 
-def read_study(folder: Path, name: str) -> dict[str, Any]:
+def read_study(folder: Path, name: str) -> Study:
+    """``<folder>/<name>/study.json``, the study as trained."""
     path = folder / name / STUDY_FILE
     if not path.exists():
         raise BenchError(f"no {STUDY_FILE} in {path.parent}; train the study first: "
                          f"bench train --study {name} --seeds 0-2")
-    return dict(json.loads(path.read_text()))
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise BenchError(f"{path} is damaged: {e}") from e
+    return Study.from_json(data, str(path))
 
 
-def variant_dir(study: dict[str, Any], folder: Path, v: str) -> tuple[Path | None, dict[str, Any]]:
+def variant_dir(study: Study, folder: Path, v: str) -> tuple[Path | None, dict[str, Any]]:
     """Where a variant's seed folders are, and the controller parameters that load them: a
     ``shipped`` variant is the agent's shipped checkpoints (found through the controller's
     ``training_runs`` hook), one ``from: STUDY/VARIANT`` that variant's folder under the same
     runs folder, any other the study's own folder."""
-    spec = study["variants"][v]
-    if spec.get("shipped"):
-        runs = training_runs(resolve(spec["agent"]))
+    spec = study.variants[v]
+    if spec.shipped:
+        runs = training_runs(resolve(spec.agent))
         return (runs[0].parent if runs else None), {}
-    vdir = (folder / (spec.get("from") or f"{study['study']}/{v}")).resolve()
+    vdir = (folder / (spec.source or f"{study.study}/{v}")).resolve()
     return vdir, {"checkpoint_dir": str(vdir)}
 
 
-def seed_folders(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
+def seed_folders(study: Study, folder: Path, v: str) -> list[Path]:
     """The variant's trained seed folders in the order its controller loads them (its
     ``training_seed_names`` hook, which lists done seeds only), so episode ``s`` is
     credited to the seed that ran it."""
     vdir, params = variant_dir(study, folder, v)
-    agent = study["variants"][v]["agent"]
+    agent = study.variants[v].agent
     names = training_seed_names(resolve(agent), params)
     if names is None:
-        raise BenchError(f"study {study['study']} variant {v}: controller {agent!r} does not "
+        raise BenchError(f"study {study.study} variant {v}: controller {agent!r} does not "
                          "name its training seeds (training_seed_names)")
     return [] if vdir is None else [vdir / n for n in names]
 
 
-def unfinished(study: dict[str, Any], folder: Path, v: str) -> list[Path]:
+def unfinished(study: Study, folder: Path, v: str) -> list[Path]:
     """Seed folders of the variant that its controller leaves out (not an agent yet: still
     training, interrupted, or incomplete), to name them."""
     vdir, _ = variant_dir(study, folder, v)
-    if vdir is None or study["variants"][v].get("shipped") or not vdir.is_dir():
+    if vdir is None or study.variants[v].shipped or not vdir.is_dir():
         return []
     loaded = set(seed_folders(study, folder, v))
     return sorted(p for p in vdir.glob("seed*") if p.is_dir() and p not in loaded)
 
 
-def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[dict[str, Any]]:
+def suite_rows(df: pd.DataFrame, study: Study, folder: Path) -> list[dict[str, Any]]:
     """Per (variant, training seed, level) on the suite's episodes."""
     rows = []
-    for v, spec in study["variants"].items():
+    for v, spec in study.variants.items():
         seeds = seed_folders(study, folder, v)
         g = df[df["controller"] == v]
         if g.empty or not seeds:
@@ -97,10 +103,10 @@ def suite_rows(df: pd.DataFrame, study: dict[str, Any], folder: Path) -> list[di
     return rows
 
 
-def validation_rows(study: dict[str, Any], folder: Path) -> list[dict[str, Any]]:
+def validation_rows(study: Study, folder: Path) -> list[dict[str, Any]]:
     """Per (variant, training seed) from its card: the validation of the kept checkpoint."""
     rows = []
-    for v, spec in study["variants"].items():
+    for v, spec in study.variants.items():
         for sf in seed_folders(study, folder, v):
             card = json.loads((sf / "card.json").read_text())
             for key, lv in (("clean", "clean"), ("attack", "paper")):
@@ -113,10 +119,10 @@ def validation_rows(study: dict[str, Any], folder: Path) -> list[dict[str, Any]]
     return rows
 
 
-def _row(study: dict[str, Any], v: str, spec: dict[str, Any], sf: Path, card: dict[str, Any],
+def _row(study: Study, v: str, spec: Variant, sf: Path, card: dict[str, Any],
          split: str, level: str, n: int, success: float, collision: float,
          steps: float, phantom_contact: float = np.nan) -> dict[str, Any]:
-    return {"study": study["study"], "variant": v, "agent": spec["agent"],
+    return {"study": study.study, "variant": v, "agent": spec.agent,
             "seed": int(card.get("seed", -1)), "split": split, "level": level, "episodes": n,
             "success": float(success), "collision": float(collision),
             "phantom_contact": phantom_contact, "mean_steps": steps,
@@ -144,11 +150,11 @@ def _metric_table(g: pd.DataFrame, levels: list[str], metric: str) -> list[str]:
     return lines
 
 
-def _poi_table(g: pd.DataFrame, levels: list[str], study: dict[str, Any]) -> list[str]:
+def _poi_table(g: pd.DataFrame, levels: list[str], study: Study) -> list[str]:
     """P(a seed of the variant beats a seed of its baseline) on success, per level."""
     lines = ["| variant | vs | " + " | ".join(levels) + " |", "|" + "---|" * (len(levels) + 2)]
     for v, gv in g.groupby("variant", sort=False):
-        vs = study["variants"][v].get("vs", study["baseline"])
+        vs = study.vs(v)
         if v == vs or not (g["variant"] == vs).any():
             continue
         cells = []
@@ -172,7 +178,7 @@ def with_worst(g: pd.DataFrame, attacked: list[str]) -> tuple[pd.DataFrame, list
     return pd.concat([g, worst], ignore_index=True), [WORST]
 
 
-def study_md(table: pd.DataFrame, study: dict[str, Any], header: str,
+def study_md(table: pd.DataFrame, study: Study, header: str,
              attacked: list[str] | None = None, name: str = "") -> str:
     """Per split, a table per metric (IQM [95 % CI] per variant and level) and one of
     P(improvement) over each variant's baseline (the study's, or its own ``vs``); with

@@ -29,20 +29,21 @@ from bench.errors import BenchError
 from bench.harness.provenance import git_commit
 from bench.harness.runner import run_suite
 from bench.harness.store import MANIFEST
+from bench.harness.study_record import Study
 from bench.harness.suite import ControllerEntry, Suite, load_suite
 from bench.workflows.paper import refuse_dirty
 
 
-def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
+def study_suite(study: Study, folder: Path, episodes: int) -> Suite:
     """The study's variants as controllers on its levels (from ``aoi``, then ``resilience``)."""
     aoi = load_suite("aoi")
     pool = {lv.label: lv for lv in (*load_suite("resilience").levels, *aoi.levels)}
-    missing = [lb for lb in study["levels"] if lb not in pool]
+    missing = [lb for lb in study.levels if lb not in pool]
     if missing:
-        raise BenchError(f"study {study['study']}: unknown level(s) {missing}; valid: "
+        raise BenchError(f"study {study.study}: unknown level(s) {missing}; valid: "
                          f"{', '.join(sorted(pool))}")
     ctrls, empty = [], []
-    for v, spec in study["variants"].items():
+    for v, spec in study.variants.items():
         skipped = unfinished(study, folder, v)
         if skipped:
             print(f"bench paper --study: {v}: left out {', '.join(p.name for p in skipped)} "
@@ -50,14 +51,14 @@ def study_suite(study: dict[str, Any], folder: Path, episodes: int) -> Suite:
         if not seed_folders(study, folder, v):
             empty.append(v)
             continue
-        ctrls.append(ControllerEntry(v, spec["agent"], variant_dir(study, folder, v)[1]))
+        ctrls.append(ControllerEntry(v, spec.agent, variant_dir(study, folder, v)[1]))
     if empty:
         print(f"bench paper --study: no checkpoints yet for {', '.join(empty)} (skipped; "
-              f"bench train --study {study['study']} --seeds 0-2 trains them)", file=sys.stderr)
+              f"bench train --study {study.study} --seeds 0-2 trains them)", file=sys.stderr)
     if not ctrls:
-        raise BenchError(f"study {study['study']}: no variant has checkpoints in {folder}")
-    return replace(aoi, name=f"study-{study['study']}", controllers=tuple(ctrls),
-                   levels=tuple(pool[lb] for lb in study["levels"]), episodes=episodes,
+        raise BenchError(f"study {study.study}: no variant has checkpoints in {folder}")
+    return replace(aoi, name=f"study-{study.study}", controllers=tuple(ctrls),
+                   levels=tuple(pool[lb] for lb in study.levels), episodes=episodes,
                    quick={})
 
 
@@ -82,14 +83,14 @@ def make_study(name: str, *, runs: Path, episodes: int, out: Path, run_dir: Path
     table.to_csv(out / f"{name}.csv", index=False, float_format="%.4f")
     cmd = " ".join(argv or ["bench", "paper", "--study", name])
     commit = (git_commit() or "unknown")[:10]
-    header = (f"## Study `{name}`: {study.get('description', '')}\n\n`{cmd}` at commit "
+    header = (f"## Study `{name}`: {study.description}\n\n`{cmd}` at commit "
               f"{commit}; {episodes} suite episodes per variant and level (the "
               f"`aoi` suite's seeds, episode `s` on training seed `s mod n`), and each "
               "checkpoint's own validation (100 seeds of its card). Success, collision and "
               "phantom contact (episodes that touched a phantom) in %, IQM over training "
               "seeds [bootstrap 95 % CI over seeds]; P(level > baseline): probability "
               "that a seed of the variant beats a seed of its "
-              f"baseline (`{study['baseline']}` unless named) [95 % CI]. With two or more "
+              f"baseline (`{study.baseline}` unless named) [95 % CI]. With two or more "
               f"attacked levels, `{WORST}` is each seed's lowest success over them.")
     if (table.groupby("variant")["seed"].nunique() < 2).any():
         header += (" A variant with one training seed has no interval over seeds: its "
