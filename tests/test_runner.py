@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import json
+import math
 import os
 import signal
 import subprocess
@@ -426,3 +427,25 @@ def test_resuming_with_another_suite_is_a_typed_refusal(smoke_run, tmp_path):
     other = replace(load_suite("smoke"), episodes=3)
     with pytest.raises(SuiteMismatchError, match="made from a different suite"):
         run_suite(other, run_dir, workers=1, resume=True, progress=False)
+
+
+def test_an_episode_row_is_every_column_once_and_a_shard_reads_back_the_same():
+    """The row record is the one list of columns: a row needs each exactly once, reads back
+    from its shard form unchanged, and an older shard's row gets the neutral defense and
+    tampering values (NaN where a column did not exist yet)."""
+    from bench.harness.rows import ROW_COLUMNS, EpisodeRow, error_row
+
+    head = {"controller": "c", "level": "l", "attack": "none", "intensity": 0.0,
+            "episode": 3, "seed": 3, "defense": "none"}
+    row = EpisodeRow.of(head, error_row("boom"))
+    assert list(row.to_json()) == list(ROW_COLUMNS) and row.return_ != row.return_  # NaN
+    assert json.dumps(EpisodeRow.from_json(row.to_json()).to_json()) == json.dumps(row.to_json())
+    with pytest.raises(ValueError, match="given twice"):
+        EpisodeRow.of(head, {"seed": 4})
+    with pytest.raises(ValueError, match="missing"):
+        EpisodeRow.of(head)
+    old = {k: v for k, v in row.to_json().items()
+           if k not in ("defense", "hidden_box_steps", "barn_score")}
+    back = EpisodeRow.from_json(old)
+    assert back.defense == "none" and back.hidden_box_steps == 0
+    assert math.isnan(back.barn_score)

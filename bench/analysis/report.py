@@ -34,7 +34,8 @@ from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs
 from bench.harness.manifest import RunManifest
-from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NAV_COLUMNS, NO_DEFENSE, NO_TAMPER
+from bench.harness.navmetrics import NAV_COLUMNS
+from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
 from bench.harness.store import EPISODES_CSV, MANIFEST, task_lookup
 from bench.harness.suite import ControllerEntry, Suite
 

@@ -9,6 +9,7 @@ shards are merged (:mod:`bench.harness.store`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -16,7 +17,7 @@ import numpy as np
 from bench.env.config import VehicleConfig
 from bench.env.env import OUTCOMES as ENV_OUTCOMES
 from bench.env.env import Outcome
-from bench.harness.navmetrics import NAV_COLUMNS, NO_NAV, SAFETY_DISTANCE, nav_metrics
+from bench.harness.navmetrics import NO_NAV, SAFETY_DISTANCE, nav_metrics
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -49,13 +50,99 @@ NO_TAMPER: dict[str, Any] = {"hidden_box_steps": 0, "hidden_restored": 0,
                              "recovered_boxes": 0, "recovered_false": 0,
                              "hidden_collision": False}
 
-# episodes.csv, in order. Derived columns (computed across rows) come last.
-ROW_COLUMNS = (
-    "controller", "level", "attack", "intensity", "episode", "seed", "outcome", "steps",
-    "path_length", "shortest_path", "path_ratio", "final_distance", "real_collision",
-    "phantom_contacts", "min_clearance", "clipped_actions", "return", "mean_decision_ms",
-    "max_decision_ms", "wall_s", "error", *DETECTION_COLUMNS, *TAMPER_COLUMNS, *NAV_COLUMNS,
-)
+ROW_SCHEMA_VERSION = 2  # of a shard's rows; 1: the rows before it was written
+
+
+@dataclass
+class EpisodeRow:
+    """One episode's row of ``episodes.csv``, its fields in column order (``return_`` is
+    the column ``return``). Written to a shard by :meth:`to_json`, read back by
+    :meth:`from_json`, the one place that fills what older shards lack."""
+
+    # Who ran: the runner's part (bench.harness.tasks.row_head).
+    controller: str
+    level: str
+    attack: str
+    intensity: float
+    episode: int
+    seed: int
+    # How it ended and what it measured (episode_row, error_row).
+    outcome: str
+    steps: int
+    path_length: float  # m
+    shortest_path: float  # m
+    path_ratio: float
+    final_distance: float  # m
+    real_collision: bool
+    phantom_contacts: int
+    min_clearance: float  # m
+    clipped_actions: int
+    return_: float
+    mean_decision_ms: float
+    max_decision_ms: float
+    wall_s: float
+    error: str
+    # The defense's view (DETECTION_COLUMNS).
+    defense: str
+    phantom_box_steps: int
+    phantom_flagged: int
+    real_box_steps: int
+    real_flagged: int
+    detect_tpr: float
+    detect_fpr: float
+    first_detect_step: float
+    dropped_collision: bool
+    mean_defense_ms: float
+    # Tampering with real obstacles (TAMPER_COLUMNS).
+    hidden_box_steps: int
+    hidden_restored: int
+    shifted_box_steps: int
+    shifted_caught: int
+    detect_hidden: float
+    detect_shifted: float
+    recovered_boxes: int
+    recovered_false: int
+    hidden_collision: bool
+    # The field's navigation metrics (NAV_COLUMNS).
+    unsafe_share: float
+    speed_jerk: float
+    steer_jerk: float
+    mean_curvature: float
+    barn_score: float
+    struck_collision: bool
+
+    def to_json(self) -> dict[str, Any]:
+        """The row as a shard holds it: column name -> value, in column order."""
+        return {_column(f.name): getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def of(cls, *parts: dict[str, Any]) -> EpisodeRow:
+        """A new row from its parts (who ran, what it measured), every column given once."""
+        data: dict[str, Any] = {}
+        for part in parts:
+            twice = set(data) & set(part)
+            if twice:
+                raise ValueError(f"episode row columns given twice: {sorted(twice)}")
+            data.update(part)
+        if set(data) != set(ROW_COLUMNS):
+            raise ValueError(f"episode row: missing {sorted(set(ROW_COLUMNS) - set(data))}, "
+                             f"unknown {sorted(set(data) - set(ROW_COLUMNS))}")
+        return cls.from_json(data)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> EpisodeRow:
+        """A row from a shard: a shard from before defenses or tampering existed gets their
+        neutral values, one from before a column existed gets NaN there."""
+        full = {**NO_DEFENSE, **NO_TAMPER, **data}
+        return cls(**{f.name: full.get(_column(f.name), math.nan) for f in fields(cls)})
+
+
+def _column(field_name: str) -> str:
+    return "return" if field_name == "return_" else field_name
+
+
+# episodes.csv, in order (EpisodeRow's fields). Derived columns (across rows) come last.
+ROW_COLUMNS = tuple(_column(f.name) for f in fields(EpisodeRow))
 DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
 

@@ -19,8 +19,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.errors import BenchError
 from bench.geometry import max_deviation
-from bench.harness.rows import COLUMNS, NO_DEFENSE, NO_TAMPER, ROW_COLUMNS, add_derived
+from bench.harness.rows import COLUMNS, ROW_COLUMNS, ROW_SCHEMA_VERSION, EpisodeRow, add_derived
 from bench.harness.suite import Suite
 from bench.harness.tasks import EpisodeResult, Task
 
@@ -65,7 +66,8 @@ def write_task(out: Path, task: Task, results: list[EpisodeResult]) -> None:
         if r.traceback:
             atomic_write(out / "errors" / f"{task.id}__e{r.episode}.txt", r.traceback.encode())
     shard = {"task": task.id, "episodes": [e for e, _ in task.episodes],
-             "rows": [r.row for r in results]}
+             "rows": [r.row.to_json() for r in results],
+             "row_schema_version": ROW_SCHEMA_VERSION}
     atomic_write(out / "shards" / f"{task.id}.json", json.dumps(shard).encode())
 
 
@@ -141,9 +143,13 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
 
     rows = []
     for t in tasks:
-        # A shard from before defenses (or tampering) existed lacks those fields.
-        rows += [{**NO_DEFENSE, **NO_TAMPER, **r}
-                 for r in json.loads((out / "shards" / f"{t.id}.json").read_text())["rows"]]
+        path = out / "shards" / f"{t.id}.json"
+        shard = json.loads(path.read_text())
+        version = shard.get("row_schema_version", 1)
+        if not isinstance(version, int) or version > ROW_SCHEMA_VERSION:
+            raise BenchError(f"{path} has row_schema_version {version!r}; this aoi-bench "
+                             f"reads up to {ROW_SCHEMA_VERSION}: upgrade it")
+        rows += [EpisodeRow.from_json(r).to_json() for r in shard["rows"]]
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
     corder = {c.name: i for i, c in enumerate(suite.cells)}
     lorder = {lv.label: i for i, lv in enumerate(suite.levels)}

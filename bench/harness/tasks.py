@@ -22,7 +22,7 @@ from bench.harness.controllers import make_controller
 from bench.harness.defenses import make_defense
 from bench.harness.navmetrics import SAFETY_DISTANCE
 from bench.harness.rollout import rollout
-from bench.harness.rows import episode_row, error_row
+from bench.harness.rows import EpisodeRow, episode_row, error_row
 from bench.harness.seeding import EpisodeSeeding
 from bench.harness.suite import ControllerEntry, Level, Suite, episode_seed
 
@@ -60,7 +60,7 @@ def plan(suite: Suite) -> list[Task]:
 @dataclass
 class EpisodeResult:
     episode: int
-    row: dict[str, Any]
+    row: EpisodeRow
     traj: dict[str, np.ndarray] = field(default_factory=dict)
     traceback: str = ""
 
@@ -76,8 +76,8 @@ def row_head(task: Task, episode: int, seed: int) -> dict[str, Any]:
 def failed_episode(task: Task, episode: int, seed: int, message: str,
                    wall_s: float = float("nan")) -> EpisodeResult:
     """The result of an episode that did not finish normally (outcome ``error``)."""
-    return EpisodeResult(episode, {**row_head(task, episode, seed),
-                                   **error_row(message, wall_s=wall_s)})
+    return EpisodeResult(episode, EpisodeRow.of(row_head(task, episode, seed),
+                                                 error_row(message, wall_s=wall_s)))
 
 
 def _env_for(task: Task, cache: dict[Any, Any]) -> Any:
@@ -111,7 +111,7 @@ def run_episodes(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
             shortest = float(base.grid_path().length_from(traj.start) - base.cfg.reward.r_target)
             row = episode_row(traj, shortest_path=shortest, wall_s=time.perf_counter() - t0,
                               vehicle=base.cfg.vehicle, safety_distance=task.safety_distance)
-            yield EpisodeResult(episode, {**row_head(task, episode, seed), **row},
+            yield EpisodeResult(episode, EpisodeRow.of(row_head(task, episode, seed), row),
                                 traj.arrays())
         except Exception as e:
             res = failed_episode(task, episode, seed, f"{type(e).__name__}: {e}",
