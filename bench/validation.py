@@ -24,3 +24,17 @@ def check(ok: bool, prefix: str, name: str, value: Any, why: str,
     """Raise ``error("<prefix> <name>=<value> is invalid: <why>")`` unless ``ok``."""
     if not ok:
         raise error(f"{prefix} {name}={value!r} is invalid: {why}")
+
+
+def record_version(data: dict[str, Any], newest: int, source: str,
+                   key: str = "schema_version") -> int:
+    """The schema version of a record read from disk (1 when it has none, as every record
+    written before versions were); a version this code does not know is a one-line
+    ``BenchError``."""
+    from bench.errors import BenchError
+
+    version = data.get(key, 1)
+    if not is_int(version) or not 1 <= version <= newest:
+        raise BenchError(f"{source} has {key} {version!r}; this aoi-bench reads up to "
+                         f"{newest}: upgrade it")
+    return int(version)

@@ -17,6 +17,7 @@ from typing import Any
 
 from bench.errors import BenchError
 from bench.harness.suite import Suite, parse_suite
+from bench.validation import record_version
 
 SCHEMA_VERSION = 2
 PROVENANCE_KEYS = ("git_commit", "git_dirty", "git_dirty_code", "versions", "host",
@@ -115,10 +116,7 @@ class RunManifest:
         """A manifest read back; a damaged one is a one-line :class:`BenchError`."""
         if not isinstance(data, dict):
             raise BenchError(f"{source} is damaged: not a JSON object")
-        version = data.get("schema_version", 1)
-        if not isinstance(version, int) or version > SCHEMA_VERSION:
-            raise BenchError(f"{source} has schema_version {version!r}; this aoi-bench reads "
-                             f"up to {SCHEMA_VERSION}: upgrade it")
+        record_version(data, SCHEMA_VERSION, source)
         try:
             suite = parse_suite(json.loads(json.dumps(data["suite"])), source=source,
                                 plugins=False)

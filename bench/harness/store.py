@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bench.errors import BenchError
 from bench.geometry import max_deviation
 from bench.harness.rows import COLUMNS, ROW_COLUMNS, ROW_SCHEMA_VERSION, EpisodeRow, add_derived
 from bench.harness.suite import Suite
 from bench.harness.tasks import EpisodeResult, Task
+from bench.validation import record_version
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -145,10 +145,7 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
     for t in tasks:
         path = out / "shards" / f"{t.id}.json"
         shard = json.loads(path.read_text())
-        version = shard.get("row_schema_version", 1)
-        if not isinstance(version, int) or version > ROW_SCHEMA_VERSION:
-            raise BenchError(f"{path} has row_schema_version {version!r}; this aoi-bench "
-                             f"reads up to {ROW_SCHEMA_VERSION}: upgrade it")
+        record_version(shard, ROW_SCHEMA_VERSION, str(path), "row_schema_version")
         rows += [EpisodeRow.from_json(r).to_json() for r in shard["rows"]]
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
     corder = {c.name: i for i, c in enumerate(suite.cells)}

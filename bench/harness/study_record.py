@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bench.errors import BenchError
+from bench.validation import record_version
 
 SCHEMA_VERSION = 2
 VARIANT_KEYS = ("agent", "set", "shipped", "from", "vs")
@@ -91,10 +92,7 @@ class Study:
         """A study definition or record; a malformed one is a one-line error."""
         if not isinstance(data, dict):
             raise BenchError(f"{source}: must be a mapping with keys {', '.join(STUDY_KEYS)}")
-        version = data.get("schema_version", 1)
-        if not isinstance(version, int) or version > SCHEMA_VERSION:
-            raise BenchError(f"{source} has schema_version {version!r}; this aoi-bench reads "
-                             f"up to {SCHEMA_VERSION}: upgrade it")
+        record_version(data, SCHEMA_VERSION, source)
         unknown = sorted(set(data) - set(STUDY_KEYS))
         if unknown:
             raise BenchError(f"{source}: unknown key(s) {unknown}; valid: {', '.join(STUDY_KEYS)}")
