@@ -98,33 +98,37 @@ class ConsistencyDefense(Defense):
         here = np.array([p.x, p.y])
         ego = here - self.at  # the vehicle's displacement this step (m)
         self.at = here
+        boxes, n = tr.boxes, len(tr.boxes)
         shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes
         step = np.hypot(shift[:, 0], shift[:, 1])
         speed = step / self.dt
-        c, s = np.cos(p.heading), np.sin(p.heading)
-        b = tr.boxes
-        reach = (np.maximum(b[:, 0] * c, b[:, 2] * c) + np.maximum(b[:, 1] * s, b[:, 3] * s)
-                 - (p.x * c + p.y * s))  # m, how far ahead of the vehicle each box reaches
-        with_us = held & (step >= self.lock) & (reach > 0) & \
-            (np.hypot(*(shift - ego).T) <= self.lock)
-        locked = np.zeros(len(tr.boxes), dtype=int)
+        with_us = held & (step >= self.lock) & (np.hypot(*(shift - ego).T) <= self.lock)
+        if with_us.any():  # and reaching ahead of the vehicle: a phantom must be ahead
+            c, s, b = np.cos(p.heading), np.sin(p.heading), boxes[with_us]
+            reach = (np.maximum(b[:, 0] * c, b[:, 2] * c)
+                     + np.maximum(b[:, 1] * s, b[:, 3] * s) - (p.x * c + p.y * s))  # m
+            with_us[with_us] = reach > 0
+        locked = np.zeros(n, dtype=int)
         locked[held] = self.locked[tr.match[held]]
         locked = np.where(with_us, locked + 1, 0)
-        before = np.full(len(tr.boxes), np.nan)
+        before = np.full(n, np.nan)
         before[held] = self.speed[tr.match[held]]
         accel = np.abs(speed - before) / self.dt
         wild = held & ((speed > self.max_obstacle_speed)
                        | (np.isfinite(accel) & (accel > self.max_accel)))
-        n = len(tr.boxes)
-        was_wild, at = np.zeros(n, dtype=bool), np.full(n, np.nan)
-        was_wild[held] = self.wild[tr.match[held]]
+        at = np.full(n, np.nan)  # m, each box's distance from the vehicle when lock-flagged
+        wild[held] |= self.wild[tr.match[held]]
         at[held] = self.flagged_at[tr.match[held]]
-        wild |= was_wild
-        gap = box_distance(p.x, p.y, tr.boxes) if n else np.zeros(0)  # m
-        if self.release > 0:  # a lock-flagged box that moved off on its own is let go
-            off = np.isfinite(at) & (np.abs(gap - at) > self.release)
-            at[off], locked[off] = np.nan, 0
-        at = np.where(np.isnan(at) & (locked >= self.lock_steps), gap, at)
+        flagged = np.isfinite(at)
+        new = ~flagged & (locked >= self.lock_steps)
+        if (self.release > 0 and flagged.any()) or new.any():
+            look = flagged | new
+            gap = np.full(n, np.nan)
+            gap[look] = box_distance(p.x, p.y, boxes[look])
+            if self.release > 0:  # a lock-flagged box that moved off on its own is let go
+                off = flagged & (np.abs(gap - at) > self.release)
+                at[off], locked[off] = np.nan, 0
+            at[new] = gap[new]
         score = np.where(wild | np.isfinite(at), 1.0, 0.0)
         self.locked, self.speed = locked, np.where(held, speed, np.nan)
         self.wild, self.flagged_at = wild, at
