@@ -85,7 +85,7 @@ def _many(args: argparse.Namespace) -> int:
     results = train_seeds(args.agent, seeds, root, workers=args.workers, backend=args.backend,
                           address=args.address, steps=args.steps, overrides=args.overrides,
                           threads=args.threads, force=args.force, total=total)
-    print(json.dumps({"out": str(root), "trained": [r["seed"] for r in results],
+    print(json.dumps({"out": str(root), "trained": [r.seed for r in results],
                       "seeds": seeds}))
     return 0
 
@@ -100,7 +100,6 @@ def _study(args: argparse.Namespace) -> int:
         DEFAULT_ROOT,
         load_study,
         study_jobs,
-        trained_elsewhere,
         write_manifest,
     )
 
@@ -120,11 +119,11 @@ def _study(args: argparse.Namespace) -> int:
     n = len(jobs) // len(seeds)
     print(f"bench train --study {args.study}: {_count(len(jobs), 'run')} ({_count(n, 'variant')} "
           f"x {_count(len(seeds), 'seed')}) into {manifest.parent}", flush=True)
-    elsewhere = [f"{v} ({src})" for v, spec in load_study(args.study)["variants"].items()
-                 if (src := trained_elsewhere(spec))]
+    elsewhere = [f"{v} ({src})" for v, spec in load_study(args.study).variants.items()
+                 if (src := spec.trained_elsewhere())]
     if elsewhere:
         print(f"  not trained here: {', '.join(elsewhere)}", flush=True)
     results = train_jobs(jobs, workers=args.workers, backend=args.backend,
                          address=args.address, force=args.force)
-    print(json.dumps({"out": str(manifest.parent), "trained": [r["out"] for r in results]}))
+    print(json.dumps({"out": str(manifest.parent), "trained": [str(r.out) for r in results]}))
     return 0
