@@ -72,6 +72,8 @@ class TrainConfig:
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     frame_stack: int = 1  # RL vectors per state (1 = the paper's single frame)
     obs_motion: bool = False  # append each closest obstacle's displacement (agents.motion)
+    td3: bool = False  # TD3's update (agents.eddpg.LeanTD3 / ETD3): twin critics, target
+    # smoothing (noise 0.2, clip 0.5) and the actor every 2nd update, SB3's TD3 defaults
     per: bool = False  # prioritized replay (eddpg only)
     per_kwargs: PERConfig = field(default_factory=PERConfig)
     adversarial: AdversarialConfig | None = None  # None: clean training

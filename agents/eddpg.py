@@ -14,6 +14,9 @@ weights bit for bit (``tests/test_per.py``). What it skips, each marked ``# SB3`
    before they are used (``autograd.grad`` asks for the actor's only);
 4. the per-parameter Python loop of the Polyak update (one ``_foreach`` call per net);
    and train-mode switches when the mode is already right.
+:class:`LeanTD3` is the same update with TD3's three changes (twin critics and the
+smaller target, clipped target-policy noise, the actor every ``policy_delay`` updates),
+also bit for bit with SB3's ``TD3``; :class:`ETD3` is TD3 with EDDPG's prioritized replay.
 :class:`EDDPG` adds prioritized replay to it, with three differences each marked
 ``# PER``: the batch comes with importance-sampling weights, the critic loss is their
 weighted mean of squared TD errors, and the TD errors become the new priorities.
@@ -21,11 +24,11 @@ weighted mean of squared TD errors, and the TD errors become the new priorities.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch as th
-from stable_baselines3 import DDPG
+from stable_baselines3 import DDPG, TD3
 from stable_baselines3.td3.policies import TD3Policy
 from torch.nn import functional as F
 
@@ -56,64 +59,98 @@ def _step(optimizer: th.optim.Optimizer, loss: th.Tensor, params: list[th.Tensor
     optimizer.step()
 
 
-class LeanDDPG(DDPG):
-    """SB3 DDPG with the same update arithmetic and less work per update (see module)."""
-
-    def __init__(self, policy: Any, *args: Any, **kwargs: Any) -> None:
-        super().__init__(LeanPolicy if policy == "MlpPolicy" else policy, *args, **kwargs)
+class _LeanUpdate:
+    """SB3's ``TD3.train`` with the same arithmetic and less work (see module); shared by
+    :class:`LeanDDPG` (one critic, no target noise, every update) and :class:`LeanTD3`
+    (twin critics, clipped target-policy noise, delayed actor)."""
 
     def _batch(self, batch_size: int) -> tuple[Any, th.Tensor | None, Any]:
         """(samples, importance weights or None, what :meth:`_after_critic` needs)."""
-        return self.replay_buffer.sample(batch_size, env=self._vec_normalize_env), None, None  # type: ignore[union-attr]
+        return self.replay_buffer.sample(batch_size, env=self._vec_normalize_env), None, None  # type: ignore[attr-defined]
 
     def _after_critic(self, handle: Any, td: th.Tensor) -> None:
         """Hook after the critic step (PER updates priorities here)."""
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        self.policy.set_training_mode(True)
-        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        q, q_target = self.critic.q_networks[0], self.critic_target.q_networks[0]
-        mu, mu_target = self.actor.mu, self.actor_target.mu  # SB3: Flatten features = obs
-        critic_params: list[th.Tensor] = list(self.critic.parameters())
-        actor_params: list[th.Tensor] = list(self.actor.parameters())
-        critic_targets: list[th.Tensor] = list(self.critic_target.parameters())
-        actor_targets: list[th.Tensor] = list(self.actor_target.parameters())
+        m: Any = self  # the SB3 algorithm this is mixed into
+        m.policy.set_training_mode(True)
+        m._update_learning_rate([m.actor.optimizer, m.critic.optimizer])
+        qs, q_targets = list(m.critic.q_networks), list(m.critic_target.q_networks)
+        mu, mu_target = m.actor.mu, m.actor_target.mu  # SB3: Flatten features = obs
+        critic_params: list[th.Tensor] = list(m.critic.parameters())
+        actor_params: list[th.Tensor] = list(m.actor.parameters())
+        critic_targets: list[th.Tensor] = list(m.critic_target.parameters())
+        actor_targets: list[th.Tensor] = list(m.actor_target.parameters())
+        # TD3 smooths the target action; SB3's DDPG draws that noise and clips it to 0 (SB3 1)
+        smooth = m.target_noise_clip > 0 and m.target_policy_noise > 0
         actor_losses, critic_losses = [], []
         for _ in range(gradient_steps):
-            self._n_updates += 1
+            m._n_updates += 1
             data, weights, handle = self._batch(batch_size)
-            discounts = data.discounts if data.discounts is not None else self.gamma
+            discounts = data.discounts if data.discounts is not None else m.gamma
             with th.no_grad():
-                next_actions = mu_target(data.next_observations).clamp(-1, 1)  # SB3 (1)
-                next_q = q_target(th.cat([data.next_observations, next_actions], dim=1))  # (2)
+                next_actions = mu_target(data.next_observations)
+                if smooth:  # TD3: clipped Gaussian noise on the target action
+                    noise = data.actions.clone().data.normal_(0, m.target_policy_noise)
+                    next_actions = next_actions + noise.clamp(-m.target_noise_clip,
+                                                              m.target_noise_clip)
+                next_actions = next_actions.clamp(-1, 1)
+                x = th.cat([data.next_observations, next_actions], dim=1)
+                if len(q_targets) == 1:
+                    next_q = q_targets[0](x)  # SB3 (2)
+                else:  # TD3: the smaller of the twin critics' targets
+                    next_q, _ = th.min(th.cat([qt(x) for qt in q_targets], dim=1), dim=1,
+                                       keepdim=True)
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
-            current_q = q(th.cat([data.observations, data.actions], dim=1))
-            if weights is None:
-                critic_loss, td = F.mse_loss(current_q, target_q), None
-            else:
-                critic_loss, td = weighted_td_loss(current_q, target_q, weights)  # PER
+            sa = th.cat([data.observations, data.actions], dim=1)
+            current = [q(sa) for q in qs]
+            td: th.Tensor | None = None
+            if weights is None and len(qs) == 1:
+                critic_loss = F.mse_loss(current[0], target_q)
+            elif weights is None:  # SB3's sum over the critics
+                critic_loss = cast(th.Tensor, sum(F.mse_loss(c, target_q) for c in current))
+            else:  # PER: every critic's weighted loss; the first critic's TD errors
+                parts = [weighted_td_loss(c, target_q, weights) for c in current]
+                critic_loss, td = cast(th.Tensor, sum(p[0] for p in parts)), parts[0][1]
             critic_losses.append(critic_loss.item())
-            _step(self.critic.optimizer, critic_loss, critic_params)
+            _step(m.critic.optimizer, critic_loss, critic_params)
             if td is not None:
                 self._after_critic(handle, td)
-            if self._n_updates % self.policy_delay == 0:
+            if m._n_updates % m.policy_delay == 0:
                 obs = data.observations
-                actor_loss = -q(th.cat([obs, mu(obs)], dim=1)).mean()
+                actor_loss = -qs[0](th.cat([obs, mu(obs)], dim=1)).mean()
                 actor_losses.append(actor_loss.item())
-                _step(self.actor.optimizer, actor_loss, actor_params)  # SB3 (3)
+                _step(m.actor.optimizer, actor_loss, actor_params)  # SB3 (3)
                 with th.no_grad():  # SB3 (4): target = target * (1 - tau) + tau * param
                     for targets, params in ((critic_targets, critic_params),
                                             (actor_targets, actor_params)):
-                        th._foreach_mul_(targets, 1 - self.tau)
-                        th._foreach_add_(targets, params, alpha=self.tau)
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+                        th._foreach_mul_(targets, 1 - m.tau)
+                        th._foreach_add_(targets, params, alpha=m.tau)
+        m.logger.record("train/n_updates", m._n_updates, exclude="tensorboard")
         if actor_losses:
-            self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
-        self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
+            m.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+        m.logger.record("train/critic_loss", float(np.mean(critic_losses)))
 
 
-class EDDPG(LeanDDPG):
-    """DDPG whose critic update applies PER importance-sampling weights."""
+class LeanDDPG(_LeanUpdate, DDPG):
+    """SB3 DDPG with the same update arithmetic and less work per update (see module)."""
+
+    def __init__(self, policy: Any, *args: Any, **kwargs: Any) -> None:
+        super().__init__(LeanPolicy if policy == "MlpPolicy" else policy, *args, **kwargs)
+
+
+class LeanTD3(_LeanUpdate, TD3):
+    """SB3 TD3 (Fujimoto et al., "Addressing Function Approximation Error in Actor-Critic
+    Methods", ICML 2018: twin critics, target-policy smoothing, delayed actor) on the same
+    lean update; the same weights as SB3's ``TD3`` bit for bit (``tests/test_per.py``)."""
+
+    def __init__(self, policy: Any, *args: Any, **kwargs: Any) -> None:
+        super().__init__(LeanPolicy if policy == "MlpPolicy" else policy, *args, **kwargs)
+
+
+class _PER:
+    """Prioritized replay on a lean update: PER importance-sampling weights in the critic
+    loss, TD errors back as priorities."""
 
     def __init__(self, *args: Any, per: bool = True, per_kwargs: dict[str, Any] | None = None,
                  **kwargs: Any) -> None:
@@ -128,12 +165,22 @@ class EDDPG(LeanDDPG):
         super().__init__(*args, **kwargs)
 
     def _batch(self, batch_size: int) -> tuple[Any, th.Tensor | None, Any]:
-        buffer = self.replay_buffer
+        buffer = self.replay_buffer  # type: ignore[attr-defined]
         if not isinstance(buffer, PrioritizedReplayBuffer):
-            return super()._batch(batch_size)
-        batch = buffer.sample_prioritized(batch_size, env=self._vec_normalize_env)  # PER
+            return super()._batch(batch_size)  # type: ignore[misc]
+        batch = buffer.sample_prioritized(batch_size, env=self._vec_normalize_env)  # type: ignore[attr-defined]  # PER
         return batch.samples, batch.weights, batch.indices
 
     def _after_critic(self, handle: Any, td: th.Tensor) -> None:
-        assert isinstance(self.replay_buffer, PrioritizedReplayBuffer)
-        self.replay_buffer.update_priorities(handle, td.cpu().numpy())  # PER
+        buffer = self.replay_buffer  # type: ignore[attr-defined]
+        assert isinstance(buffer, PrioritizedReplayBuffer)
+        buffer.update_priorities(handle, td.cpu().numpy())  # PER
+
+
+class EDDPG(_PER, LeanDDPG):
+    """DDPG whose critic update applies PER importance-sampling weights."""
+
+
+class ETD3(_PER, LeanTD3):
+    """TD3 with EDDPG's prioritized replay (its OU noise and adversarial mixture come, as
+    for EDDPG, from the action noise and the env)."""

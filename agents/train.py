@@ -19,7 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3 import DDPG
+from stable_baselines3 import DDPG, TD3
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import (
@@ -34,7 +34,7 @@ from tqdm import tqdm
 import bench
 from agents.checkpoint import build_actor, save_checkpoint
 from agents.config import NoiseConfig, TrainConfig, load_config
-from agents.eddpg import EDDPG, LeanDDPG
+from agents.eddpg import EDDPG, ETD3, LeanDDPG, LeanTD3
 from agents.evaluate import validate, validation_seeds
 from agents.exact import ExactMLP
 from agents.wrappers import AdversarialMixture, observation_pipeline
@@ -90,9 +90,10 @@ def learning_rate(hp: TrainConfig) -> Any:
 
 
 def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | None,
-               sb3_update: bool = False) -> DDPG:
-    """The model; ``sb3_update`` runs a ddpg recipe on SB3's own DDPG class (the same
-    weights as :class:`LeanDDPG`, slower: the baseline of ``bench perf --train``)."""
+               sb3_update: bool = False) -> TD3:
+    """The model; ``sb3_update`` runs a ddpg recipe on SB3's own DDPG (or, with ``td3``,
+    TD3) class (the same weights as :class:`LeanDDPG` / :class:`LeanTD3`, slower: the
+    baseline of ``bench perf --train``)."""
     if hp.tensorboard:
         import importlib.util
 
@@ -118,9 +119,12 @@ def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | No
     )
     if sb3_update and hp.algo != "ddpg":
         raise BenchError("sb3_update is for the ddpg recipe (EDDPG's PER update is ours)")
+    model: TD3  # SB3's DDPG is a TD3 with one critic, no target noise, no delay
     if hp.algo == "eddpg":
-        model: DDPG = EDDPG("MlpPolicy", venv, per=hp.per, per_kwargs=asdict(hp.per_kwargs),
-                            **kwargs)
+        model = (ETD3 if hp.td3 else EDDPG)("MlpPolicy", venv, per=hp.per,
+                                            per_kwargs=asdict(hp.per_kwargs), **kwargs)
+    elif hp.td3:
+        model = (TD3 if sb3_update else LeanTD3)("MlpPolicy", venv, **kwargs)
     else:
         model = (DDPG if sb3_update else LeanDDPG)("MlpPolicy", venv, **kwargs)
     np.random.seed(seed)  # noqa: NPY002 (the noise stream, after SB3's own seeding)
@@ -272,7 +276,7 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], model: DDPG,
+def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], model: TD3,
               mon: TrainMonitor, final: bool) -> dict[str, Any]:
     """The JSON card shipped beside the weights: what was trained, how, and how well."""
     return {

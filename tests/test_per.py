@@ -86,14 +86,19 @@ def test_weighted_td_loss_applies_weights():
     assert plain.item() == pytest.approx((1 + 4 + 16) / 3)
 
 
-def test_eddpg_train_uses_weights_and_updates_priorities():
+@pytest.mark.parametrize("algo", ["EDDPG", "ETD3"])
+def test_eddpg_train_uses_weights_and_updates_priorities(algo):
+    """Prioritized replay on the DDPG update and on TD3's (twin critics: the first
+    critic's TD errors become the priorities)."""
     import gymnasium as gym
 
+    import agents.eddpg
     import bench
-    from agents.eddpg import EDDPG
 
-    model = EDDPG("MlpPolicy", gym.make(bench.ENV_ID), learning_starts=64, batch_size=32,
+    cls = getattr(agents.eddpg, algo)
+    model = cls("MlpPolicy", gym.make(bench.ENV_ID), learning_starts=64, batch_size=32,
                   buffer_size=500, policy_kwargs={"net_arch": [16]}, seed=0, device="cpu")
+    assert len(model.critic.q_networks) == (2 if algo == "ETD3" else 1)
     buf = model.replay_buffer
     assert isinstance(buf, PrioritizedReplayBuffer)
     seen = []
@@ -109,7 +114,7 @@ def test_eddpg_train_uses_weights_and_updates_priorities():
     assert seen, "EDDPG.train() must draw prioritized batches"
     leaves = buf.tree.leaves()[: buf.size()]
     assert len(np.unique(np.round(leaves, 8))) > 10  # priorities now follow the TD errors
-    no_per = EDDPG("MlpPolicy", gym.make(bench.ENV_ID), per=False, seed=0, device="cpu")
+    no_per = cls("MlpPolicy", gym.make(bench.ENV_ID), per=False, seed=0, device="cpu")
     assert not isinstance(no_per.replay_buffer, PrioritizedReplayBuffer)
 
 
@@ -118,19 +123,25 @@ def test_memory_optimized_storage_is_refused_clearly():
         PrioritizedReplayBuffer(64, OBS, ACT, device="cpu", optimize_memory_usage=True)
 
 
-def test_lean_update_gives_sb3_ddpg_weights_bit_for_bit():
-    """LeanDDPG skips only work whose result SB3 throws away (agents/eddpg.py)."""
+@pytest.mark.parametrize("td3", [False, True])
+def test_lean_update_gives_sb3_weights_bit_for_bit(td3):
+    """LeanDDPG skips only work whose result SB3 throws away (agents/eddpg.py); LeanTD3,
+    the same update with twin critics, target smoothing and the delayed actor, gives
+    SB3's TD3 weights (its target noise drawn from torch's generator as SB3 draws it)."""
     import torch as th
 
     from agents.config import load_config
     from agents.train import make_model, make_vec_env
 
     hp = load_config("ddpg", ["learning_starts=200", "n_envs=2", "buffer_size=2000",
-                              "batch_size=32", "net_arch=[16,16]"])
+                              "batch_size=32", "net_arch=[16,16]", f"td3={str(td3).lower()}"])
     nets = []
     for sb3 in (True, False):
+        th.manual_seed(7)  # the target noise's generator, the same for both
         model = make_model(hp, make_vec_env(hp, seed=1), seed=1, log_dir=None, sb3_update=sb3)
-        assert type(model).__name__ == ("DDPG" if sb3 else "LeanDDPG")
+        name = "TD3" if td3 else "DDPG"
+        assert type(model).__name__ == (name if sb3 else f"Lean{name}")
+        assert len(model.critic.q_networks) == (2 if td3 else 1)
         model.learn(800)
         nets.append([p.detach().clone() for m in (model.actor, model.critic,
                                                    model.actor_target, model.critic_target)
