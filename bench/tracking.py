@@ -28,9 +28,8 @@ def associate(prev: np.ndarray, cur: np.ndarray, gate: float,
     if len(prev) == 0 or len(cur) == 0:
         return match, moved
     d = np.abs(cur[:, None, :] - prev[None, :, :]).max(axis=2)  # (N, M)
-    size = lambda b: b[:, 2:] - b[:, :2]  # noqa: E731
-    resized = np.abs(size(cur)[:, None, :] - size(prev)[None, :, :]).max(axis=2)
-    d[resized > size_tolerance] = np.inf
+    wh_cur, wh_prev = cur[:, 2:] - cur[:, :2], prev[:, 2:] - prev[:, :2]  # widths, heights
+    d[np.abs(wh_cur[:, None, :] - wh_prev[None, :, :]).max(axis=2) > size_tolerance] = np.inf
     m = len(prev)
     used_c, used_p = [False] * len(cur), [False] * m
     for k in np.argsort(d, axis=None, kind="stable").tolist():

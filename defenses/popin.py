@@ -103,10 +103,10 @@ class PopInDefense(Defense):
         if not tr.first:
             held = match >= 0
             score[held] = self.prev_score[match[held]]
-            near = np.zeros(len(cur), dtype=bool)
-            if self.entry > 0 and len(cur):
-                near = box_distance(p.x, p.y, cur) >= p.sensor_range - self.entry
-            for i in np.flatnonzero(~held & ~near):
+            new = ~held
+            if self.entry > 0 and new.any():  # an arrival across the sensor's edge is let be
+                new[new] = box_distance(p.x, p.y, cur[new]) < p.sensor_range - self.entry
+            for i in np.flatnonzero(new):
                 cells, total = self._cells(cur[i])
                 free = self.seen[cells] & ~self.covered[cells]
                 score[i] = float(free.sum()) / total

@@ -433,7 +433,18 @@ def test_an_episode_row_is_every_column_once_and_a_shard_reads_back_the_same():
     """The row record is the one list of columns: a row needs each exactly once, reads back
     from its shard form unchanged, and an older shard's row gets the neutral defense and
     tampering values (NaN where a column did not exist yet)."""
-    from bench.harness.rows import ROW_COLUMNS, EpisodeRow, error_row
+    from bench.harness.navmetrics import NAV_COLUMNS
+    from bench.harness.rows import (
+        DETECTION_COLUMNS,
+        ROW_COLUMNS,
+        TAMPER_COLUMNS,
+        EpisodeRow,
+        error_row,
+    )
+
+    for group in (DETECTION_COLUMNS, TAMPER_COLUMNS, NAV_COLUMNS):  # the record's groups
+        i = ROW_COLUMNS.index(group[0])
+        assert ROW_COLUMNS[i:i + len(group)] == group
 
     head = {"controller": "c", "level": "l", "attack": "none", "intensity": 0.0,
             "episode": 3, "seed": 3, "defense": "none"}

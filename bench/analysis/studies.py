@@ -26,6 +26,7 @@ import pandas as pd
 from bench.analysis.bootstrap import iqm_ci, poi_ci
 from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs, training_seed_names
+from bench.harness.store import read_json
 from bench.harness.study_record import Study, Variant
 
 STUDY_FILE = "study.json"
@@ -40,11 +41,7 @@ def read_study(folder: Path, name: str) -> Study:
     if not path.exists():
         raise BenchError(f"no {STUDY_FILE} in {path.parent}; train the study first: "
                          f"bench train --study {name} --seeds 0-2")
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise BenchError(f"{path} is damaged: {e}") from e
-    return Study.from_json(data, str(path))
+    return Study.from_json(read_json(path), str(path))
 
 
 def variant_dir(study: Study, folder: Path, v: str) -> tuple[Path | None, dict[str, Any]]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from bench.analysis.report import generate
 from bench.errors import BenchError
+from bench.harness.manifest import RunManifest
 from bench.harness.runner import BACKENDS, default_out, run_suite
 from bench.harness.store import MANIFEST
 from bench.harness.suite import Suite, load_suite, parse_suite
@@ -47,11 +48,10 @@ def suite_from_args(args: argparse.Namespace) -> Suite:
     """The suite as the command line names and narrows it (or the one being resumed)."""
     if args.suite is None and args.resume and args.out is not None \
             and (args.out / MANIFEST).exists():
-        try:
-            data = json.loads((args.out / MANIFEST).read_text())["suite"]
-        except (OSError, ValueError, KeyError) as e:
-            raise BenchError(f"cannot read the suite from {args.out / MANIFEST}: {e}") from e
-        return parse_suite(data, source=str(args.out / MANIFEST))
+        recorded = RunManifest.load(args.out / MANIFEST)
+        # Parsed again with its plugins loaded: a run needs them, a report does not.
+        return parse_suite(json.loads(json.dumps(recorded.suite.to_dict())),
+                           source=str(args.out / MANIFEST))
     suite = load_suite(args.suite or "aoi")
     ctrls = None if args.controllers is None else [
         c.strip() for c in args.controllers.split(",") if c.strip()]

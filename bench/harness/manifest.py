@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
+from bench.harness.store import read_json
 from bench.harness.suite import Suite, parse_suite
 from bench.validation import record_version
 
@@ -144,8 +145,4 @@ class RunManifest:
 
     @classmethod
     def load(cls, path: Path) -> RunManifest:
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as e:
-            raise BenchError(f"{path} is damaged: {e}") from e
-        return cls.from_json(data, str(path))
+        return cls.from_json(read_json(path), str(path))

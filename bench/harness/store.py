@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.errors import BenchError
 from bench.geometry import max_deviation
 from bench.harness.rows import COLUMNS, ROW_COLUMNS, ROW_SCHEMA_VERSION, EpisodeRow, add_derived
 from bench.harness.suite import Suite
@@ -50,6 +51,14 @@ def atomic_write(path: Path, data: bytes) -> None:
 
 def write_json(path: Path, obj: Any) -> None:
     atomic_write(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+def read_json(path: Path) -> Any:
+    """A JSON record read back; unreadable or not JSON is a one-line ``BenchError``."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise BenchError(f"{path} is damaged: {e}") from e
 
 
 def write_task(out: Path, task: Task, results: list[EpisodeResult]) -> None:

@@ -263,7 +263,9 @@ def parse_suite(data: Any, source: str = "", *, plugins: bool = True) -> Suite:
 def _check_cells(s: Suite, plugins: bool = True) -> None:
     """Cell names are unique, and a defense that reads the scan has one in every level."""
     _unique([c.name for c in s.cells], "controller+defense cell")
-    for c in s.cells if plugins else ():
+    if not plugins:  # a recorded suite: its defense classes are not loaded
+        return
+    for c in s.cells:
         if c.defense is None or not getattr(resolve_defense(c.defense.spec), "needs_scan",
                                             False):
             continue

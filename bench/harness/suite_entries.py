@@ -141,15 +141,16 @@ def _level(lv: Any, where: str, plugins: bool = True) -> Level:
             _resolves(attack, "attack", where, resolve_attack)
     params = lv.get("params") or {}
     _check(isinstance(params, dict), f"{where}.params", "must be a mapping", params)
+    default: float | None = None  # a recorded level (no plugins) must hold its intensity
     if plugins:
         try:
             atk = make_attack(None if attack == "none" else attack, **params)
         except (ValueError, TypeError) as e:
             raise BenchError(f"{where}: {e}") from e
         default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
-    elif "intensity" not in lv:
+    intensity = lv.get("intensity", default)
+    if intensity is None:
         raise BenchError(f"suite: {where}: a recorded level must hold its intensity")
-    intensity = lv.get("intensity", default) if plugins else lv["intensity"]
     _check(is_number(intensity) and intensity >= 0, f"{where}.intensity",
            "must be a number >= 0", intensity)
     desc = lv.get("description", "")
