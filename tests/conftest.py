@@ -78,3 +78,13 @@ def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     finally:
         os.chdir(here)
     return subprocess.CompletedProcess(["bench", *args], code, out.getvalue(), err.getvalue())
+
+
+def bench_here(*args: str, check: bool = True, cwd: Path | None = None
+               ) -> subprocess.CompletedProcess:
+    """:func:`bench` in this process (:func:`cli`): for runs whose rows, files and messages
+    are under test, not the process; episodes still run in the pool's own workers."""
+    r = cli(*args, cwd=cwd)
+    if check and r.returncode != 0:
+        raise AssertionError(f"bench {' '.join(args)} -> {r.returncode}\n{r.stderr[-3000:]}")
+    return r

@@ -60,7 +60,21 @@ class OutOfRange(_Base):
 
 
 class Hangs(_Base):
+    """Sleeps an hour; with ``marker`` (a folder) it appends a line to ``hung-<seed>`` each
+    time it starts to, so a test can count the attempts."""
+
+    def __init__(self, marker: str = "", **kw) -> None:
+        super().__init__(**kw)
+        self.marker = marker
+
+    def reset(self, perception, *, seed: int) -> None:
+        super().reset(perception, seed=seed)
+        self.seed = seed
+
     def fault(self, p):
+        if self.marker:
+            with open(os.path.join(self.marker, f"hung-{self.seed}"), "a") as f:
+                f.write("hung\n")
         time.sleep(3600)
         return np.zeros(2)
 

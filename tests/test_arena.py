@@ -8,7 +8,7 @@ import sqlite3
 import pandas as pd
 import polars as pl
 import pytest
-from conftest import bench, cli, one_line_error, run
+from conftest import bench_here, cli, one_line_error
 from plannerarena.database import load_database
 from plannerarena.performance import boxplot, enums_plot
 
@@ -19,7 +19,7 @@ from bench.analysis.arena import RUN_ATTRIBUTES
 def exported(tmp_path_factory):
     root = tmp_path_factory.mktemp("arena")
     out, db = root / "run", root / "run.db"
-    bench("run", "--suite", "smoke", "--defenses", "none,consistency", "--out", str(out),
+    bench_here("run", "--suite", "smoke", "--defenses", "none,consistency", "--out", str(out),
           "--workers", "2", "--no-progress", "--no-report")
     r = cli("export", str(out), "--ompl-db", str(db))
     assert r.returncode == 0, r.stderr
@@ -78,6 +78,6 @@ def test_every_run_attribute_is_a_typed_column(exported):
 
 
 def test_a_folder_that_is_not_a_run_is_a_one_line_error(tmp_path):
-    one_line_error(run("export", str(tmp_path), "--ompl-db", str(tmp_path / "x.db")),
+    one_line_error(cli("export", str(tmp_path), "--ompl-db", str(tmp_path / "x.db")),
                    "has no episodes.csv")
-    one_line_error(run("export", str(tmp_path / "nope"), "--ompl-db", "x.db"), "not a folder")
+    one_line_error(cli("export", str(tmp_path / "nope"), "--ompl-db", "x.db"), "not a folder")

@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SMALL_ENV, one_line_error, run, suite_file
+from conftest import SMALL_ENV, cli, one_line_error, suite_file
 
 import bench
 from bench.env.attacks import available_attacks, make_attack, resolve_attack
@@ -69,7 +69,7 @@ levels:
   - {{label: raises, attack: 'faulty_attacks:RaisingAttack'}}
 """)
     out = tmp_path / "out"
-    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress",
+    r = cli("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress",
             "--no-report")
     assert r.returncode == 0, r.stderr
     df = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
@@ -91,7 +91,7 @@ levels:
 def test_bad_attack_in_a_suite_is_one_line(tmp_path, level, pattern):
     p = suite_file(tmp_path, f"name: bad\nenv: {SMALL_ENV}\ncontrollers: ['plugins:Homing']\n"
                    f"levels: [{level}]\n")
-    one_line_error(run("run", "--suite", str(p), "--out", str(tmp_path / "o")), pattern)
+    one_line_error(cli("run", "--suite", str(p), "--out", str(tmp_path / "o")), pattern)
 
 
 def test_an_attack_without_phantoms_or_tamper_cannot_be_built():

@@ -8,8 +8,10 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.stats import bootstrap
 
-from bench.analysis.bootstrap import iqm_ci, mean_ci, poi_ci, stratified_iqm_ci
+from bench.analysis import bootstrap as bs
+from bench.analysis.bootstrap import iqm_ci, mean_ci, mean_cis, poi_ci, stratified_iqm_ci
 from bench.analysis.metrics import summarize
 from bench.harness.rows import NO_DEFENSE
 
@@ -30,6 +32,25 @@ def test_mean_ci_edge_cases():
     assert mean_ci([7.0]) == (7.0, 7.0, 7.0)
     assert all(math.isnan(v) for v in mean_ci([]))
     assert mean_ci([1.0, float("nan"), 3.0])[0] == 2.0  # NaN rows are ignored
+
+
+def test_many_intervals_at_once_are_each_sample_s_own_exactly(monkeypatch):
+    """Samples of a size share one scipy call (in chunks): each interval is, bit for bit,
+    scipy's for that sample alone with the same seed."""
+    monkeypatch.setattr(bs, "_BATCH_FLOATS", 3 * bs.RESAMPLES * 50)  # chunks of 3 rows
+    rng = np.random.default_rng(1)
+    samples = [rng.integers(-1, 2, 50).astype(float) for _ in range(7)]
+    samples += [rng.normal(size=n) for n in (2, 13, 13, 200)]
+    samples += [np.array([4.0, np.nan, 6.0]), np.ones(9), np.array([]), np.array([3.0])]
+    got = mean_cis(samples)
+    for x, (m, lo, hi) in zip(samples, got, strict=True):
+        a = x[np.isfinite(x)]
+        if len(a) < 2 or np.all(a == a[0]):
+            assert (m, lo, hi) == mean_ci(a) and (len(a) == 0 or lo == hi == m)
+            continue
+        r = bootstrap((a,), np.mean, n_resamples=bs.RESAMPLES, method="percentile",
+                      confidence_level=bs.LEVEL, random_state=np.random.default_rng(bs.SEED))
+        assert (m, lo, hi) == (a.mean(), r.confidence_interval.low, r.confidence_interval.high)
 
 
 def test_iqm_and_probability_of_improvement():

@@ -31,10 +31,10 @@ def test_the_report_writes_the_budget_curve(tmp_path):
     """`bench report` of an aoi-budget run: one row per (axis, value, controller), the
     figure beside it."""
     import pandas as pd
-    from conftest import run
+    from conftest import cli
 
     out = tmp_path / "b"
-    r = run("run", "--suite", "aoi-budget", "--quick", "--out", str(out), "--workers", "2",
+    r = cli("run", "--suite", "aoi-budget", "--quick", "--out", str(out), "--workers", "2",
             "--no-progress")
     assert r.returncode == 0, r.stderr
     b = pd.read_csv(out / "budget.csv")

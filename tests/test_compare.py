@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import bench
+from conftest import bench_here
 
 from bench.analysis.compare import check_covers
 from bench.analysis.report import generate, load_manifest
@@ -28,15 +28,15 @@ REFERENCE = ROOT / "results" / "reference" / "aoi"
 def runs(tmp_path_factory) -> tuple[Path, Path]:
     root = tmp_path_factory.mktemp("compare")
     ref, mine = root / "ref", root / "mine"
-    bench("run", "--suite", "smoke", "--out", str(ref), "--workers", "2", "--no-progress")
-    bench("run", "--suite", "smoke", "--controllers", "plugins:Dodger", "--out", str(mine),
+    bench_here("run", "--suite", "smoke", "--out", str(ref), "--workers", "2", "--no-progress")
+    bench_here("run", "--suite", "smoke", "--controllers", "plugins:Dodger", "--out", str(mine),
           "--workers", "2", "--no-progress", "--no-report")
     return ref, mine
 
 
 def test_run_with_reference_gives_the_full_paired_table(runs):
     ref, mine = runs
-    r = bench("report", str(mine), "--with", str(ref))
+    r = bench_here("report", str(mine), "--with", str(ref))
     out = mine / "compare"
     assert "wrote episodes.csv, manifest.json, summary.csv" in r.stdout
     s = pd.read_csv(out / "summary.csv")
@@ -55,9 +55,9 @@ def test_run_with_reference_gives_the_full_paired_table(runs):
 def test_a_shorter_run_pairs_with_the_reference_s_first_episodes(runs, tmp_path):
     ref, _ = runs
     short = tmp_path / "short"
-    bench("run", "--suite", "smoke", "--controllers", "plugins:Homing", "--episodes", "2",
+    bench_here("run", "--suite", "smoke", "--controllers", "plugins:Homing", "--episodes", "2",
           "--out", str(short), "--workers", "2", "--no-progress", "--no-report")
-    bench("report", str(short), "--with", str(ref), "--out", str(tmp_path / "cmp"))
+    bench_here("report", str(short), "--with", str(ref), "--out", str(tmp_path / "cmp"))
     df = pd.read_csv(tmp_path / "cmp" / "episodes.csv")
     assert set(df["episode"]) == {0, 1} and len(df) == 3 * 3 * 2
 
@@ -75,7 +75,7 @@ def test_a_reference_that_is_not_paired_is_refused(runs, tmp_path, edit, reason)
     man = json.loads((bad / "manifest.json").read_text())
     edit(man["suite"])
     (bad / "manifest.json").write_text(json.dumps(man))
-    r = bench("report", str(mine), "--with", str(bad), check=False)
+    r = bench_here("report", str(mine), "--with", str(bad), check=False)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert re.search(reason, r.stderr), r.stderr
 

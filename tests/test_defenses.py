@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SMALL_ENV, one_line_error, run, suite_file
+from conftest import SMALL_ENV, cli, one_line_error, suite_file
 
 import bench
 from bench.errors import BenchError, UnknownNameError
@@ -167,7 +167,7 @@ levels:
   - {{label: paper, attack: onpath}}
 """)
     out = tmp_path / "out"
-    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    r = cli("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
     assert r.returncode == 0, r.stderr
     df = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
     err = df.groupby("defense")["outcome"].apply(lambda s: (s == "error").all())
@@ -188,7 +188,7 @@ levels:
     # Resume covers the new axis: a lost shard of a defended cell is rerun to the same rows.
     before = df.drop(columns=list(TIMING_COLUMNS))
     (out / "shards" / "Homing+consistency__paper__b0000.json").unlink()
-    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress",
+    r = cli("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress",
             "--no-report", "--resume")
     assert r.returncode == 0 and "ran 2 " in r.stdout, r.stdout + r.stderr
     after = pd.read_csv(out / "episodes.csv", keep_default_na=False, na_values=[""])
@@ -198,7 +198,7 @@ levels:
 def test_a_bad_defense_in_a_suite_is_one_line(tmp_path):
     p = suite_file(tmp_path, f"name: bad\nenv: {SMALL_ENV}\ncontrollers: ['plugins:Homing']\n"
                    "defenses: [consistency]\nlevels: [{label: clean}]\n")
-    one_line_error(run("run", "--suite", str(p), "--out", str(tmp_path / "o"),
+    one_line_error(cli("run", "--suite", str(p), "--out", str(tmp_path / "o"),
                        "--defenses", "none,sacn"), r"unknown defense in defense 'sacn'")
 
 

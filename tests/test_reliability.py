@@ -109,14 +109,14 @@ def test_output_folder_not_writable(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     p = suite_file(tmp_path, BASE + GOOD_CTRL + GOOD_LEVELS)
-    one_line_error(run("run", "--suite", str(p), "--out", str(blocker / "run")),
+    one_line_error(cli("run", "--suite", str(p), "--out", str(blocker / "run")),
                    r"cannot create output folder")
-    one_line_error(run("run", "--suite", str(p), "--out", str(blocker)),
+    one_line_error(cli("run", "--suite", str(p), "--out", str(blocker)),
                    r"exists and is not a folder")
     if os.geteuid() != 0:  # root ignores permissions
         ro = tmp_path / "ro"
         ro.mkdir(mode=0o500)
-        one_line_error(run("run", "--suite", str(p), "--out", str(ro / "x")),
+        one_line_error(cli("run", "--suite", str(p), "--out", str(ro / "x")),
                        r"cannot create output folder|not writable")
 
 
@@ -126,7 +126,7 @@ def test_second_run_on_same_folder_refuses(tmp_path):
     out.mkdir()
     with open(out / "run.lock", "a+") as f:  # what a running `bench run` holds
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        one_line_error(run("run", "--suite", str(p), "--out", str(out)), r"is in use by another")
+        one_line_error(cli("run", "--suite", str(p), "--out", str(out)), r"is in use by another")
     assert not (out / "shards").exists()
 
 
@@ -150,7 +150,7 @@ def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
                           f"{{checkpoint_dir: '{d}'}}}}]\n" + GOOD_LEVELS, f"{d.name}.yaml")
 
     missing = tmp_path / "missing"
-    one_line_error(run("run", "--suite", str(suite_for(missing)), "--out", str(tmp_path / "o1")),
+    one_line_error(cli("run", "--suite", str(suite_for(missing)), "--out", str(tmp_path / "o1")),
                    r"no eddpg checkpoints under .*missing; make one with: "
                    r"bench train --agent eddpg")
     unfinished = tmp_path / "unfinished"  # a card that does not say the run completed
@@ -163,11 +163,11 @@ def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
     _checkpoint(trunc / "seed0", [32, 32])
     w = trunc / "seed0" / "actor.safetensors"
     w.write_bytes(w.read_bytes()[:100])
-    one_line_error(run("run", "--suite", str(suite_for(trunc)), "--out", str(tmp_path / "o2")),
+    one_line_error(cli("run", "--suite", str(suite_for(trunc)), "--out", str(tmp_path / "o2")),
                    r"truncated or corrupt")
     arch = tmp_path / "arch"
     _checkpoint(arch / "seed0", [32, 32], card_arch=[64, 64])
-    one_line_error(run("run", "--suite", str(suite_for(arch)), "--out", str(tmp_path / "o3")),
+    one_line_error(cli("run", "--suite", str(suite_for(arch)), "--out", str(tmp_path / "o3")),
                    r"does not match its card's architecture")
     # A malicious pickle where the weights should be, and beside them as .pt / SB3 .zip.
     evil = tmp_path / "evil"
@@ -177,7 +177,7 @@ def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
     blob = pickle.dumps(_Evil())
     for name in ("actor.safetensors", "actor.pt", "model.zip", "policy.pth"):
         (evil / "seed0" / name).write_bytes(blob)
-    one_line_error(run("run", "--suite", str(suite_for(evil)), "--out", str(tmp_path / "o4")),
+    one_line_error(cli("run", "--suite", str(suite_for(evil)), "--out", str(tmp_path / "o4")),
                    r"truncated or corrupt")
     assert not marker.exists()
 
@@ -189,13 +189,14 @@ def test_checkpoint_problems_are_clear_and_pickles_never_load(tmp_path):
 FAULTY = """\
 name: faulty
 episodes: {n}
-block: {n}
+block: {block}
 episode_timeout_s: 6
 env: {env}
 controllers:
   - {{name: raises, spec: 'faulty_controllers:Raises', params: {{bad_seeds: [1]}}}}
   - {{name: nan, spec: 'faulty_controllers:NaNAction', params: {{bad_seeds: [0]}}}}
-  - {{name: hangs, spec: 'faulty_controllers:Hangs', params: {{bad_seeds: [1]}}}}
+  - {{name: hangs, spec: 'faulty_controllers:Hangs',
+     params: {{bad_seeds: [1], marker: '{marker}'}}}}
   - {{name: exits, spec: 'faulty_controllers:Exits', params: {{bad_seeds: [0]}}}}
   - {{name: dies-once, spec: 'faulty_controllers:DiesOnce',
      params: {{bad_seeds: [1], marker: '{marker}'}}}}
@@ -242,9 +243,10 @@ def _check_faults(out: Path, backend_names: set[str]) -> pd.DataFrame:
 
 
 def test_faulty_controllers_local(tmp_path):
-    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more=MORE, n=3, marker=tmp_path))
+    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more=MORE, n=3, block=3,
+                                           marker=tmp_path))
     out = tmp_path / "out"
-    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    r = cli("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
     assert r.returncode == 0, r.stderr
     df = _check_faults(out, {"raises", "nan", "hangs", "exits", "inf", "shape", "range", "segv"})
     err = df.set_index(["controller", "episode"])["error"]
@@ -259,12 +261,16 @@ def test_faulty_controllers_local(tmp_path):
 
 def test_faulty_controllers_ray(tmp_path):
     pytest.importorskip("ray")
-    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more="", n=2, marker=tmp_path))
+    # Blocks of one episode: a hanging or dying one is its error row at once (a block of
+    # several is split and rerun, which the local test shows).
+    p = suite_file(tmp_path, FAULTY.format(env=SMALL_ENV, more="", n=2, block=1,
+                                           marker=tmp_path))
     out = tmp_path / "out"
     r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend", "ray",
             "--no-progress")
     assert r.returncode == 0, r.stderr
     _check_faults(out, {"raises", "nan", "hangs", "exits"})
+    assert (tmp_path / "hung-1").read_text() == "hung\n"  # timed out once, not rerun
 
 
 # ---------------------------------------------------------------------------- storage
@@ -272,14 +278,14 @@ def test_resume_ignores_partial_files(tmp_path):
     p = suite_file(tmp_path, BASE.replace("episodes: 2", "episodes: 4\nblock: 1") + GOOD_CTRL
                    + "levels: [{label: clean}, {label: paper, attack: onpath}]\n")
     out = tmp_path / "out"
-    assert run("run", "--suite", str(p), "--out", str(out), "--workers", "2",
+    assert cli("run", "--suite", str(p), "--out", str(out), "--workers", "2",
                "--no-report").returncode == 0
     before = pd.read_csv(out / "episodes.csv").drop(columns=list(TIMING_COLUMNS))
     shard = out / "shards" / "Homing__paper__b0002.json"
     shard.write_text(shard.read_text()[:40])  # as if cut mid-write without the rename
     (out / "shards" / ".Homing__clean__b0000.json.abc.tmp").write_text("{")
     (out / "trajectories" / "Homing__clean__b0003.npz").unlink()  # shard without its data
-    r = run("run", "--suite", str(p), "--out", str(out), "--resume", "--no-report",
+    r = cli("run", "--suite", str(p), "--out", str(out), "--resume", "--no-report",
             "--no-progress")
     assert r.returncode == 0, r.stderr
     assert "ran 2 in" in r.stdout  # exactly the two damaged tasks
@@ -332,7 +338,7 @@ def test_nothing_read_from_disk_is_unpickled(tmp_path, monkeypatch):
     import torch
 
     out = tmp_path / "run"
-    r = run("run", "--suite", "smoke", "--out", str(out), "--workers", "2", "--no-progress")
+    r = cli("run", "--suite", "smoke", "--out", str(out), "--workers", "2", "--no-progress")
     assert r.returncode == 0, r.stderr
     for mod, name in ((pickle, "load"), (pickle, "loads"), (pickle, "Unpickler"),
                       (torch, "load"), (torch.serialization, "load")):
@@ -382,7 +388,7 @@ def test_a_plugin_asking_for_ground_truth_is_marked_privileged(tmp_path):
     p = suite_file(tmp_path, BASE + "controllers: ['plugins:Dodger', 'plugins:Peeker', oracle]\n"
                    + "levels: [{label: clean}, {label: paper, attack: onpath}]\n")
     out = tmp_path / "out"
-    r = run("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
+    r = cli("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress")
     assert r.returncode == 0, r.stderr
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["privileged_controllers"] == ["Peeker", "oracle"]

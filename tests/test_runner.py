@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import BENCH, bench, cli, cli_env, one_line_error
+from conftest import BENCH, bench, bench_here, cli, cli_env, one_line_error
 
 from bench.analysis.report import generate
 from bench.errors import BenchError
@@ -59,7 +59,7 @@ def csv_without_timing(path: Path) -> pd.DataFrame:
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("smoke") / "run"
-    r = bench("run", "--suite", "smoke", "--out", str(out), "--workers", "2")
+    r = bench_here("run", "--suite", "smoke", "--out", str(out), "--workers", "2")
     assert f"-> {out}/" in r.stdout.strip().splitlines()[-1]
     assert "ep/s" in r.stderr  # the tqdm bar: episodes done, rate, ETA
     return out
@@ -123,7 +123,7 @@ def test_report_regenerates_from_csv(smoke_run, tmp_path):
     before = (out / "summary.csv").read_text()
     (out / "summary.csv").unlink()
     (out / "figures" / "success_by_level.png").unlink()
-    r = bench("report", str(out))
+    r = bench_here("report", str(out))
     assert "table1.md" in r.stdout
     assert (out / "summary.csv").read_text() == before
     assert (out / "figures" / "success_by_level.png").exists()
@@ -154,8 +154,8 @@ levels:
 def test_same_command_same_csv_on_one_or_two_workers(tmp_path):
     suite = user_suite(tmp_path)
     a, b = tmp_path / "a", tmp_path / "b"
-    bench("run", "--suite", str(suite), "--out", str(a), "--workers", "2", "--no-progress")
-    bench("run", "--suite", str(suite), "--out", str(b), "--workers", "1", "--no-progress",
+    bench_here("run", "--suite", str(suite), "--out", str(a), "--workers", "2", "--no-progress")
+    bench_here("run", "--suite", str(suite), "--out", str(b), "--workers", "1", "--no-progress",
           "--no-report")
     pd.testing.assert_frame_equal(csv_without_timing(a / "episodes.csv"),
                                   csv_without_timing(b / "episodes.csv"))
@@ -183,9 +183,9 @@ def test_resume_after_kill_gives_identical_csv(tmp_path):
         proc.wait()
     shards = len(list((cut / "shards").glob("*.json")))
     assert 4 <= shards < 36 and not (cut / "episodes.csv").exists()
-    r = bench("run", "--suite", str(suite), "--out", str(cut), "--workers", "2", "--resume")
+    r = bench_here("run", "--suite", str(suite), "--out", str(cut), "--workers", "2", "--resume")
     assert f"ran {36 - shards} in" in r.stdout  # only the missing tasks (1 episode each)
-    bench("run", "--suite", str(suite), "--out", str(full), "--workers", "2", "--no-progress",
+    bench_here("run", "--suite", str(suite), "--out", str(full), "--workers", "2", "--no-progress",
           "--no-report")
     pd.testing.assert_frame_equal(csv_without_timing(cut / "episodes.csv"),
                                   csv_without_timing(full / "episodes.csv"))
@@ -194,17 +194,17 @@ def test_resume_after_kill_gives_identical_csv(tmp_path):
 def test_output_folder_rules(tmp_path):
     suite = user_suite(tmp_path, episodes=1, block=1)
     out = tmp_path / "run"
-    bench("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-progress",
+    bench_here("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-progress",
           "--no-report")
-    r = bench("run", "--suite", str(suite), "--out", str(out), check=False)
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), check=False)
     assert r.returncode == 2 and "already holds a run; use --resume" in r.stderr
     assert "Traceback" not in r.stderr
-    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", "--episodes", "2",
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), "--resume", "--episodes", "2",
               check=False)
     assert r.returncode == 2 and "different suite" in r.stderr
-    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", "--no-progress")
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), "--resume", "--no-progress")
     assert "ran 0 in" in r.stdout  # nothing left to do
-    r = bench("run", "--suite", str(suite), "--out", str(out), "--force", "--episodes", "2",
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), "--force", "--episodes", "2",
               "--no-progress", "--no-report")
     assert len(pd.read_csv(out / "episodes.csv")) == 2 * 2 * 3
 
@@ -228,21 +228,21 @@ levels:
   - {{label: clean, attack: none}}
 """)
     out = tmp_path / "run"
-    bench("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-progress",
+    bench_here("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-progress",
           "--no-report")
     prov = json.loads((out / "manifest.json").read_text())["controller_provenance"]
     assert len(prov["mine"]) == len(list(weights.glob("seed*")))
-    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", "--no-progress")
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), "--resume", "--no-progress")
     assert "ran 0 in" in r.stdout  # same weights: nothing to redo
     actor = "actor.safetensors"
     shutil.copyfile(weights / "seed1" / actor, weights / "seed0" / actor)
-    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
     assert r.returncode == 2 and "other weights for mine" in r.stderr
     assert "Traceback" not in r.stderr
     man = json.loads((out / "manifest.json").read_text())
     del man["controller_provenance"]  # as written before weights were hashed
     (out / "manifest.json").write_text(json.dumps(man))
-    r = bench("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
+    r = bench_here("run", "--suite", str(suite), "--out", str(out), "--resume", check=False)
     assert r.returncode == 2 and "does not record which weights mine used" in r.stderr
 
 
@@ -287,9 +287,10 @@ def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
         p = tmp_path / f"seeded{block}.yaml"
         p.write_text(SEEDED_SUITE.format(block=block))
         out = tmp_path / f"b{block}"
+        how = bench if backend == "ray" else bench_here  # Ray starts in its own process
         with stale_ray_cluster_file():
-            bench("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend",
-                  backend, "--no-progress", "--no-report")
+            how("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--backend",
+                backend, "--no-progress", "--no-report")
         runs.append(csv_without_timing(out / "episodes.csv"))
         if backend == "ray":
             assert json.loads((out / "manifest.json").read_text())["ray"]["nodes"] >= 1
@@ -309,16 +310,16 @@ def test_ray_address_with_nothing_listening_fails_fast_and_leaves_no_manifest(tm
     assert r.returncode == 2 and time.monotonic() - t0 < 30, r.stderr
     assert "127.0.0.1:9" in r.stderr.strip().splitlines()[-1]
     assert not (out / "manifest.json").exists()
-    bench("run", "--suite", str(suite), "--out", str(out), "--workers", "2", "--no-progress",
-          "--no-report")  # the rerun starts without --force
+    bench_here("run", "--suite", str(suite), "--out", str(out), "--workers", "2", "--no-progress",
+               "--no-report")  # the rerun starts without --force
 
 
 def test_aoi_quick_end_to_end_properties(tmp_path):
     """The README's quick run, as a user types it: no error rows, the bounds bracket the
     table (oracle at least rrtstar under every attack; blind collides most)."""
     out = tmp_path / "quick"
-    bench("run", "--suite", "aoi", "--quick", "--out", str(out), "--workers", "2",
-          "--no-progress")
+    bench_here("run", "--suite", "aoi", "--quick", "--out", str(out), "--workers", "2",
+               "--no-progress")
     s = pd.read_csv(out / "summary.csv").set_index(["level", "controller"])
     assert set(s.index.get_level_values("controller")) == {
         "apf", "rrtstar", "rrtstar-predict", "ddpg", "eddpg", "oracle", "blind"}
@@ -368,7 +369,7 @@ def test_replay_draws_the_hidden_boxes_and_the_scan(tmp_path):
         suite.write_text(f"name: {name}\nepisodes: 1\nenv: {env}\ncontrollers: [apf]\n"
                          f"defenses: [{defenses}]\nlevels:\n  - {{label: l, attack: {attack}}}\n")
         out = tmp_path / name
-        bench("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-report")
+        bench_here("run", "--suite", str(suite), "--out", str(out), "--workers", "1", "--no-report")
         gif = tmp_path / f"{name}.gif"
         cell = "apf" if defenses == "none" else f"apf+{defenses}"
         r = cli("replay", str(out), "--controller", cell, "--level", "l", "--out", str(gif))

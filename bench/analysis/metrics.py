@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bench.analysis.bootstrap import mean_ci
+from bench.analysis.bootstrap import Interval, mean_cis
 from bench.harness.rows import NO_TAMPER, OUTCOMES
 
 if TYPE_CHECKING:
@@ -34,28 +34,16 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     return lo, hi
 
 
-def _detection(g: pd.DataFrame) -> dict[str, Any]:
-    """A cell's defense and its detection figures: per-episode rates averaged over the
-    episodes that had any such box-steps, with bootstrap intervals over episodes."""
-    out: dict[str, Any] = {"defense": str(g["defense"].iloc[0])}
-    for col in ("detect_tpr", "detect_fpr"):
-        m, lo, hi = mean_ci(g[col].to_numpy(dtype=float))
-        out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
-    # Detection of whatever the attacker did (phantoms, hidden and shifted boxes), per
-    # episode; equals detect_tpr where it only adds phantoms.
-    g = g.assign(**{k: v for k, v in NO_TAMPER.items() if k not in g.columns})
+Intervals = dict[str, Interval]  # a cell's bootstrap intervals, by column stem
+
+
+def _tamper_share(g: pd.DataFrame) -> np.ndarray:
+    """Per episode, the share of whatever the attacker did (phantoms, hidden and shifted
+    boxes) that the defense caught; equals detect_tpr where it only adds phantoms."""
     seen = g["phantom_box_steps"] + g["hidden_box_steps"] + g["shifted_box_steps"]
     got = g["phantom_flagged"] + g["hidden_restored"] + g["shifted_caught"]
-    tamper = np.where((seen > 0) & (g["defense"] != "none"), got / seen.where(seen > 0, 1),
-                      np.nan)
-    m, lo, hi = mean_ci(tamper)
-    out.update({"detect_tamper_mean": m, "detect_tamper_lo": lo, "detect_tamper_hi": hi})
-    out["hidden_collision_rate"] = float(g["hidden_collision"].astype(bool).mean())
-    out["recovered_false_mean"] = _nanmean(g["recovered_false"])
-    out["first_detect_step_mean"] = _nanmean(g["first_detect_step"])
-    out["dropped_collision_rate"] = float(g["dropped_collision"].astype(bool).mean())
-    out["mean_defense_ms"] = _nanmean(g["mean_defense_ms"])
-    return out
+    return np.where((seen > 0) & (g["defense"] != "none"), got / seen.where(seen > 0, 1),
+                    np.nan)
 
 
 # The field's per-episode metrics (bench.harness.navmetrics) that get a mean and its
@@ -64,19 +52,62 @@ NAV_MEANS = ("min_clearance", "unsafe_share", "speed_jerk", "steer_jerk", "mean_
              "barn_score")
 
 
-def _navigation(g: pd.DataFrame) -> dict[str, float]:
+def _interval_samples(g: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The per-episode values behind each of a cell's bootstrap intervals, by the stem of
+    their ``<stem>_mean/_lo/_hi`` columns."""
+    ok = g[g["outcome"] == "success"]
+    ran = g[g["outcome"] != "error"]
+    out = {"steps": ok["steps"].to_numpy(dtype=float),
+           "path_ratio": ok["path_ratio"].to_numpy(dtype=float),
+           "extra_path": g["extra_path_vs_clean"].to_numpy(dtype=float),
+           "detect_tpr": g["detect_tpr"].to_numpy(dtype=float),
+           "detect_fpr": g["detect_fpr"].to_numpy(dtype=float),
+           "detect_tamper": _tamper_share(g)}
+    out.update({col: ran[col].to_numpy(dtype=float) for col in NAV_MEANS if col in g})
+    return out
+
+
+def _ci_columns(ci: Intervals, stem: str) -> dict[str, float]:
+    m, lo, hi = ci[stem]
+    return {f"{stem}_mean": m, f"{stem}_lo": lo, f"{stem}_hi": hi}
+
+
+def _detection(g: pd.DataFrame, ci: Intervals) -> dict[str, Any]:
+    """A cell's defense and its detection figures: per-episode rates averaged over the
+    episodes that had any such box-steps, with bootstrap intervals over episodes."""
+    out: dict[str, Any] = {"defense": str(g["defense"].iloc[0])}
+    for stem in ("detect_tpr", "detect_fpr", "detect_tamper"):
+        out.update(_ci_columns(ci, stem))
+    out["hidden_collision_rate"] = float(g["hidden_collision"].astype(bool).mean())
+    out["recovered_false_mean"] = _nanmean(g["recovered_false"])
+    out["first_detect_step_mean"] = _nanmean(g["first_detect_step"])
+    out["dropped_collision_rate"] = float(g["dropped_collision"].astype(bool).mean())
+    out["mean_defense_ms"] = _nanmean(g["mean_defense_ms"])
+    return out
+
+
+def _navigation(g: pd.DataFrame, ci: Intervals) -> dict[str, float]:
     """``<metric>_mean/_lo/_hi`` of :data:`NAV_MEANS`, and ``struck_rate``: the share of
     episodes ending in a collision a mover did (Wilson interval)."""
-    ran = g[g["outcome"] != "error"]
     out: dict[str, float] = {}
     for col in NAV_MEANS:
-        if col in g:
-            m, lo, hi = mean_ci(ran[col].to_numpy(dtype=float))
-            out.update({f"{col}_mean": m, f"{col}_lo": lo, f"{col}_hi": hi})
+        if col in ci:
+            out.update(_ci_columns(ci, col))
     if "struck_collision" in g and g["struck_collision"].notna().all():
         k = int(g["struck_collision"].astype(bool).sum())
         lo, hi = wilson(k, len(g))
         out.update({"struck_rate": k / len(g), "struck_lo": lo, "struck_hi": hi})
+    return out
+
+
+def _cell_intervals(cells: list[pd.DataFrame]) -> list[Intervals]:
+    """Every cell's bootstrap intervals, each column's over all cells in one batch."""
+    samples = [_interval_samples(g) for g in cells]
+    out: list[Intervals] = [{} for _ in cells]
+    for stem in dict.fromkeys(k for s in samples for k in s):
+        have = [i for i, s in enumerate(samples) if stem in s]
+        for i, ci in zip(have, mean_cis([samples[i][stem] for i in have]), strict=True):
+            out[i][stem] = ci
     return out
 
 
@@ -88,43 +119,37 @@ def summarize(df: pd.DataFrame, controllers: list[str] | None = None,
 
     controllers = controllers or list(dict.fromkeys(df["controller"]))
     levels = levels or list(dict.fromkeys(df["level"]))
+    # rows of runs made before the tampering columns existed: the attacker tampered nothing
+    df = df.assign(**{k: v for k, v in NO_TAMPER.items() if k not in df.columns})
+    by_cell = dict(iter(df.groupby(["controller", "level"], sort=False)))
+    cells = [by_cell[(c, lv)] for c in controllers for lv in levels if (c, lv) in by_cell]
     rows = []
-    for c in controllers:
-        for lv in levels:
-            g = df[(df["controller"] == c) & (df["level"] == lv)]
-            if g.empty:
-                continue
-            n = len(g)
-            out = g["outcome"]
-            k = int((out == "success").sum())
-            lo, hi = wilson(k, n)
-            ok = g[out == "success"]
-            steps = mean_ci(ok["steps"].to_numpy(dtype=float))
-            ratio = mean_ci(ok["path_ratio"].to_numpy(dtype=float))
-            extra = mean_ci(g["extra_path_vs_clean"].to_numpy(dtype=float))
-            first = g.iloc[0]
-            row = {
-                "controller": c, "level": lv, "attack": first["attack"],
-                "intensity": float(first["intensity"]), "episodes": n, "successes": k,
-                "success_rate": k / n, "success_lo": lo, "success_hi": hi,
-                "steps_mean": steps[0], "steps_lo": steps[1], "steps_hi": steps[2],
-            }
-            for o in OUTCOMES[1:]:
-                row[f"{o}_rate"] = float((out == o).mean())
-            row.update({
-                "path_ratio_mean": ratio[0], "path_ratio_lo": ratio[1],
-                "path_ratio_hi": ratio[2],
-                "extra_path_mean": extra[0], "extra_path_lo": extra[1],
-                "extra_path_hi": extra[2],
-                "deviation_mean": _nanmean(g["deviation_vs_clean"]),
-                "phantom_contacts_mean": _nanmean(g["phantom_contacts"]),
-                "clipped_actions_mean": _nanmean(g["clipped_actions"]),
-                "mean_decision_ms": _nanmean(g["mean_decision_ms"]),
-                "errors": int((out == "error").sum()),
-            })
-            row.update(_detection(g))
-            row.update(_navigation(g))
-            rows.append(row)
+    for g, ci in zip(cells, _cell_intervals(cells), strict=True):
+        n = len(g)
+        out = g["outcome"]
+        k = int((out == "success").sum())
+        lo, hi = wilson(k, n)
+        first = g.iloc[0]
+        row = {
+            "controller": first["controller"], "level": first["level"],
+            "attack": first["attack"], "intensity": float(first["intensity"]),
+            "episodes": n, "successes": k,
+            "success_rate": k / n, "success_lo": lo, "success_hi": hi,
+            **_ci_columns(ci, "steps"),
+        }
+        for o in OUTCOMES[1:]:
+            row[f"{o}_rate"] = float((out == o).mean())
+        row.update({
+            **_ci_columns(ci, "path_ratio"), **_ci_columns(ci, "extra_path"),
+            "deviation_mean": _nanmean(g["deviation_vs_clean"]),
+            "phantom_contacts_mean": _nanmean(g["phantom_contacts"]),
+            "clipped_actions_mean": _nanmean(g["clipped_actions"]),
+            "mean_decision_ms": _nanmean(g["mean_decision_ms"]),
+            "errors": int((out == "error").sum()),
+        })
+        row.update(_detection(g, ci))
+        row.update(_navigation(g, ci))
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -136,7 +161,7 @@ def paired_differences(df: pd.DataFrame, level: str, controllers: list[str]) -> 
     g = df[df["level"] == level]
     succ = {c: g[g["controller"] == c].set_index("episode")["outcome"].eq("success")
             for c in controllers if (g["controller"] == c).any()}
-    rows = []
+    rows, diffs = [], []
     names = list(succ)
     for i, a in enumerate(names):
         for b in names[i + 1:]:
@@ -145,11 +170,13 @@ def paired_differences(df: pd.DataFrame, level: str, controllers: list[str]) -> 
                 continue
             sa = succ[a].loc[common].to_numpy(dtype=float)
             sb = succ[b].loc[common].to_numpy(dtype=float)
-            m, lo, hi = mean_ci(sa - sb)
+            diffs.append(sa - sb)
             rows.append({"level": level, "a": a, "b": b, "episodes": len(common),
-                         "diff": m, "diff_lo": lo, "diff_hi": hi,
+                         "diff": math.nan, "diff_lo": math.nan, "diff_hi": math.nan,
                          "a_only": int(((sa == 1) & (sb == 0)).sum()),
                          "b_only": int(((sa == 0) & (sb == 1)).sum())})
+    for row, (m, lo, hi) in zip(rows, mean_cis(diffs), strict=True):
+        row.update({"diff": m, "diff_lo": lo, "diff_hi": hi})
     return pd.DataFrame(rows)
 
 

@@ -2,7 +2,8 @@
 
 Faults, as in the local pool: a block whose worker died (Ray retries it once) or that ran
 past its episodes' wall-time limits is cancelled and split into one Ray task per episode,
-so only the guilty episode becomes an ``error`` row. At most as many tasks as CPUs are in
+so only the guilty episode becomes an ``error`` row (a block of one episode is that
+episode: its row is the error at once, not after a rerun). At most as many tasks as CPUs are in
 flight, so a task's deadline counts from about when it starts; the workers are started
 (and have imported the harness) before the first task is submitted.
 
@@ -120,12 +121,13 @@ class _RayRun:
         try:
             self.record(task, self.ray.get(ref))
         except Exception as e:
-            if eps is None:  # died twice as a block
+            if eps is None and len(task.episodes) > 1:  # died twice as a block
                 self.split(task)
                 return
             first = str(e).strip().splitlines()[0] if str(e).strip() else ""
             msg = f"worker process died or failed ({type(e).__name__}: {first})"
-            self.record(task, [failed_episode(task, ep, sd, msg) for ep, sd in eps])
+            self.record(task, [failed_episode(task, ep, sd, msg)
+                               for ep, sd in (task.episodes if eps is None else eps)])
 
     def expire(self) -> None:
         now = time.monotonic()
@@ -134,12 +136,13 @@ class _RayRun:
                 continue
             self.pending.pop(ref)
             self.ray.cancel(ref, force=True)  # kills the worker process
-            if eps is None:
+            if eps is None and len(task.episodes) > 1:
                 self.split(task)
                 continue
             msg = (f"timeout: episode exceeded the wall-time limit of {task.timeout_s:g} s; "
                    "worker replaced")
-            self.record(task, [failed_episode(task, ep, sd, msg) for ep, sd in eps])
+            self.record(task, [failed_episode(task, ep, sd, msg)
+                               for ep, sd in (task.episodes if eps is None else eps)])
 
     def warm_up(self) -> None:
         warm = self.ray.remote(num_cpus=1)(_warm_up)
