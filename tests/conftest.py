@@ -10,6 +10,11 @@ import sys
 import textwrap
 from pathlib import Path
 
+# make test runs two test processes on two cores (pytest -n 2): one thread each for the
+# numerical libraries, here and in every process a test starts, or they oversubscribe.
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 BENCH = [sys.executable, "-m", "bench.cli"]

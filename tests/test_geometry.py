@@ -89,12 +89,11 @@ def test_speed_arithmetic():
 def _march(x: float, y: float, a: float, boxes: np.ndarray, max_range: float,
            step: float = 0.002) -> float:
     """Brute force: walk along the ray until a point lies in a (closed) box."""
-    for t in np.arange(0.0, max_range + step, step):
-        px, py = x + t * math.cos(a), y + t * math.sin(a)
-        if np.any((boxes[:, 0] <= px) & (px <= boxes[:, 2]) & (boxes[:, 1] <= py)
-                  & (py <= boxes[:, 3])):
-            return float(t)
-    return max_range
+    t = np.arange(0.0, max_range + step, step)
+    px, py = (x + t * math.cos(a))[:, None], (y + t * math.sin(a))[:, None]
+    hit = ((boxes[:, 0] <= px) & (px <= boxes[:, 2]) & (boxes[:, 1] <= py)
+           & (py <= boxes[:, 3])).any(axis=1)
+    return float(t[hit.argmax()]) if hit.any() else max_range
 
 
 def test_ray_cast_matches_a_brute_force_march():

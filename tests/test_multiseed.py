@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TINY, one_line_error, run
+from conftest import TINY, cli, one_line_error, run
 from safetensors.numpy import load_file
 
 from agents.checkpoint import ACTOR_FILE
@@ -132,7 +132,7 @@ def test_seeds_on_ray(tmp_path):
 
 
 def test_bad_multiseed_arguments_are_one_line(tmp_path):
-    one_line_error(run("train", "--agent", "ddpg", "--seeds", "3-1"),
+    one_line_error(cli("train", "--agent", "ddpg", "--seeds", "3-1"),
                    r"--seeds '3-1': '3-1' is not a range")
-    one_line_error(run("train", "--agent", "ddpg", "--workers", "2"),
+    one_line_error(cli("train", "--agent", "ddpg", "--workers", "2"),
                    r"--workers and --backend go with --seeds")

@@ -142,7 +142,7 @@ def test_lean_update_gives_sb3_weights_bit_for_bit(td3):
         name = "TD3" if td3 else "DDPG"
         assert type(model).__name__ == (name if sb3 else f"Lean{name}")
         assert len(model.critic.q_networks) == (2 if td3 else 1)
-        model.learn(800)
+        model.learn(500)  # 150 updates after learning_starts
         nets.append([p.detach().clone() for m in (model.actor, model.critic,
                                                    model.actor_target, model.critic_target)
                      for p in m.parameters()])

@@ -92,13 +92,13 @@ def test_training_never_overwrites_a_checkpoint_without_force(tmp_path):
     out = tmp_path / "ckpt"
     out.mkdir()
     (out / "actor.safetensors").write_bytes(b"shipped")
-    one_line_error(run("train", "--agent", "ddpg", "--out", str(out)),
+    one_line_error(cli("train", "--agent", "ddpg", "--out", str(out)),
                    r"already holds a checkpoint; use --force")
     assert (out / "actor.safetensors").read_bytes() == b"shipped"
 
 
 def test_unknown_suite_name_and_debug_traceback(tmp_path):
-    one_line_error(run("run", "--suite", "nosuch"),
+    one_line_error(cli("run", "--suite", "nosuch"),
                    r"unknown suite 'nosuch'; valid: aoi, aoi-budget, moving, resilience, "
                    r"resilience-headline, smoke")
     r = run("--debug", "run", "--suite", "nosuch")
