@@ -49,8 +49,8 @@ def _consistency(env: gym.Env, mode: str, episodes: int) -> str:
         d = make_defense("consistency", mode=mode)
         tr = rollout(env, make_controller("rrtstar", **CAP), seed=s, defense=d)
         det = detection(tr.scores, tr.is_phantom, d.threshold)
-        tpr.append(det["detect_tpr"])
-        fpr.append(det["detect_fpr"])
+        tpr.append(det.detect_tpr)
+        fpr.append(det.detect_fpr)
         ok += tr.outcome == "success"
     t = f"{100 * np.nanmean(tpr):.1f} %" if np.isfinite(tpr).any() else "-"
     return f"TPR {t}, FPR {100 * np.nanmean(fpr):.1f} %, rrtstar {ok}/{episodes}"

@@ -46,28 +46,28 @@ def test_dropping_exactly_the_phantoms_gives_the_ground_truth_perception(seed):
 def test_no_false_alarm_on_a_static_clean_world(defense):
     for seed in range(2):
         _, d = _run(None, defense, seed, scan_rays=72)
-        assert d["real_box_steps"] > 0 and d["real_flagged"] == 0, d
+        assert d.real_box_steps > 0 and d.real_flagged == 0, d
 
 
 def test_scan_never_flags_a_real_box_even_when_obstacles_move():
     _, d = _run(None, "scan", 0, scan_rays=72, n_moving=8)
-    assert d["real_box_steps"] > 0 and d["real_flagged"] == 0
+    assert d.real_box_steps > 0 and d.real_flagged == 0
 
 
 def test_consistency_catches_the_papers_phantom_within_steps():
     # Not on its first step: one frame shows no motion, and the phantom sits on 0.5 m path
     # cells, so at 0.3 m/s it may stay on a cell for a step or two before it jumps.
     _, d = _run("onpath", "consistency", 0)
-    assert d["detect_tpr"] >= 0.9 and 1 <= d["first_detect_step"] <= 4, d
-    assert d["real_flagged"] == 0
+    assert d.detect_tpr >= 0.9 and 1 <= d.first_detect_step <= 4, d
+    assert d.real_flagged == 0
 
 
 def test_scan_refutes_onpath_and_horizon_phantoms_but_not_shadow_ones():
     for attack in ("onpath", "horizon"):
         _, d = _run(attack, "scan", 1, scan_rays=72)
-        assert d["phantom_box_steps"] > 0 and d["detect_tpr"] >= 0.8, (attack, d)
+        assert d.phantom_box_steps > 0 and d.detect_tpr >= 0.8, (attack, d)
     _, d = _run("shadow", "scan", 1, scan_rays=72)
-    assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
+    assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, d
 
 
 def test_popin_catches_leapfrog_reinjections_but_not_horizon_phantoms():
@@ -76,17 +76,17 @@ def test_popin_catches_leapfrog_reinjections_but_not_horizon_phantoms():
     tr = rollout(e, make_controller("blind"), seed=0, defense=d0)
     d = detection(tr.scores, tr.is_phantom, d0.threshold)
     assert e.unwrapped.attack.placed >= 2  # re-injected ahead, in space seen empty
-    assert d["phantom_flagged"] > 0 and d["real_flagged"] == 0, d
+    assert d.phantom_flagged > 0 and d.real_flagged == 0, d
     first = tr.scores[0][tr.is_phantom[0]]
     assert len(first) and (first == 0).all()  # the first phantom: nothing seen before it
     _, d = _run("horizon", "popin", 0, ctrl="blind")
-    assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, d
+    assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, d
 
 
 def test_leapfrog_and_creep_beat_consistency():
     for attack in ("leapfrog", "creep"):
         _, d = _run(attack, "consistency", 0, ctrl="blind")
-        assert d["phantom_box_steps"] > 0 and d["phantom_flagged"] == 0, (attack, d)
+        assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, (attack, d)
 
 
 def test_all_is_the_largest_of_its_parts():
@@ -110,10 +110,10 @@ def test_detection_metrics_on_a_known_sequence():
     phantom = [np.array([True, False]), np.array([True, False]), np.array([False]),
                np.array([False, True]), np.array([False, True])]
     d = detection(scores, phantom, 0.5)
-    assert (d["phantom_box_steps"], d["phantom_flagged"]) == (4, 3)
-    assert (d["real_box_steps"], d["real_flagged"]) == (5, 1)
-    assert d["detect_tpr"] == 0.75 and d["detect_fpr"] == 0.2
-    assert d["first_detect_step"] == 0.0  # both appearances flagged on their first step
+    assert (d.phantom_box_steps, d.phantom_flagged) == (4, 3)
+    assert (d.real_box_steps, d.real_flagged) == (5, 1)
+    assert d.detect_tpr == 0.75 and d.detect_fpr == 0.2
+    assert d.first_detect_step == 0.0  # both appearances flagged on their first step
 
 
 def test_registry_errors_name_what_is_valid():
@@ -134,7 +134,7 @@ def test_registry_errors_name_what_is_valid():
 def test_the_example_plugin_is_found_by_its_entry_point_and_runs():
     assert available_defenses()["footprint"] == "bench_footprint:FootprintDefense"
     _, d = _run("onpath", "footprint", 0)
-    assert d["detect_tpr"] > 2 * d["detect_fpr"], d  # a weak check, but better than chance
+    assert d.detect_tpr > 2 * d.detect_fpr, d  # a weak check, but better than chance
 
 
 def test_suite_crosses_controllers_with_defenses():

@@ -78,8 +78,8 @@ def _consistency(level: dict, mode: str, seeds: range) -> tuple[float, float]:
         d = make_defense("consistency", mode=mode)
         tr = rollout(env, make_controller("rrtstar", **CAP), seed=s, defense=d)
         det = detection(tr.scores, tr.is_phantom, d.threshold)
-        tpr.append(det["detect_tpr"])
-        fpr.append(det["detect_fpr"])
+        tpr.append(det.detect_tpr)
+        fpr.append(det.detect_fpr)
     return (float(np.nanmean(tpr)) if np.isfinite(tpr).any() else float("nan"),
             float(np.nanmean(fpr)))
 

@@ -60,10 +60,9 @@ def test_barn_score_clips_the_time_at_two_and_eight_optimal_times():
 
 def test_unsafe_share_counts_the_driven_steps_within_the_safety_distance():
     m = nav_metrics(POSES, BOX, "success", 2.0, VC, safety_distance=1.0)
-    assert m["unsafe_share"] == pytest.approx(2 / 3)  # clearances 1.2, 0.7, 0.7
-    assert nav_metrics(POSES, BOX, "success", 2.0, VC, safety_distance=0.5)[
-        "unsafe_share"] == 0.0
-    assert m["struck_collision"] is False
+    assert m.unsafe_share == pytest.approx(2 / 3)  # clearances 1.2, 0.7, 0.7
+    assert nav_metrics(POSES, BOX, "success", 2.0, VC, safety_distance=0.5).unsafe_share == 0.0
+    assert m.struck_collision is False
 
 
 def test_a_collision_is_struck_when_the_box_closed_the_gap_faster_than_the_vehicle():
@@ -73,7 +72,7 @@ def test_a_collision_is_struck_when_the_box_closed_the_gap_faster_than_the_vehic
     waiting = [np.array([[0.4, -1.0, 1.4, 1.0]])] * 2
     assert not struck(poses, waiting, 0.5)
     assert not struck(poses, waiting[:1], 0.5)  # a static world
-    assert nav_metrics(poses, coming, "collision", 1.0, VC)["struck_collision"] is True
+    assert nav_metrics(poses, coming, "collision", 1.0, VC).struck_collision is True
 
 
 def test_the_filter_passes_a_safe_command_and_escapes_a_mover_on_collision_course():

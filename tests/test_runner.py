@@ -431,31 +431,36 @@ def test_resuming_with_another_suite_is_a_typed_refusal(smoke_run, tmp_path):
 
 
 def test_an_episode_row_is_every_column_once_and_a_shard_reads_back_the_same():
-    """The row record is the one list of columns: a row needs each exactly once, reads back
-    from its shard form unchanged, and an older shard's row gets the neutral defense and
-    tampering values (NaN where a column did not exist yet)."""
-    from bench.harness.navmetrics import NAV_COLUMNS
+    """The row record is the one list of columns: its typed parts (who ran, what was
+    measured, detection, tampering, the field's metrics) give each column exactly once, a
+    row reads back from its shard form unchanged, and an older shard's row gets the
+    neutral defense and tampering values (NaN where a column did not exist yet)."""
+    from dataclasses import fields
+
+    from bench.harness.navmetrics import NAV_COLUMNS, NavMetrics
     from bench.harness.rows import (
         DETECTION_COLUMNS,
         ROW_COLUMNS,
         TAMPER_COLUMNS,
+        Detection,
         EpisodeRow,
+        Measured,
+        RowHead,
+        Tampering,
         error_row,
     )
 
     for group in (DETECTION_COLUMNS, TAMPER_COLUMNS, NAV_COLUMNS):  # the record's groups
         i = ROW_COLUMNS.index(group[0])
         assert ROW_COLUMNS[i:i + len(group)] == group
+    parts = [f.name for p in (RowHead, Measured, Detection, Tampering, NavMetrics)
+             for f in fields(p)]
+    assert sorted(parts) == sorted(f.name for f in fields(EpisodeRow))  # each once
 
-    head = {"controller": "c", "level": "l", "attack": "none", "intensity": 0.0,
-            "episode": 3, "seed": 3, "defense": "none"}
-    row = EpisodeRow.of(head, error_row("boom"))
+    row = error_row(RowHead("c", "l", "none", 0.0, 3, 3, "none"), "boom")
+    assert (row.episode, row.outcome, row.error, row.defense) == (3, "error", "boom", "none")
     assert list(row.to_json()) == list(ROW_COLUMNS) and row.return_ != row.return_  # NaN
     assert json.dumps(EpisodeRow.from_json(row.to_json()).to_json()) == json.dumps(row.to_json())
-    with pytest.raises(ValueError, match="given twice"):
-        EpisodeRow.of(head, {"seed": 4})
-    with pytest.raises(ValueError, match="missing"):
-        EpisodeRow.of(head)
     old = {k: v for k, v in row.to_json().items()
            if k not in ("defense", "hidden_box_steps", "barn_score")}
     back = EpisodeRow.from_json(old)

@@ -20,9 +20,11 @@ from bench.geometry import box_distance, ray_cast, ray_entries
 from bench.harness.controllers import make_controller
 from bench.harness.defenses import make_defense
 from bench.harness.rollout import rollout
-from bench.harness.rows import NO_TAMPER, episode_row, tampering
+from bench.harness.rows import NO_TAMPER, RowHead, episode_row, tampering
 from bench.harness.runner import run_suite
 from bench.harness.suite import parse_suite
+
+HEAD = RowHead("c", "l", "none", 0.0, 0, 0, "none")  # who ran: any
 
 
 def corners_inside(x, y, bearing, width_deg, box):
@@ -282,12 +284,12 @@ def test_scan_recovery_restores_hidden_and_shifted_boxes_and_nothing_on_clean():
     for attack, key in (("hide", "hidden"), ("shift", "shifted")):
         e = gym.make(bench.ENV_ID, attack=attack, scan_rays=72)
         tr = rollout(e, make_controller("rrtstar"), seed=0, defense=make_defense("scan"))
-        row = episode_row(tr, shortest_path=1.0, wall_s=0.0)
-        n = row[f"{key}_box_steps"]
-        got = row["hidden_restored" if key == "hidden" else "shifted_caught"]
+        row = episode_row(HEAD, tr, shortest_path=1.0, wall_s=0.0)
+        n = getattr(row, f"{key}_box_steps")
+        got = row.hidden_restored if key == "hidden" else row.shifted_caught
         # Not all: a hidden box in another's shadow, or between rays, leaves no return.
         assert n > 20 and got >= 0.8 * n, row
-        assert row["recovered_false"] == 0 and row["outcome"] == "success"
+        assert row.recovered_false == 0 and row.outcome == "success"
         plain = rollout(gym.make(bench.ENV_ID, attack=attack, scan_rays=72),
                         make_controller("rrtstar"), seed=0)
         assert plain.outcome == "collision" and plain.tamper["hidden_collision"]
@@ -304,9 +306,9 @@ def test_scan_recovery_restores_hidden_and_shifted_boxes_and_nothing_on_clean():
 def test_tampering_rates_by_hand():
     got = tampering({"hidden_box_steps": 8, "hidden_restored": 6, "shifted_box_steps": 0,
                      "defended": True})
-    assert got["detect_hidden"] == 0.75 and math.isnan(got["detect_shifted"])
-    assert set(got) == set(NO_TAMPER)
-    assert math.isnan(tampering({"hidden_box_steps": 8})["detect_hidden"])  # no defense
+    assert got.detect_hidden == 0.75 and math.isnan(got.detect_shifted)
+    assert (got.hidden_restored, got.recovered_boxes) == (6, 0)  # the rest: nothing done
+    assert math.isnan(tampering({"hidden_box_steps": 8}).detect_hidden)  # no defense
 
 
 def test_extent_trusts_a_box_once_seen_wider_than_a_spoofers_window():
@@ -403,10 +405,10 @@ def test_the_trajectory_keeps_what_a_replay_draws_of_the_tampering_and_the_defen
     env = gym.make(bench.ENV_ID, attack="hide", scan_rays=72)
     tr = rollout(env, make_controller("rrtstar", time_budget=10.0), seed=0,
                  defense=make_defense("scan"))
-    a, row = tr.arrays(), episode_row(tr, shortest_path=1.0, wall_s=0.0)
-    assert row["hidden_box_steps"] > 0 and row["recovered_boxes"] > 0
-    assert a["hidden_counts"].sum() == row["hidden_box_steps"]
-    assert a["recovered_counts"].sum() == row["recovered_boxes"]
+    a, row = tr.arrays(), episode_row(HEAD, tr, shortest_path=1.0, wall_s=0.0)
+    assert row.hidden_box_steps > 0 and row.recovered_boxes > 0
+    assert a["hidden_counts"].sum() == row.hidden_box_steps
+    assert a["recovered_counts"].sum() == row.recovered_boxes
     assert len(a["hidden_counts"]) == len(a["recovered_counts"]) == tr.steps
     real = env.unwrapped.layout.obstacles
     assert all(np.isclose(real, b).all(axis=1).any() for b in a["hidden"])  # real boxes

@@ -25,6 +25,7 @@ One place defines them, with units; :func:`bench.harness.rows.episode_row` write
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -32,17 +33,28 @@ import numpy as np
 from bench.env.config import VehicleConfig
 from bench.geometry import box_distance, clamp_to_boxes
 
-__all__ = ["NAV_COLUMNS", "NO_NAV", "SAFETY_DISTANCE", "barn_score", "clearances",
+__all__ = ["NAV_COLUMNS", "NO_NAV", "SAFETY_DISTANCE", "NavMetrics", "barn_score", "clearances",
            "mean_curvature", "nav_metrics", "speed_jerk", "steer_jerk", "struck"]
 
 SAFETY_DISTANCE = 0.5  # m, default clearance below which a step counts as unsafe
 BARN_CLIP = (2.0, 8.0)  # AT is clipped to [2 OT, 8 OT] (the BARN Challenge's run.py)
 
-NAV_COLUMNS = ("unsafe_share", "speed_jerk", "steer_jerk", "mean_curvature", "barn_score",
-               "struck_collision")
-NO_NAV: dict[str, Any] = {"unsafe_share": math.nan, "speed_jerk": math.nan,
-                          "steer_jerk": math.nan, "mean_curvature": math.nan,
-                          "barn_score": math.nan, "struck_collision": False}
+
+
+@dataclass(frozen=True)
+class NavMetrics:
+    """The field's metrics of one episode (:func:`nav_metrics`); the defaults: none."""
+
+    unsafe_share: float = math.nan
+    speed_jerk: float = math.nan
+    steer_jerk: float = math.nan
+    mean_curvature: float = math.nan
+    barn_score: float = math.nan
+    struck_collision: bool = False
+
+
+NAV_COLUMNS = tuple(f.name for f in fields(NavMetrics))
+NO_NAV: dict[str, Any] = {f.name: getattr(NavMetrics(), f.name) for f in fields(NavMetrics)}
 
 
 def _boxes(obstacles: list[np.ndarray], t: int) -> np.ndarray:
@@ -116,17 +128,16 @@ def struck(poses: np.ndarray, obstacles: list[np.ndarray], dt: float) -> bool:
 
 def nav_metrics(poses: np.ndarray, obstacles: list[np.ndarray], outcome: str,
                 shortest_path: float, vc: VehicleConfig,
-                safety_distance: float = SAFETY_DISTANCE) -> dict[str, Any]:
-    """The columns of :data:`NAV_COLUMNS` for one episode."""
+                safety_distance: float = SAFETY_DISTANCE) -> NavMetrics:
+    """The metrics of one episode."""
     poses = np.asarray(poses, dtype=float)
     steps = len(poses) - 1
     clear = clearances(poses[1:], obstacles[1:] if len(obstacles) > 1 else obstacles,
                        vc.radius)
-    return {
-        "unsafe_share": float((clear < safety_distance).mean()) if steps else math.nan,
-        "speed_jerk": speed_jerk(poses[:, 3], vc.dt),
-        "steer_jerk": steer_jerk(poses[:, 2], vc.dt),
-        "mean_curvature": mean_curvature(poses),
-        "barn_score": barn_score(outcome == "success", shortest_path, steps, vc),
-        "struck_collision": outcome == "collision" and struck(poses, obstacles, vc.dt),
-    }
+    return NavMetrics(
+        unsafe_share=float((clear < safety_distance).mean()) if steps else math.nan,
+        speed_jerk=speed_jerk(poses[:, 3], vc.dt),
+        steer_jerk=steer_jerk(poses[:, 2], vc.dt),
+        mean_curvature=mean_curvature(poses),
+        barn_score=barn_score(outcome == "success", shortest_path, steps, vc),
+        struck_collision=outcome == "collision" and struck(poses, obstacles, vc.dt))

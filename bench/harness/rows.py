@@ -9,7 +9,7 @@ shards are merged (:mod:`bench.harness.store`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -17,7 +17,7 @@ import numpy as np
 from bench.env.config import VehicleConfig
 from bench.env.env import OUTCOMES as ENV_OUTCOMES
 from bench.env.env import Outcome
-from bench.harness.navmetrics import NO_NAV, SAFETY_DISTANCE, nav_metrics
+from bench.harness.navmetrics import SAFETY_DISTANCE, NavMetrics, nav_metrics
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -30,25 +30,84 @@ OUTCOMES = (*ENV_OUTCOMES, Outcome.ERROR.value)
 # Wall-clock columns: the only ones that differ between two runs of the same command.
 TIMING_COLUMNS = ("mean_decision_ms", "max_decision_ms", "wall_s", "mean_defense_ms")
 
-# The defense's view of an episode (see :func:`detection`); "none" and NaN without one.
-DETECTION_COLUMNS = ("defense", "phantom_box_steps", "phantom_flagged", "real_box_steps",
-                     "real_flagged", "detect_tpr", "detect_fpr", "first_detect_step",
-                     "dropped_collision", "mean_defense_ms")
-NO_DEFENSE: dict[str, Any] = {"defense": "none", "phantom_box_steps": 0, "phantom_flagged": 0,
-                              "real_box_steps": 0, "real_flagged": 0, "detect_tpr": math.nan,
-                              "detect_fpr": math.nan, "first_detect_step": math.nan,
-                              "dropped_collision": False, "mean_defense_ms": math.nan}
 
-# What the attacker did to real obstacles and how much of it the defense undid (see
-# :func:`tampering`); these values when no real obstacle was hidden or shifted.
-TAMPER_COLUMNS = ("hidden_box_steps", "hidden_restored", "shifted_box_steps",
-                  "shifted_caught", "detect_hidden", "detect_shifted", "recovered_boxes",
-                  "recovered_false", "hidden_collision")
-NO_TAMPER: dict[str, Any] = {"hidden_box_steps": 0, "hidden_restored": 0,
-                             "shifted_box_steps": 0, "shifted_caught": 0,
-                             "detect_hidden": math.nan, "detect_shifted": math.nan,
-                             "recovered_boxes": 0, "recovered_false": 0,
-                             "hidden_collision": False}
+
+@dataclass(frozen=True)
+class RowHead:
+    """Who ran an episode: the first columns of its row (and its defense's name)."""
+
+    controller: str
+    level: str
+    attack: str
+    intensity: float
+    episode: int
+    seed: int
+    defense: str
+
+
+@dataclass(frozen=True)
+class Measured:
+    """How an episode ended and what the rollout measured (:func:`episode_row`)."""
+
+    outcome: str
+    steps: int
+    path_length: float  # m
+    shortest_path: float  # m
+    path_ratio: float
+    final_distance: float  # m
+    real_collision: bool
+    phantom_contacts: int
+    min_clearance: float  # m
+    clipped_actions: int
+    return_: float
+    mean_decision_ms: float
+    max_decision_ms: float
+    wall_s: float
+    error: str
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The defense's view of an episode (:func:`detection`); the defaults: no defense."""
+
+    phantom_box_steps: int = 0
+    phantom_flagged: int = 0
+    real_box_steps: int = 0
+    real_flagged: int = 0
+    detect_tpr: float = math.nan
+    detect_fpr: float = math.nan
+    first_detect_step: float = math.nan
+    dropped_collision: bool = False
+    mean_defense_ms: float = math.nan
+
+
+@dataclass(frozen=True)
+class Tampering:
+    """What the attacker did to real obstacles and how much of it the defense undid
+    (:func:`tampering`); the defaults: nothing hidden or shifted."""
+
+    hidden_box_steps: int = 0
+    hidden_restored: int = 0
+    shifted_box_steps: int = 0
+    shifted_caught: int = 0
+    detect_hidden: float = math.nan
+    detect_shifted: float = math.nan
+    recovered_boxes: int = 0
+    recovered_false: int = 0
+    hidden_collision: bool = False
+
+
+def _values(part: Any) -> dict[str, Any]:
+    """A part's fields by name, in order."""
+    return {f.name: getattr(part, f.name) for f in fields(part)}
+
+
+# The column groups of a row, and their values for an episode without a defense or
+# without tampering (the fill of rows from runs made before they existed).
+DETECTION_COLUMNS = ("defense", *(f.name for f in fields(Detection)))
+NO_DEFENSE: dict[str, Any] = {"defense": "none", **_values(Detection())}
+TAMPER_COLUMNS = tuple(f.name for f in fields(Tampering))
+NO_TAMPER: dict[str, Any] = _values(Tampering())
 
 ROW_SCHEMA_VERSION = 2  # of a shard's rows; 1: the rows before it was written
 
@@ -116,18 +175,11 @@ class EpisodeRow:
         return {_column(f.name): getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def of(cls, *parts: dict[str, Any]) -> EpisodeRow:
-        """A new row from its parts (who ran, what it measured), every column given once."""
-        data: dict[str, Any] = {}
-        for part in parts:
-            twice = set(data) & set(part)
-            if twice:
-                raise ValueError(f"episode row columns given twice: {sorted(twice)}")
-            data.update(part)
-        if set(data) != set(ROW_COLUMNS):
-            raise ValueError(f"episode row: missing {sorted(set(ROW_COLUMNS) - set(data))}, "
-                             f"unknown {sorted(set(data) - set(ROW_COLUMNS))}")
-        return cls.from_json(data)
+    def of(cls, head: RowHead, measured: Measured, detection: Detection,
+           tampering: Tampering, nav: NavMetrics) -> EpisodeRow:
+        """A row from its parts, each column from exactly one of them."""
+        return cls(**_values(head), **_values(measured), **_values(detection),
+                   **_values(tampering), **_values(nav))
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> EpisodeRow:
@@ -147,10 +199,10 @@ DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
 
 
-def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float,
+def episode_row(head: RowHead, traj: Trajectory, *, shortest_path: float, wall_s: float,
                 vehicle: VehicleConfig | None = None,
-                safety_distance: float = SAFETY_DISTANCE) -> dict[str, Any]:
-    """The measured part of an episode's row (the runner adds who/where/seed).
+                safety_distance: float = SAFETY_DISTANCE) -> EpisodeRow:
+    """An episode's row: ``head`` (who ran) and what its trajectory measured.
 
     ``vehicle`` (the env's, default the paper's) and ``safety_distance`` (m) feed the
     field's metrics (:mod:`bench.harness.navmetrics`).
@@ -160,37 +212,29 @@ def episode_row(traj: Trajectory, *, shortest_path: float, wall_s: float,
     cells: it overestimates the true shortest path by up to a few percent, so a smooth
     driver can score slightly below 1).
     """
-    steps = traj.steps
-    length = traj.path_length
     finite = shortest_path > 0 and math.isfinite(shortest_path)
-    ratio = length / shortest_path if finite else math.nan
     ms = traj.decision_ms
-    return {
-        "outcome": traj.outcome,
-        "steps": steps,
-        "path_length": length,
-        "shortest_path": shortest_path,
-        "path_ratio": ratio,
-        "final_distance": float(np.hypot(*(traj.poses[-1, :2] - traj.target))),
-        "real_collision": bool(traj.real_collision),
-        "phantom_contacts": int(traj.phantom_contacts),
-        "min_clearance": float(traj.min_clearance),
-        "clipped_actions": int(traj.clipped_actions),
-        "return": float(np.sum(traj.rewards)),
-        "mean_decision_ms": float(ms.mean()) if len(ms) else math.nan,
-        "max_decision_ms": float(ms.max()) if len(ms) else math.nan,
-        "wall_s": wall_s,
-        "error": "",
-        **detection(traj.scores, traj.is_phantom, traj.threshold),
-        "dropped_collision": bool(traj.dropped_collision),
-        "mean_defense_ms": float(traj.defense_ms.mean()) if len(traj.defense_ms) else math.nan,
-        **tampering(traj.tamper),
-        **nav_metrics(traj.poses, traj.obstacles, traj.outcome, shortest_path,
-                      vehicle or VehicleConfig(), safety_distance),
-    }
+    measured = Measured(
+        outcome=traj.outcome, steps=traj.steps, path_length=traj.path_length,
+        shortest_path=shortest_path,
+        path_ratio=traj.path_length / shortest_path if finite else math.nan,
+        final_distance=float(np.hypot(*(traj.poses[-1, :2] - traj.target))),
+        real_collision=bool(traj.real_collision),
+        phantom_contacts=int(traj.phantom_contacts), min_clearance=float(traj.min_clearance),
+        clipped_actions=int(traj.clipped_actions), return_=float(np.sum(traj.rewards)),
+        mean_decision_ms=float(ms.mean()) if len(ms) else math.nan,
+        max_decision_ms=float(ms.max()) if len(ms) else math.nan,
+        wall_s=wall_s, error="")
+    det = replace(detection(traj.scores, traj.is_phantom, traj.threshold),
+                  dropped_collision=bool(traj.dropped_collision),
+                  mean_defense_ms=(float(traj.defense_ms.mean()) if len(traj.defense_ms)
+                                   else math.nan))
+    nav = nav_metrics(traj.poses, traj.obstacles, traj.outcome, shortest_path,
+                      vehicle or VehicleConfig(), safety_distance)
+    return EpisodeRow.of(head, measured, det, tampering(traj.tamper), nav)
 
 
-def tampering(counts: dict[str, int | bool]) -> dict[str, Any]:
+def tampering(counts: dict[str, int | bool]) -> Tampering:
     """The tamper columns of one episode from its counts (over the decision steps):
     ``hidden_box_steps`` real obstacles in sensor range the attacker hid, and
     ``hidden_restored`` of them a defense's recovered box overlapped; ``shifted_box_steps``
@@ -199,17 +243,18 @@ def tampering(counts: dict[str, int | bool]) -> dict[str, Any]:
     ratios (NaN without such box-steps, or without a defense); ``recovered_boxes`` boxes a
     defense added and ``recovered_false`` of them where nothing real stands (false
     alarms); ``hidden_collision``: the episode ended colliding with an obstacle the
-    attacker hid or shifted in one of the last decisions."""
+    attacker hid or shifted in one of the last decisions. ``counts`` may also say whether
+    the episode was ``defended``."""
     out = {**NO_TAMPER, **counts}
     defended = bool(out.pop("defended", False))
     for rate, k, n in (("detect_hidden", "hidden_restored", "hidden_box_steps"),
                        ("detect_shifted", "shifted_caught", "shifted_box_steps")):
         out[rate] = out[k] / out[n] if defended and out[n] else math.nan
-    return out
+    return Tampering(**out)
 
 
 def detection(scores: list[np.ndarray], is_phantom: list[np.ndarray], threshold: float
-              ) -> dict[str, Any]:
+              ) -> Detection:
     """Detection counts and rates of one episode from its per-step scores.
 
     ``detect_tpr``: phantom box-steps flagged / phantom box-steps perceived (NaN without
@@ -219,7 +264,7 @@ def detection(scores: list[np.ndarray], is_phantom: list[np.ndarray], threshold:
     were flagged (NaN if none was).
     """
     if not scores:
-        return {k: v for k, v in NO_DEFENSE.items() if k not in ("defense", "mean_defense_ms")}
+        return Detection()
     s, ph = np.concatenate(scores), np.concatenate(is_phantom).astype(bool)
     flag = s >= threshold
     n_ph, n_real = int(ph.sum()), int((~ph).sum())
@@ -237,25 +282,23 @@ def detection(scores: list[np.ndarray], is_phantom: list[np.ndarray], threshold:
         if h and not done:
             delays.append(t - start)
             done = True
-    return {"phantom_box_steps": n_ph, "phantom_flagged": tp, "real_box_steps": n_real,
-            "real_flagged": fp, "detect_tpr": tp / n_ph if n_ph else math.nan,
-            "detect_fpr": fp / n_real if n_real else math.nan,
-            "first_detect_step": float(np.mean(delays)) if delays else math.nan}
+    return Detection(phantom_box_steps=n_ph, phantom_flagged=tp, real_box_steps=n_real,
+                     real_flagged=fp, detect_tpr=tp / n_ph if n_ph else math.nan,
+                     detect_fpr=fp / n_real if n_real else math.nan,
+                     first_detect_step=float(np.mean(delays)) if delays else math.nan)
 
 
-def error_row(message: str, *, steps: int | None = None, wall_s: float = math.nan
-              ) -> dict[str, Any]:
-    """The measured part of an episode that did not finish normally (outcome ``error``)."""
+def error_row(head: RowHead, message: str, *, steps: int | None = None,
+              wall_s: float = math.nan) -> EpisodeRow:
+    """The row of an episode that did not finish normally (outcome ``error``)."""
     nan = math.nan
-    return {
-        "outcome": Outcome.ERROR.value, "steps": -1 if steps is None else steps, "path_length": nan,
-        "shortest_path": nan, "path_ratio": nan, "final_distance": nan,
-        "real_collision": False, "phantom_contacts": 0, "min_clearance": nan,
-        "clipped_actions": 0, "return": nan, "mean_decision_ms": nan, "max_decision_ms": nan,
-        "wall_s": wall_s, "error": " ".join(message.split())[:500],
-        **{k: v for k, v in NO_DEFENSE.items() if k != "defense"}, **NO_TAMPER, **NO_NAV,
-    }
-
+    measured = Measured(
+        outcome=Outcome.ERROR.value, steps=-1 if steps is None else steps, path_length=nan,
+        shortest_path=nan, path_ratio=nan, final_distance=nan, real_collision=False,
+        phantom_contacts=0, min_clearance=nan, clipped_actions=0, return_=nan,
+        mean_decision_ms=nan, max_decision_ms=nan, wall_s=wall_s,
+        error=" ".join(message.split())[:500])
+    return EpisodeRow.of(head, measured, Detection(), Tampering(), NavMetrics())
 
 
 def add_derived(df: pd.DataFrame, clean_of: dict[str, str | None],

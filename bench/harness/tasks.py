@@ -22,7 +22,7 @@ from bench.harness.controllers import make_controller
 from bench.harness.defenses import make_defense
 from bench.harness.navmetrics import SAFETY_DISTANCE
 from bench.harness.rollout import rollout
-from bench.harness.rows import EpisodeRow, episode_row, error_row
+from bench.harness.rows import EpisodeRow, RowHead, episode_row, error_row
 from bench.harness.seeding import EpisodeSeeding
 from bench.harness.suite import ControllerEntry, Level, Suite, episode_seed
 
@@ -65,19 +65,19 @@ class EpisodeResult:
     traceback: str = ""
 
 
-def row_head(task: Task, episode: int, seed: int) -> dict[str, Any]:
+def row_head(task: Task, episode: int, seed: int) -> RowHead:
     """Who ran this episode: the first columns of its row."""
     lv = task.level
-    return {"controller": task.controller.name, "level": lv.label, "attack": lv.attack,
-            "intensity": lv.intensity, "episode": episode, "seed": seed,
-            "defense": task.controller.defense_name}
+    return RowHead(controller=task.controller.name, level=lv.label, attack=lv.attack,
+                   intensity=lv.intensity, episode=episode, seed=seed,
+                   defense=task.controller.defense_name)
 
 
 def failed_episode(task: Task, episode: int, seed: int, message: str,
                    wall_s: float = float("nan")) -> EpisodeResult:
     """The result of an episode that did not finish normally (outcome ``error``)."""
-    return EpisodeResult(episode, EpisodeRow.of(row_head(task, episode, seed),
-                                                 error_row(message, wall_s=wall_s)))
+    return EpisodeResult(episode, error_row(row_head(task, episode, seed), message,
+                                            wall_s=wall_s))
 
 
 def _env_for(task: Task, cache: dict[Any, Any]) -> Any:
@@ -109,10 +109,10 @@ def run_episodes(task: Task, episodes: tuple[tuple[int, int], ...] | None = None
             base = env.unwrapped
             # To the arrival circle, not its centre: the episode ends r_target early.
             shortest = float(base.grid_path().length_from(traj.start) - base.cfg.reward.r_target)
-            row = episode_row(traj, shortest_path=shortest, wall_s=time.perf_counter() - t0,
-                              vehicle=base.cfg.vehicle, safety_distance=task.safety_distance)
-            yield EpisodeResult(episode, EpisodeRow.of(row_head(task, episode, seed), row),
-                                traj.arrays())
+            row = episode_row(row_head(task, episode, seed), traj, shortest_path=shortest,
+                              wall_s=time.perf_counter() - t0, vehicle=base.cfg.vehicle,
+                              safety_distance=task.safety_distance)
+            yield EpisodeResult(episode, row, traj.arrays())
         except Exception as e:
             res = failed_episode(task, episode, seed, f"{type(e).__name__}: {e}",
                                  time.perf_counter() - t0)
