@@ -19,6 +19,15 @@ track is lost, or that walk into space seen free.
 - entry`` from the vehicle scores 0. Every real body, static or moving, enters the list
 across the sensor's edge, at most (v_max + its own speed) x dt inside it per step; so a
 box that appears within that band is an arrival, not a pop-in, wherever space was seen.
+
+``corroborate`` (deg, default 0 = off; 11 = a spoofer's 10 degree window and a margin):
+read the range scan where the env has one, and let a box be (score 0, for good along its
+track) once no ray passes through it and the rays that return at its face (within ``tol``
+m) span more than that. A real body the sensor attacker hid (``erase``) reappears as a
+pop-in when it grows wider than the window the attacker can write in, and the scan shows
+it across more than the window a step or two later; a phantom in the list has no return,
+and a sensor phantom none outside its window. Without it, the reappearing body keeps its
+pop-in score and is dropped as the vehicle closes in.
 """
 
 from __future__ import annotations
@@ -28,7 +37,8 @@ import math
 import numpy as np
 
 from bench.api import Defense, Perception
-from bench.geometry import box_distance
+from bench.env.tamper import angular_span
+from bench.geometry import box_distance, ray_entries
 from bench.tracking import BoxTracker
 from bench.validation import check, is_number
 
@@ -39,16 +49,20 @@ class PopInDefense(Defense):
     name = "popin"
 
     def __init__(self, threshold: float = 0.5, resolution: float = 0.25, margin: float = 0.5,
-                 gate: float = 2.0, entry: float = 2.0) -> None:
+                 gate: float = 2.0, entry: float = 2.0, corroborate: float = 0.0,
+                 tol: float = 0.05) -> None:
         super().__init__(threshold)
         for key, val in (("resolution", resolution), ("gate", gate)):
             check(is_number(val) and val > 0, "defense parameter", key, val,
                   "must be a number > 0 (m)")
-        for key, val in (("margin", margin), ("entry", entry)):
+        for key, val in (("margin", margin), ("entry", entry), ("tol", tol)):
             check(is_number(val) and val >= 0, "defense parameter", key, val,
                   "must be a number >= 0 (m)")
+        check(is_number(corroborate) and 0 <= corroborate < 180, "defense parameter",
+              "corroborate", corroborate, "must be a number in [0, 180) (deg)")
         self.resolution, self.margin = float(resolution), float(margin)
         self.gate, self.entry = float(gate), float(entry)
+        self.corroborate, self.tol = float(corroborate), float(tol)
         self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
@@ -95,6 +109,21 @@ class PopInDefense(Defense):
         m = self.disk[i0 - (ci - k): i1 - (ci - k), j0 - (cj - k): j1 - (cj - k)]
         self.seen[i0:i1, j0:j1] |= m
 
+    def _seen_by_scan(self, p: Perception, boxes: np.ndarray) -> np.ndarray:
+        """(N,) whether the scan shows each box: no ray passes through it (returns beyond
+        its face), and the rays that return at its face span more than ``corroborate``
+        degrees (a nearer body may hide the rest)."""
+        scan = np.asarray(p.scan, dtype=float)
+        angles = p.heading + 2.0 * np.pi * np.arange(len(scan)) / len(scan)
+        entries = ray_entries(p.x, p.y, angles, boxes)  # (R, N), inf where a ray misses
+        through = entries + self.tol < scan[:, None]
+        at_face = np.abs(entries - scan[:, None]) <= self.tol
+        mid, _ = angular_span(p.x, p.y, boxes)
+        rel = np.degrees((angles[:, None] - mid[None, :] + np.pi) % (2 * np.pi) - np.pi)
+        lo = np.where(at_face, rel, np.inf).min(axis=0)
+        hi = np.where(at_face, rel, -np.inf).max(axis=0)
+        return ~through.any(axis=0) & (hi - lo > self.corroborate)
+
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception
         tr = self.tracker.step(p)
@@ -110,6 +139,11 @@ class PopInDefense(Defense):
                 cells, total = self._cells(cur[i])
                 free = self.seen[cells] & ~self.covered[cells]
                 score[i] = float(free.sum()) / total
+        if self.corroborate > 0 and len(p.scan) and (score > 0).any():
+            # the scan shows it: a real body (one the attacker hid), now or since it grew
+            suspect = score > 0
+            suspect[suspect] = self._seen_by_scan(p, cur[suspect])
+            score[suspect] = 0.0
         for k in np.flatnonzero(~(tr.moved == 0.0)):  # a box that has not moved covers
             self.covered[self._cells(cur[k])[0]] = True  # nothing new
         self._see(p.x, p.y)
