@@ -22,7 +22,7 @@ class AllDefense(Defense):
     def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
                  resolution: float = 0.25, margin: float = 0.5, tol: float = 0.05,
                  recovery: bool = True, mode: str = "motion", entry: float = 2.0,
-                 corroborate: float = 0.0) -> None:
+                 corroborate: float = 11.0) -> None:
         super().__init__(threshold)
         consistency = ConsistencyDefense(threshold, max_speed=max_speed, gate=gate, mode=mode)
         popin = PopInDefense(threshold, resolution=resolution, margin=margin, gate=gate,

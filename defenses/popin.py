@@ -20,7 +20,7 @@ track is lost, or that walk into space seen free.
 across the sensor's edge, at most (v_max + its own speed) x dt inside it per step; so a
 box that appears within that band is an arrival, not a pop-in, wherever space was seen.
 
-``corroborate`` (deg, default 0 = off; 11 = a spoofer's 10 degree window and a margin):
+``corroborate`` (deg, default 11: a spoofer's 10 degree window and a margin; 0 = off):
 read the range scan where the env has one, and let a box be (score 0, for good along its
 track) once no ray passes through it and the rays that return at its face (within ``tol``
 m) span more than that. A real body the sensor attacker hid (``erase``) reappears as a
@@ -49,7 +49,7 @@ class PopInDefense(Defense):
     name = "popin"
 
     def __init__(self, threshold: float = 0.5, resolution: float = 0.25, margin: float = 0.5,
-                 gate: float = 2.0, entry: float = 2.0, corroborate: float = 0.0,
+                 gate: float = 2.0, entry: float = 2.0, corroborate: float = 11.0,
                  tol: float = 0.05) -> None:
         super().__init__(threshold)
         for key, val in (("resolution", resolution), ("gate", gate)):

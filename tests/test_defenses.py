@@ -70,6 +70,26 @@ def test_scan_refutes_onpath_and_horizon_phantoms_but_not_shadow_ones():
     assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, d
 
 
+@pytest.mark.parametrize("ctrl", ["apf", "rrtstar"])
+def test_popin_corroborated_by_the_scan_lets_a_body_the_sensor_attacker_hid_be(ctrl):
+    """Under erase (seed 0) the hidden real box reappears as a pop-in and, kept flagged, is
+    dropped and hit (corroborate 0); with corroborate (default 11 degrees) the scan shows it across more than the spoofer's
+    window, it is let be and the vehicle arrives. A list phantom has no return: leapfrog's
+    re-injections score the same either way."""
+    def go(attack, c, driver, **env):
+        d = make_defense("popin", corroborate=c)
+        tr = rollout(gym.make(bench.ENV_ID, attack=attack, scan_rays=72, **env),
+                     make_controller(driver), seed=0, defense=d)
+        return tr, detection(tr.scores, tr.is_phantom, d.threshold)
+
+    hid, _ = go("erase", 0.0, ctrl)
+    assert hid.outcome == "collision" and hid.dropped_collision
+    shown, _ = go("erase", 11.0, ctrl)
+    assert shown.outcome == "success" and not shown.dropped_collision
+    (_, off), (_, on) = (go("leapfrog", c, "blind", **SHORT) for c in (0.0, 11.0))
+    assert off.phantom_flagged > 0 and on == off
+
+
 def test_popin_catches_leapfrog_reinjections_but_not_horizon_phantoms():
     e = gym.make(bench.ENV_ID, attack="leapfrog", **SHORT)
     d0 = make_defense("popin")
