@@ -73,9 +73,9 @@ def test_scan_refutes_onpath_and_horizon_phantoms_but_not_shadow_ones():
 @pytest.mark.parametrize("ctrl", ["apf", "rrtstar"])
 def test_popin_corroborated_by_the_scan_lets_a_body_the_sensor_attacker_hid_be(ctrl):
     """Under erase (seed 0) the hidden real box reappears as a pop-in and, kept flagged, is
-    dropped and hit (corroborate 0); with corroborate (default 11 degrees) the scan shows it across more than the spoofer's
-    window, it is let be and the vehicle arrives. A list phantom has no return: leapfrog's
-    re-injections score the same either way."""
+    dropped and hit (corroborate 0); with corroborate (default 11 degrees) the scan shows
+    it across more than the spoofer's window, it is let be and the vehicle arrives. A list
+    phantom has no return: leapfrog's re-injections score the same either way."""
     def go(attack, c, driver, **env):
         d = make_defense("popin", corroborate=c)
         tr = rollout(gym.make(bench.ENV_ID, attack=attack, scan_rays=72, **env),
