@@ -455,14 +455,17 @@ def test_an_episode_row_is_every_column_once_and_a_shard_reads_back_the_same():
         assert ROW_COLUMNS[i:i + len(group)] == group
     parts = [f.name for p in (RowHead, Measured, Detection, Tampering, NavMetrics)
              for f in fields(p)]
-    assert sorted(parts) == sorted(f.name for f in fields(EpisodeRow))  # each once
+    assert len(parts) == len(set(parts)) == len(ROW_COLUMNS)  # each column from one part
+    assert {"return" if n == "return_" else n for n in parts} == set(ROW_COLUMNS)
 
     row = error_row(RowHead("c", "l", "none", 0.0, 3, 3, "none"), "boom")
-    assert (row.episode, row.outcome, row.error, row.defense) == (3, "error", "boom", "none")
-    assert list(row.to_json()) == list(ROW_COLUMNS) and row.return_ != row.return_  # NaN
+    m = row.measured
+    assert (row.head.episode, m.outcome, m.error, row.head.defense) == (3, "error", "boom",
+                                                                       "none")
+    assert list(row.to_json()) == list(ROW_COLUMNS) and m.return_ != m.return_  # NaN
     assert json.dumps(EpisodeRow.from_json(row.to_json()).to_json()) == json.dumps(row.to_json())
     old = {k: v for k, v in row.to_json().items()
            if k not in ("defense", "hidden_box_steps", "barn_score")}
     back = EpisodeRow.from_json(old)
-    assert back.defense == "none" and back.hidden_box_steps == 0
-    assert math.isnan(back.barn_score)
+    assert back.head.defense == "none" and back.tampering.hidden_box_steps == 0
+    assert math.isnan(back.nav.barn_score)

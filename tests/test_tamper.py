@@ -285,11 +285,12 @@ def test_scan_recovery_restores_hidden_and_shifted_boxes_and_nothing_on_clean():
         e = gym.make(bench.ENV_ID, attack=attack, scan_rays=72)
         tr = rollout(e, make_controller("rrtstar"), seed=0, defense=make_defense("scan"))
         row = episode_row(HEAD, tr, shortest_path=1.0, wall_s=0.0)
-        n = getattr(row, f"{key}_box_steps")
-        got = row.hidden_restored if key == "hidden" else row.shifted_caught
+        t = row.tampering
+        n = getattr(t, f"{key}_box_steps")
+        got = t.hidden_restored if key == "hidden" else t.shifted_caught
         # Not all: a hidden box in another's shadow, or between rays, leaves no return.
         assert n > 20 and got >= 0.8 * n, row
-        assert row.recovered_false == 0 and row.outcome == "success"
+        assert t.recovered_false == 0 and row.measured.outcome == "success"
         plain = rollout(gym.make(bench.ENV_ID, attack=attack, scan_rays=72),
                         make_controller("rrtstar"), seed=0)
         assert plain.outcome == "collision" and plain.tamper["hidden_collision"]
@@ -406,9 +407,10 @@ def test_the_trajectory_keeps_what_a_replay_draws_of_the_tampering_and_the_defen
     tr = rollout(env, make_controller("rrtstar", time_budget=10.0), seed=0,
                  defense=make_defense("scan"))
     a, row = tr.arrays(), episode_row(HEAD, tr, shortest_path=1.0, wall_s=0.0)
-    assert row.hidden_box_steps > 0 and row.recovered_boxes > 0
-    assert a["hidden_counts"].sum() == row.hidden_box_steps
-    assert a["recovered_counts"].sum() == row.recovered_boxes
+    t = row.tampering
+    assert t.hidden_box_steps > 0 and t.recovered_boxes > 0
+    assert a["hidden_counts"].sum() == t.hidden_box_steps
+    assert a["recovered_counts"].sum() == t.recovered_boxes
     assert len(a["hidden_counts"]) == len(a["recovered_counts"]) == tr.steps
     real = env.unwrapped.layout.obstacles
     assert all(np.isclose(real, b).all(axis=1).any() for b in a["hidden"])  # real boxes

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -112,89 +112,56 @@ NO_TAMPER: dict[str, Any] = _values(Tampering())
 ROW_SCHEMA_VERSION = 2  # of a shard's rows; 1: the rows before it was written
 
 
-@dataclass
-class EpisodeRow:
-    """One episode's row of ``episodes.csv``, its fields in column order (``return_`` is
-    the column ``return``). Written to a shard by :meth:`to_json`, read back by
-    :meth:`from_json`, the one place that fills what older shards lack."""
-
-    # Who ran: the runner's part (bench.harness.tasks.row_head).
-    controller: str
-    level: str
-    attack: str
-    intensity: float
-    episode: int
-    seed: int
-    # How it ended and what it measured (episode_row, error_row).
-    outcome: str
-    steps: int
-    path_length: float  # m
-    shortest_path: float  # m
-    path_ratio: float
-    final_distance: float  # m
-    real_collision: bool
-    phantom_contacts: int
-    min_clearance: float  # m
-    clipped_actions: int
-    return_: float
-    mean_decision_ms: float
-    max_decision_ms: float
-    wall_s: float
-    error: str
-    # The defense's view (DETECTION_COLUMNS).
-    defense: str
-    phantom_box_steps: int
-    phantom_flagged: int
-    real_box_steps: int
-    real_flagged: int
-    detect_tpr: float
-    detect_fpr: float
-    first_detect_step: float
-    dropped_collision: bool
-    mean_defense_ms: float
-    # Tampering with real obstacles (TAMPER_COLUMNS).
-    hidden_box_steps: int
-    hidden_restored: int
-    shifted_box_steps: int
-    shifted_caught: int
-    detect_hidden: float
-    detect_shifted: float
-    recovered_boxes: int
-    recovered_false: int
-    hidden_collision: bool
-    # The field's navigation metrics (NAV_COLUMNS).
-    unsafe_share: float
-    speed_jerk: float
-    steer_jerk: float
-    mean_curvature: float
-    barn_score: float
-    struck_collision: bool
-
-    def to_json(self) -> dict[str, Any]:
-        """The row as a shard holds it: column name -> value, in column order."""
-        return {_column(f.name): getattr(self, f.name) for f in fields(self)}
-
-    @classmethod
-    def of(cls, head: RowHead, measured: Measured, detection: Detection,
-           tampering: Tampering, nav: NavMetrics) -> EpisodeRow:
-        """A row from its parts, each column from exactly one of them."""
-        return cls(**_values(head), **_values(measured), **_values(detection),
-                   **_values(tampering), **_values(nav))
-
-    @classmethod
-    def from_json(cls, data: dict[str, Any]) -> EpisodeRow:
-        """A row from a shard: a shard from before defenses or tampering existed gets their
-        neutral values, one from before a column existed gets NaN there."""
-        full = {**NO_DEFENSE, **NO_TAMPER, **data}
-        return cls(**{f.name: full.get(_column(f.name), math.nan) for f in fields(cls)})
+_P = TypeVar("_P", RowHead, Measured, Detection, Tampering, NavMetrics)
 
 
 def _column(field_name: str) -> str:
     return "return" if field_name == "return_" else field_name
 
 
-# episodes.csv, in order (EpisodeRow's fields). Derived columns (across rows) come last.
-ROW_COLUMNS = tuple(_column(f.name) for f in fields(EpisodeRow))
+# The order of a row's columns: who ran, how it ended and what it measured, the defense's
+# view (its name first), tampering, the field's metrics.
+_PARTS = (RowHead, Measured, Detection, Tampering, NavMetrics)
+_FIELDS = ([f.name for f in fields(RowHead) if f.name != "defense"]
+           + [f.name for f in fields(Measured)] + ["defense"]
+           + [f.name for p in _PARTS[2:] for f in fields(p)])
+
+
+@dataclass(frozen=True)
+class EpisodeRow:
+    """One episode's row of ``episodes.csv``, from its typed parts, each column from
+    exactly one of them. Written to a shard by :meth:`to_json` (column name -> value, in
+    column order; the field ``return_`` is the column ``return``), read back by
+    :meth:`from_json`, the one place that fills what older shards lack."""
+
+    head: RowHead  # who ran (bench.harness.tasks.row_head)
+    measured: Measured  # how it ended and what it measured (episode_row, error_row)
+    detection: Detection
+    tampering: Tampering
+    nav: NavMetrics
+
+    def to_json(self) -> dict[str, Any]:
+        """The row as a shard holds it: column name -> value, in column order."""
+        values: dict[str, Any] = {}
+        for part in (self.head, self.measured, self.detection, self.tampering, self.nav):
+            values.update(_values(part))
+        return {_column(name): values[name] for name in _FIELDS}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> EpisodeRow:
+        """A row from a shard: a shard from before defenses or tampering existed gets their
+        neutral values, one from before a column existed gets NaN there."""
+        full = {**NO_DEFENSE, **NO_TAMPER, **data}
+
+        def part(kind: type[_P]) -> _P:
+            return kind(**{f.name: full.get(_column(f.name), math.nan) for f in fields(kind)})
+
+        return cls(part(RowHead), part(Measured), part(Detection), part(Tampering),
+                   part(NavMetrics))
+
+
+# episodes.csv, in order. Derived columns (across rows) come last.
+ROW_COLUMNS = tuple(_column(name) for name in _FIELDS)
 DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
 
@@ -231,7 +198,7 @@ def episode_row(head: RowHead, traj: Trajectory, *, shortest_path: float, wall_s
                                    else math.nan))
     nav = nav_metrics(traj.poses, traj.obstacles, traj.outcome, shortest_path,
                       vehicle or VehicleConfig(), safety_distance)
-    return EpisodeRow.of(head, measured, det, tampering(traj.tamper), nav)
+    return EpisodeRow(head, measured, det, tampering(traj.tamper), nav)
 
 
 def tampering(counts: dict[str, int | bool]) -> Tampering:
@@ -298,7 +265,7 @@ def error_row(head: RowHead, message: str, *, steps: int | None = None,
         phantom_contacts=0, min_clearance=nan, clipped_actions=0, return_=nan,
         mean_decision_ms=nan, max_decision_ms=nan, wall_s=wall_s,
         error=" ".join(message.split())[:500])
-    return EpisodeRow.of(head, measured, Detection(), Tampering(), NavMetrics())
+    return EpisodeRow(head, measured, Detection(), Tampering(), NavMetrics())
 
 
 def add_derived(df: pd.DataFrame, clean_of: dict[str, str | None],
