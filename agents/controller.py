@@ -18,9 +18,9 @@ import numpy as np
 
 from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
 from agents.motion import MotionTracker
-from agents.seedrun import SeedState, seed_runs, trained
+from agents.seedrun import SeedRun, SeedState, seed_runs, trained
 from bench.env.config import SensorConfig
-from bench.env.perception import Perception, obs_size
+from bench.env.perception import Perception, obs_size, vector_with
 from bench.errors import BenchError
 
 TRAIN_EPISODES = "train_episodes.csv"  # the log a training run leaves (agents.train)
@@ -33,12 +33,27 @@ def _load(folder: str, mtime_ns: int, agent: str, obs_dim: int) -> LoadedActor:
     return load_checkpoint(Path(folder), agent, obs_dim)
 
 
+def _trained_sensor(agent: str, folders: list[Path]) -> tuple[int, str]:
+    """The number of obstacles and the frame the checkpoints were trained to observe (their
+    cards' env settings; the defaults where a card names none)."""
+    default = SensorConfig()
+    seen = set()
+    for f in folders:
+        env = ((SeedRun(f).card() or {}).get("hyperparameters") or {}).get("env") or {}
+        seen.add((int(env.get("n_closest", default.n_closest)),
+                  str(env.get("obs_frame", default.obs_frame))))
+    if len(seen) > 1:
+        raise BenchError(f"{agent}: the checkpoints were trained to observe differently "
+                         f"(n_closest, obs_frame): {sorted(seen)}")
+    return seen.pop()
+
+
 class _ActorController:
     agent = ""
     motion = False  # the checkpoints observe obstacle motion (agents.motion)
 
-    def __init__(self, checkpoint_seed: int | str = "all", checkpoint_dir: str | None = None,
-                 obs_dim: int = obs_size(SensorConfig().n_closest)) -> None:
+    def __init__(self, checkpoint_seed: int | str = "all",
+                 checkpoint_dir: str | None = None) -> None:
         folders = self._folders(checkpoint_seed, checkpoint_dir)
         if not folders:
             root = Path(checkpoint_dir) if checkpoint_dir else shipped_dir(self.agent)
@@ -49,16 +64,17 @@ class _ActorController:
                 + (f" (not trained yet: {', '.join(started)})" if started else "")
                 + f"; make one with: bench train --agent {self.agent} --seed 0"
             )
-        self.obs_dim, self.folders = obs_dim, folders
-        n_closest = (obs_dim - obs_size(0)) // 2
-        frame = obs_dim + (2 * n_closest if self.motion else 0)
+        self.n_closest, self.obs_frame = _trained_sensor(self.agent, folders)
+        self.obs_dim, self.folders = obs_size(self.n_closest), folders
+        frame = self.obs_dim + (2 * self.n_closest if self.motion else 0)
         self.actors: list[LoadedActor] = [
             _load(str(f), (f / ACTOR_FILE).stat().st_mtime_ns
                   if (f / ACTOR_FILE).exists() else 0, self.agent, frame)
             for f in folders]
-        self.track = MotionTracker(n_closest)
+        self.track = MotionTracker(self.n_closest)
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
+        self.reencode = False
 
     @classmethod
     def _folders(cls, checkpoint_seed: int | str, checkpoint_dir: str | None) -> list[Path]:
@@ -93,9 +109,9 @@ class _ActorController:
                 for f in self.folders}
 
     def reset(self, perception: Perception, *, seed: int) -> None:
-        if len(perception.vector) != self.obs_dim:
-            raise BenchError(f"{self.agent}: env observation size {len(perception.vector)} "
-                             f"does not match the checkpoint's {self.obs_dim}")
+        # An env that shows another number of obstacles than training did: the vector is
+        # built again from the perceived boxes, as training saw it.
+        self.reencode = len(perception.vector) != self.obs_dim
         self.actor = self.actors[seed % len(self.actors)]
         # Same stacking as training (agents.wrappers.stack_observations): oldest first,
         # the reset vector repeated to fill the stack.
@@ -105,9 +121,10 @@ class _ActorController:
 
     def _frame(self, p: Perception) -> np.ndarray:
         """One step's input, as in training (agents.wrappers.observation_pipeline)."""
+        vec = vector_with(p, self.n_closest, self.obs_frame) if self.reencode else p.vector
         if not self.motion:
-            return p.vector
-        return np.concatenate([p.vector, self.track(p.obstacles)])
+            return vec
+        return np.concatenate([vec, self.track(p.obstacles)])
 
     def act(self, perception: Perception) -> np.ndarray:
         if perception.t > 0:

@@ -234,3 +234,28 @@ def test_training_levers_change_what_they_name():  # (torch.compile's import war
         got = lever_speed(LEVERS[name], 400, extra=("buffer_size=5000",))
         assert got["updates_per_transition"] == pytest.approx(ratio, abs=0.02), name
         assert got["env_steps_per_s"] > 0
+
+
+def test_an_agent_trained_on_more_obstacles_drives_the_paper_env_as_its_own(tmp_path):
+    """Trained to observe the 8 nearest obstacles (env n_closest 8), the controller builds
+    that vector from the perceived boxes in an env that shows 5: the episode is the one it
+    drives in an 8-obstacle env, step for step."""
+    import gymnasium as gym
+
+    import bench
+    from bench.env.perception import obs_size, vector_with
+    from bench.harness.rollout import rollout
+
+    train("ddpg", 0, tmp_path / "wide", steps=400, overrides=[*TINY, "env.n_closest=8"],
+          progress=False)
+    ctrl = DDPGController(checkpoint_dir=str(tmp_path / "wide"))
+    assert (ctrl.n_closest, ctrl.obs_dim) == (8, obs_size(8))
+    own = rollout(gym.make(bench.ENV_ID, n_closest=8, max_steps=60), ctrl, seed=3)
+    paper = rollout(gym.make(bench.ENV_ID, max_steps=60), ctrl, seed=3)
+    assert own.steps > 10 and np.array_equal(own.poses, paper.poses)
+    env = gym.make(bench.ENV_ID, n_closest=8).unwrapped  # the rebuilt vector is the env's
+    env.reset(seed=4)
+    for _ in range(15):
+        p = env.perceive()
+        assert np.array_equal(vector_with(p, 8, "ego"), p.vector)
+        env.step(np.array([0.6, 0.2]))

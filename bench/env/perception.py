@@ -112,7 +112,9 @@ def with_added(p: Perception, boxes: np.ndarray, cfg: EnvConfig) -> Perception:
     return _rebuilt(p, merged[order], cfg)
 
 
-def _rebuilt(p: Perception, kept: np.ndarray, cfg: EnvConfig) -> Perception:
+def _vector(p: Perception, kept: np.ndarray, cfg: EnvConfig) -> np.ndarray:
+    """The RL vector of ``p``'s vehicle state with ``kept`` (nearest first) as its boxes,
+    exactly as the env builds it (the nearest edge points, the same padding)."""
     near = kept[: cfg.sensor.n_closest]
     cx, cy = clamp_to_boxes(p.x, p.y, near)
     ex, ey = cx.tolist(), cy.tolist()
@@ -121,7 +123,22 @@ def _rebuilt(p: Perception, kept: np.ndarray, cfg: EnvConfig) -> Perception:
         fix = closest_boundary_points(p.x, p.y, near[inside])
         for j, k in enumerate(np.flatnonzero(inside)):
             ex[k], ey[k] = float(fix[j, 0]), float(fix[j, 1])
-    vec = encode(p.x, p.y, p.heading, p.speed, p.target, ex, ey, cfg)
+    return encode(p.x, p.y, p.heading, p.speed, p.target, ex, ey, cfg)
+
+
+def vector_with(p: Perception, n_closest: int, obs_frame: str) -> np.ndarray:
+    """``p``'s RL vector as an env with these sensor settings would build it from the same
+    perceived boxes (the list holds every box in range): for a controller trained to
+    observe another number of obstacles than the env's."""
+    cfg = EnvConfig()
+    cfg = replace(cfg, world=replace(cfg.world, world_size=p.world_size), vehicle=p.vehicle,
+                  sensor=replace(cfg.sensor, n_closest=n_closest, obs_frame=obs_frame,
+                                 sensor_range=p.sensor_range))
+    return _vector(p, np.asarray(p.obstacles, dtype=float).reshape(-1, 4), cfg)
+
+
+def _rebuilt(p: Perception, kept: np.ndarray, cfg: EnvConfig) -> Perception:
+    vec = _vector(p, kept, cfg)
     kept = np.array(kept)  # own copy: the caller's array stays writable for it
     for a in (kept, vec):
         a.flags.writeable = False
