@@ -45,3 +45,14 @@ recipe:
     eddpg: {agent: eddpg, shipped: true}   # agents/checkpoints/eddpg
     eddpg-8env: {agent: eddpg, set: ["n_envs=8", "buffer_size=100000"]}
     eddpg-600k: {agent: eddpg, set: ["total_timesteps=600000"]}  # half the steps (and the lr decay over them): half the CPU of a run
+competence:
+  description: "what makes a learned controller as competent as the planners: the algorithm, the width, n-step returns, the budget and how many obstacles it observes, one lever at a time on the ddpg recipe"
+  levels: [clean, paper]
+  baseline: ddpg
+  variants:
+    ddpg: {agent: ddpg, shipped: true}   # agents/checkpoints/ddpg ([64, 64], 1M steps)
+    td3: {agent: ddpg, set: ["td3=true"]}
+    wide: {agent: ddpg, set: ["net_arch=[256, 256]"]}   # ~12x the CPU per step of [64, 64]
+    n-step: {agent: ddpg, set: ["n_step=3"]}
+    obs-10: {agent: ddpg, set: ["env.n_closest=10"]}   # the controller rebuilds its vector in 5-obstacle suites
+    budget-2x: {agent: ddpg, set: ["total_timesteps=2000000"]}

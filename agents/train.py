@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import DDPG, TD3
+from stable_baselines3.common.buffers import NStepReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import (
@@ -117,6 +118,9 @@ def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | No
         verbose=0,
         tensorboard_log=str(log_dir) if log_dir and hp.tensorboard else None,
     )
+    if hp.n_step > 1:  # SB3 returns each sample's discount gamma^k; both updates read it
+        kwargs["replay_buffer_class"] = NStepReplayBuffer
+        kwargs["replay_buffer_kwargs"] = {"n_steps": hp.n_step, "gamma": hp.gamma}
     if sb3_update and hp.algo != "ddpg":
         raise BenchError("sb3_update is for the ddpg recipe (EDDPG's PER update is ours)")
     model: TD3  # SB3's DDPG is a TD3 with one critic, no target noise, no delay

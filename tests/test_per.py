@@ -123,18 +123,20 @@ def test_memory_optimized_storage_is_refused_clearly():
         PrioritizedReplayBuffer(64, OBS, ACT, device="cpu", optimize_memory_usage=True)
 
 
-@pytest.mark.parametrize("td3", [False, True])
-def test_lean_update_gives_sb3_weights_bit_for_bit(td3):
+@pytest.mark.parametrize(("td3", "n_step"), [(False, 1), (True, 1), (False, 3)])
+def test_lean_update_gives_sb3_weights_bit_for_bit(td3, n_step):
     """LeanDDPG skips only work whose result SB3 throws away (agents/eddpg.py); LeanTD3,
     the same update with twin critics, target smoothing and the delayed actor, gives
-    SB3's TD3 weights (its target noise drawn from torch's generator as SB3 draws it)."""
+    SB3's TD3 weights (its target noise drawn from torch's generator as SB3 draws it); with
+    n-step returns both read each sample's discount from SB3's NStepReplayBuffer."""
     import torch as th
 
     from agents.config import load_config
     from agents.train import make_model, make_vec_env
 
     hp = load_config("ddpg", ["learning_starts=200", "n_envs=2", "buffer_size=2000",
-                              "batch_size=32", "net_arch=[16,16]", f"td3={str(td3).lower()}"])
+                              "batch_size=32", "net_arch=[16,16]", f"td3={str(td3).lower()}",
+                              f"n_step={n_step}"])
     nets = []
     for sb3 in (True, False):
         th.manual_seed(7)  # the target noise's generator, the same for both
@@ -142,6 +144,7 @@ def test_lean_update_gives_sb3_weights_bit_for_bit(td3):
         name = "TD3" if td3 else "DDPG"
         assert type(model).__name__ == (name if sb3 else f"Lean{name}")
         assert len(model.critic.q_networks) == (2 if td3 else 1)
+        assert (type(model.replay_buffer).__name__ == "NStepReplayBuffer") == (n_step > 1)
         model.learn(500)  # 150 updates after learning_starts
         nets.append([p.detach().clone() for m in (model.actor, model.critic,
                                                    model.actor_target, model.critic_target)
