@@ -282,8 +282,11 @@ def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
     defended cell give the same rows for blocks of 1, 2 and 4 episodes, locally and on Ray."""
     runs = []
     for block, backend in ((4, "local"), (1, "local"), (2, "ray")):
-        if backend == "ray" and importlib.util.find_spec("ray") is None:
-            continue
+        if backend == "ray":  # the local rows are checked; Ray's are what the name claims
+            pd.testing.assert_frame_equal(runs[0], runs[1])
+            assert len(runs[0]) == 18
+            if importlib.util.find_spec("ray") is None:
+                pytest.skip("ray is not installed (pip install -e '.[ray]'): local rows only")
         p = tmp_path / f"seeded{block}.yaml"
         p.write_text(SEEDED_SUITE.format(block=block))
         out = tmp_path / f"b{block}"
@@ -294,9 +297,8 @@ def test_rows_do_not_depend_on_block_size_worker_or_backend(tmp_path):
         runs.append(csv_without_timing(out / "episodes.csv"))
         if backend == "ray":
             assert json.loads((out / "manifest.json").read_text())["ray"]["nodes"] >= 1
-    for other in runs[1:]:
-        pd.testing.assert_frame_equal(runs[0], other)
-    assert len(runs) >= 2 and len(runs[0]) == 18
+    assert len(runs) == 3
+    pd.testing.assert_frame_equal(runs[0], runs[2])
     assert set(runs[0]["controller"]) == {"noisy", "rrtstar", "apf+popin"}
 
 
