@@ -64,17 +64,24 @@ def wait_for(url: str, timeout_s: float = 90.0) -> None:
     sys.exit(f"arena check: Planner Arena did not answer on {url} in {timeout_s:.0f} s")
 
 
-def browse(browser: str, url: str, out: Path) -> str:
-    """The page's DOM after its scripts ran, and a screenshot at ``out``."""
+def _chromium(browser: str, *args: str) -> str:
     with tempfile.TemporaryDirectory() as prof:
-        dom = subprocess.run([browser, *CHROMIUM_FLAGS, f"--user-data-dir={prof}",
-                              "--dump-dom", url], capture_output=True, text=True,
-                             timeout=120, check=True).stdout
-    with tempfile.TemporaryDirectory() as prof:
-        subprocess.run([browser, *CHROMIUM_FLAGS, f"--user-data-dir={prof}",
-                        f"--screenshot={out}", url], capture_output=True, timeout=120,
-                       check=True)
-    return dom
+        return subprocess.run([browser, *CHROMIUM_FLAGS, f"--user-data-dir={prof}", *args],
+                              capture_output=True, text=True, timeout=120, check=True).stdout
+
+
+def browse(browser: str, url: str, out: Path, want: list[str], tries: int = 3) -> list[str]:
+    """The names in ``want`` missing from the page's DOM after its scripts ran, asked up to
+    ``tries`` times (the tables arrive over the app's websocket, late on a busy machine),
+    and a screenshot at ``out``."""
+    missing = want
+    for _ in range(tries):
+        dom = _chromium(browser, "--dump-dom", url)
+        missing = [name for name in want if f">{name}<" not in dom and f'"{name}"' not in dom]
+        if not missing:
+            break
+    _chromium(browser, f"--screenshot={out}", url)
+    return missing
 
 
 def main(out: Path) -> int:
@@ -94,11 +101,10 @@ def main(out: Path) -> int:
     try:
         url = f"http://127.0.0.1:{port}/"
         wait_for(url)
-        dom = browse(browser, url, out / "planner_arena.png")
+        missing = browse(browser, url, out / "planner_arena.png", want)
     finally:
         server.terminate()
         server.wait(timeout=30)
-    missing = [name for name in want if f">{name}<" not in dom and f'"{name}"' not in dom]
     if missing:
         print(f"arena check: FAILED, not on the page: {', '.join(missing)}")
         return 1
