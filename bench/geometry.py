@@ -203,6 +203,12 @@ def remaining_length(path: np.ndarray, seg: int, q: np.ndarray) -> float:
     return path_length(np.concatenate([np.reshape(q, (1, 2)), path[seg + 1:]]))
 
 
+def scan_angles(heading: float, n: int) -> np.ndarray:
+    """The (n,) angles (rad) of a range scan's rays: ray k at ``heading + 2 pi k / n``,
+    counter-clockwise (``bench.env.perception.Perception.scan``)."""
+    return heading + 2.0 * np.pi * np.arange(n) / n
+
+
 def ray_entries(x: float, y: float, angles: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """(R, N) distance (m) along each ray from (x, y) at ``angles`` (rad) to where it
     enters each box: 0 from inside a box, ``inf`` for a box the ray misses. One slab test

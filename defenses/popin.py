@@ -38,7 +38,7 @@ import numpy as np
 
 from bench.api import Defense, Perception
 from bench.env.tamper import angular_span
-from bench.geometry import box_distance, ray_entries
+from bench.geometry import box_distance, ray_entries, refuted, scan_angles
 from bench.tracking import BoxTracker
 from bench.validation import check, is_number
 
@@ -114,15 +114,14 @@ class PopInDefense(Defense):
         its face), and the rays that return at its face span more than ``corroborate``
         degrees (a nearer body may hide the rest)."""
         scan = np.asarray(p.scan, dtype=float)
-        angles = p.heading + 2.0 * np.pi * np.arange(len(scan)) / len(scan)
+        angles = scan_angles(p.heading, len(scan))
         entries = ray_entries(p.x, p.y, angles, boxes)  # (R, N), inf where a ray misses
-        through = entries + self.tol < scan[:, None]
         at_face = np.abs(entries - scan[:, None]) <= self.tol
         mid, _ = angular_span(p.x, p.y, boxes)
         rel = np.degrees((angles[:, None] - mid[None, :] + np.pi) % (2 * np.pi) - np.pi)
         lo = np.where(at_face, rel, np.inf).min(axis=0)
         hi = np.where(at_face, rel, -np.inf).max(axis=0)
-        return ~through.any(axis=0) & (hi - lo > self.corroborate)
+        return ~refuted(entries, scan, self.tol) & (hi - lo > self.corroborate)
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception

@@ -53,7 +53,7 @@ class ScanDefense(Defense):
         and recover both."""
         if p is not self._of:
             n = len(p.scan)
-            angles = p.heading + 2.0 * np.pi * np.arange(n) / n
+            angles = geometry.scan_angles(p.heading, n)
             boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)
             entries = geometry.ray_entries(p.x, p.y, angles, boxes)
             self._cache, self._of = (angles, boxes, entries), p

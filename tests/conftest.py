@@ -43,7 +43,12 @@ def bench(*args: str, check: bool = True, **kw) -> subprocess.CompletedProcess:
     """``bench ARGS`` that must succeed (unless ``check`` is false)."""
     r = subprocess.run([*BENCH, *args], capture_output=True, text=True, env=cli_env(),
                        timeout=240, **kw)
-    if check and r.returncode != 0:
+    return _succeeded(r, args) if check else r
+
+
+def _succeeded(r: subprocess.CompletedProcess, args: tuple[str, ...]
+               ) -> subprocess.CompletedProcess:
+    if r.returncode != 0:
         raise AssertionError(f"bench {' '.join(args)} -> {r.returncode}\n{r.stderr[-3000:]}")
     return r
 
@@ -90,6 +95,4 @@ def bench_here(*args: str, check: bool = True, cwd: Path | None = None
     """:func:`bench` in this process (:func:`cli`): for runs whose rows, files and messages
     are under test, not the process; episodes still run in the pool's own workers."""
     r = cli(*args, cwd=cwd)
-    if check and r.returncode != 0:
-        raise AssertionError(f"bench {' '.join(args)} -> {r.returncode}\n{r.stderr[-3000:]}")
-    return r
+    return _succeeded(r, args) if check else r

@@ -55,7 +55,6 @@ def _mean(s: np.ndarray, axis: int) -> np.ndarray:
     return np.asarray(np.mean(s, axis=axis))
 
 
-
 def mean_cis(samples: Sequence[np.ndarray | Sequence[float]]) -> list[Interval]:
     """:func:`mean_ci` of each sample; the samples of one size share a scipy call."""
     out: list[Interval] = []

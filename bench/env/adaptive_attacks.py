@@ -23,7 +23,15 @@ from __future__ import annotations
 import numpy as np
 
 from bench.env.attack_base import Attack, AttackWorld, _require
-from bench.geometry import EMPTY_BOXES, box_distance, ray_cast, ray_entries, refuted, squares
+from bench.geometry import (
+    EMPTY_BOXES,
+    box_distance,
+    ray_cast,
+    ray_entries,
+    refuted,
+    scan_angles,
+    squares,
+)
 from bench.validation import is_int, is_number
 
 
@@ -143,7 +151,7 @@ class ShadowAttack(Attack):
 
     def _angles(self, heading: float) -> np.ndarray:
         n = self.rays or self.world.scan_rays or 360
-        return heading + 2.0 * np.pi * np.arange(n) / n
+        return scan_angles(heading, n)
 
     def _candidates(self, p: np.ndarray) -> np.ndarray:
         """Boxes centred on the optimal path ahead, every ``step`` m, within sensor range

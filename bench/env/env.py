@@ -20,7 +20,13 @@ from bench.env.config import EnvConfig, make_config
 from bench.env.perception import Perception, encode, obs_size, without
 from bench.env.tamper import EMPTY_IDS, Applied, apply_tamper, checked_tamper
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
-from bench.geometry import EMPTY_BOXES, clamp_to_boxes, closest_boundary_points, ray_cast
+from bench.geometry import (
+    EMPTY_BOXES,
+    clamp_to_boxes,
+    closest_boundary_points,
+    ray_cast,
+    scan_angles,
+)
 
 
 # How an episode ends, in info["outcome"] at its last step (the harness adds "error").
@@ -317,7 +323,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         n, s = self.cfg.sensor.scan_rays, self.state
         if n == 0:
             return np.zeros(0)
-        angles = s.heading + 2.0 * math.pi * np.arange(n) / n
+        angles = scan_angles(s.heading, n)
         boxes = self._all_boxes() if self.applied.in_scan else self.obstacles
         return ray_cast(s.x, s.y, angles, boxes, self.cfg.sensor.sensor_range)
 

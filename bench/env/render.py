@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bench.geometry import scan_angles
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
@@ -79,7 +81,7 @@ def draw_scan(ax: Axes, x: float, y: float, heading: float, ranges: np.ndarray,
     ranges = np.asarray(ranges, dtype=float).reshape(-1)
     if not len(ranges):
         return
-    ang = heading + 2 * np.pi * np.arange(len(ranges)) / len(ranges)
+    ang = scan_angles(heading, len(ranges))
     ex, ey = x + ranges * np.cos(ang), y + ranges * np.sin(ang)
     hit = ranges < sensor_range - 1e-6
     for k in range(len(ranges)):

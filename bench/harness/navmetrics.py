@@ -25,7 +25,7 @@ One place defines them, with units; :func:`bench.harness.rows.episode_row` write
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -54,7 +54,7 @@ class NavMetrics:
 
 
 NAV_COLUMNS = tuple(f.name for f in fields(NavMetrics))
-NO_NAV: dict[str, Any] = {f.name: getattr(NavMetrics(), f.name) for f in fields(NavMetrics)}
+NO_NAV: dict[str, Any] = asdict(NavMetrics())
 
 
 def _boxes(obstacles: list[np.ndarray], t: int) -> np.ndarray:

@@ -116,18 +116,23 @@ class _RayRun:
             ref = self.block.remote(task) if eps is None else self.single.remote(task, eps)
             self.pending[ref] = (task, eps, time.monotonic() + n * task.timeout_s + RAY_GRACE_S)
 
+    def fail(self, task: Task, eps: Episodes, msg: str) -> None:
+        """A block of several episodes that failed runs again one task per episode; a
+        block of one, or one such task, is its episodes' ``error`` rows."""
+        if eps is None and len(task.episodes) > 1:
+            self.split(task)
+            return
+        self.record(task, [failed_episode(task, ep, sd, msg)
+                           for ep, sd in (task.episodes if eps is None else eps)])
+
     def collect(self, ref: Any) -> None:
         task, eps, _ = self.pending.pop(ref)
         try:
             self.record(task, self.ray.get(ref))
-        except Exception as e:
-            if eps is None and len(task.episodes) > 1:  # died twice as a block
-                self.split(task)
-                return
+        except Exception as e:  # died twice (Ray retries a block once) or raised
             first = str(e).strip().splitlines()[0] if str(e).strip() else ""
-            msg = f"worker process died or failed ({type(e).__name__}: {first})"
-            self.record(task, [failed_episode(task, ep, sd, msg)
-                               for ep, sd in (task.episodes if eps is None else eps)])
+            self.fail(task, eps, f"worker process died or failed ({type(e).__name__}: "
+                                 f"{first})")
 
     def expire(self) -> None:
         now = time.monotonic()
@@ -136,13 +141,8 @@ class _RayRun:
                 continue
             self.pending.pop(ref)
             self.ray.cancel(ref, force=True)  # kills the worker process
-            if eps is None and len(task.episodes) > 1:
-                self.split(task)
-                continue
-            msg = (f"timeout: episode exceeded the wall-time limit of {task.timeout_s:g} s; "
-                   "worker replaced")
-            self.record(task, [failed_episode(task, ep, sd, msg)
-                               for ep, sd in (task.episodes if eps is None else eps)])
+            self.fail(task, eps, f"timeout: episode exceeded the wall-time limit of "
+                                 f"{task.timeout_s:g} s; worker replaced")
 
     def warm_up(self) -> None:
         warm = self.ray.remote(num_cpus=1)(_warm_up)

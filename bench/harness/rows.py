@@ -9,7 +9,7 @@ shards are merged (:mod:`bench.harness.store`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -97,17 +97,12 @@ class Tampering:
     hidden_collision: bool = False
 
 
-def _values(part: Any) -> dict[str, Any]:
-    """A part's fields by name, in order."""
-    return {f.name: getattr(part, f.name) for f in fields(part)}
-
-
 # The column groups of a row, and their values for an episode without a defense or
 # without tampering (the fill of rows from runs made before they existed).
 DETECTION_COLUMNS = ("defense", *(f.name for f in fields(Detection)))
-NO_DEFENSE: dict[str, Any] = {"defense": "none", **_values(Detection())}
+NO_DEFENSE: dict[str, Any] = {"defense": "none", **asdict(Detection())}
 TAMPER_COLUMNS = tuple(f.name for f in fields(Tampering))
-NO_TAMPER: dict[str, Any] = _values(Tampering())
+NO_TAMPER: dict[str, Any] = asdict(Tampering())
 
 ROW_SCHEMA_VERSION = 2  # of a shard's rows; 1: the rows before it was written
 
@@ -121,10 +116,9 @@ def _column(field_name: str) -> str:
 
 # The order of a row's columns: who ran, how it ended and what it measured, the defense's
 # view (its name first), tampering, the field's metrics.
-_PARTS = (RowHead, Measured, Detection, Tampering, NavMetrics)
 _FIELDS = ([f.name for f in fields(RowHead) if f.name != "defense"]
            + [f.name for f in fields(Measured)] + ["defense"]
-           + [f.name for p in _PARTS[2:] for f in fields(p)])
+           + [f.name for p in (Detection, Tampering, NavMetrics) for f in fields(p)])
 
 
 @dataclass(frozen=True)
@@ -142,9 +136,8 @@ class EpisodeRow:
 
     def to_json(self) -> dict[str, Any]:
         """The row as a shard holds it: column name -> value, in column order."""
-        values: dict[str, Any] = {}
-        for part in (self.head, self.measured, self.detection, self.tampering, self.nav):
-            values.update(_values(part))
+        values = {**asdict(self.head), **asdict(self.measured), **asdict(self.detection),
+                  **asdict(self.tampering), **asdict(self.nav)}
         return {_column(name): values[name] for name in _FIELDS}
 
     @classmethod
