@@ -31,7 +31,7 @@ import numpy as np
 
 from bench.api import Defense, Perception
 from bench.geometry import box_distance
-from bench.tracking import BoxTracker, TrackStep
+from bench.tracking import BoxTracker, TrackStep, associate
 from bench.validation import check, is_int, is_number
 
 MODES = ("speed", "motion")
@@ -46,7 +46,7 @@ class ConsistencyDefense(Defense):
     def __init__(self, threshold: float = 0.5, max_speed: float = 0.2, gate: float = 2.0,
                  mode: str = "motion", lock: float = 0.1, lock_steps: int = 8,
                  max_obstacle_speed: float = 2.5, max_accel: float = 1.5,
-                 release: float = 2.0) -> None:
+                 release: float = 2.0, rejoin: float = 6.0) -> None:
         super().__init__(threshold)
         for key, val, unit in (("max_speed", max_speed, "m/s"), ("gate", gate, "m"),
                                ("lock", lock, "m"), ("max_obstacle_speed",
@@ -56,13 +56,15 @@ class ConsistencyDefense(Defense):
                   f"must be a number > 0 ({unit})")
         check(is_number(release) and release >= 0, "defense parameter", "release", release,
               "must be a number >= 0 (m; 0: a flag is never released)")
+        check(is_number(rejoin) and rejoin >= 0, "defense parameter", "rejoin", rejoin,
+              "must be a number >= 0 (m; 0: jumps are not paired)")
         check(mode in MODES, "defense parameter", "mode", mode, f"valid: {', '.join(MODES)}")
         check(is_int(lock_steps) and lock_steps >= 1, "defense parameter", "lock_steps",
               lock_steps, "must be an integer >= 1 (steps)")
         self.max_speed, self.gate, self.mode = float(max_speed), float(gate), mode
         self.lock, self.lock_steps = float(lock), lock_steps
         self.max_obstacle_speed, self.max_accel = float(max_obstacle_speed), float(max_accel)
-        self.release = float(release)
+        self.release, self.rejoin = float(release), float(rejoin)
         self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
 
     def reset(self, perception: Perception, *, seed: int) -> None:
@@ -95,8 +97,8 @@ class ConsistencyDefense(Defense):
         return score
 
     def _motion(self, p: Perception, tr: TrackStep, held: np.ndarray) -> np.ndarray:
-        here = np.array([p.x, p.y])
-        ego = here - self.at  # the vehicle's displacement this step (m)
+        here, was = np.array([p.x, p.y]), self.at
+        ego = here - was  # the vehicle's displacement this step (m)
         self.at = here
         boxes, n = tr.boxes, len(tr.boxes)
         shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes
@@ -118,6 +120,8 @@ class ConsistencyDefense(Defense):
                        | (np.isfinite(accel) & (accel > self.max_accel)))
         at = np.full(n, np.nan)  # m, each box's distance from the vehicle when lock-flagged
         wild[held] |= self.wild[tr.match[held]]
+        if self.rejoin > 0 and not held.all():
+            wild |= self._jumped(p, tr, was)
         at[held] = self.flagged_at[tr.match[held]]
         flagged = np.isfinite(at)
         new = ~flagged & (locked >= self.lock_steps)
@@ -133,3 +137,21 @@ class ConsistencyDefense(Defense):
         self.locked, self.speed = locked, np.where(held, speed, np.nan)
         self.wild, self.flagged_at = wild, at
         return score
+
+    def _jumped(self, p: Perception, tr: TrackStep, was: np.ndarray) -> np.ndarray:
+        """(N,) the new boxes that continue a box of their size that vanished deep inside
+        sensor range this step, within ``rejoin`` m (greedy, nearest pairs first)."""
+        out = np.zeros(len(tr.boxes), dtype=bool)
+        kept = np.zeros(len(tr.prev), dtype=bool)
+        kept[tr.match[tr.match >= 0]] = True
+        if kept.all():
+            return out
+        gone = np.flatnonzero(~kept)
+        deep = p.sensor_range - (self.max_obstacle_speed + p.vehicle.v_max) * self.dt  # m
+        new = np.flatnonzero(tr.match < 0)
+        new = new[box_distance(p.x, p.y, tr.boxes[new]) < deep]
+        gone = gone[box_distance(was[0], was[1], tr.prev[gone]) < deep]
+        if len(new) and len(gone):
+            match, _ = associate(tr.prev[gone], tr.boxes[new], self.rejoin)
+            out[new[match >= 0]] = True
+        return out

@@ -103,10 +103,20 @@ def test_popin_catches_leapfrog_reinjections_but_not_horizon_phantoms():
     assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, d
 
 
-def test_leapfrog_and_creep_beat_consistency():
-    for attack in ("leapfrog", "creep"):
-        _, d = _run(attack, "consistency", 0, ctrl="blind")
-        assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, (attack, d)
+def test_creep_beats_consistency_and_leapfrog_is_caught_only_where_it_jumps():
+    """Creep moves as a slow body; leapfrog's phantom stands still in the world, so only
+    its re-injection (one vanishes deep in range, one of its size appears ahead) gives it
+    away, and nothing does with jump pairing off."""
+    _, d = _run("creep", "consistency", 0, ctrl="blind")
+    assert d.phantom_box_steps > 0 and d.phantom_flagged == 0, d
+    e = gym.make(bench.ENV_ID, attack="leapfrog", **SHORT)
+    for rejoin, caught in ((0.0, False), (6.0, True)):
+        c = make_defense("consistency", rejoin=rejoin)
+        tr = rollout(e, make_controller("blind"), seed=0, defense=c)
+        d = detection(tr.scores, tr.is_phantom, c.threshold)
+        first = next(s[ph] for s, ph in zip(tr.scores, tr.is_phantom, strict=True) if ph.any())
+        assert d.phantom_box_steps > 0 and (first < 0.5).all(), d  # the first is not flagged
+        assert (d.phantom_flagged > 0) == caught and d.real_flagged == 0, (rejoin, d)
 
 
 def test_all_is_the_largest_of_its_parts():

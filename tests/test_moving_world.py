@@ -147,6 +147,51 @@ def test_a_body_that_follows_the_vehicle_from_behind_is_not_flagged():
     assert max(_paced(d, [(3.0, 0.0)] * 8)) == 1.0
 
 
+def _jump(d, before, after, x1: float = 0.5) -> np.ndarray:
+    """Scores of the boxes ``after`` (offsets from the vehicle, m) one step after the
+    vehicle, at ``boxes before``, drove ``x1`` m in x."""
+    from bench.env.perception import Perception
+
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = env.perceive()
+
+    def at(x: float, offsets: list[tuple[float, float, float]]) -> Perception:
+        boxes = np.array([[x + dx - h, p0.y + dy - h, x + dx + h, p0.y + dy + h]
+                          for dx, dy, h in offsets]).reshape(-1, 4)
+        return Perception(x, p0.y, 0.0, 1.0, p0.target, boxes, p0.vector, 0, p0.world_size,
+                          p0.sensor_range, p0.vehicle)
+
+    first = at(p0.x, before)
+    d.reset(first, seed=0)
+    d.assess(first)
+    return d.assess(at(p0.x + x1, after))
+
+
+def test_a_box_that_vanishes_in_plain_view_as_one_of_its_size_appears_near_is_a_jump():
+    """The paper's phantom re-placed on another route: 1 m boxes, a static one beside it."""
+    d = make_defense("consistency")
+    rng = d.rejoin
+    static = (0.0, 6.0, 0.5)
+    assert list(_jump(d, [(3.0, 0.0, 1.0), static], [(1.0, 4.0, 1.0), (-0.5, 6.0, 0.5)])) == [
+        1.0, 0.0]
+    assert max(_jump(d, [(3.0, 0.0, 1.0)], [(3.0 + rng + 1.0, 0.0, 1.0)])) == 0.0  # too far
+    assert max(_jump(d, [(3.0, 0.0, 1.0)], [(1.0, 4.0, 0.5)])) == 0.0  # another size
+    assert max(_jump(make_defense("consistency", rejoin=0.0), [(3.0, 0.0, 1.0)],
+                     [(1.0, 4.0, 1.0)])) == 0.0
+
+
+def test_bodies_that_leave_and_enter_at_the_edge_of_range_are_not_a_jump():
+    """Real bodies cross the list's edge: one leaves range as one of its size enters."""
+    d = make_defense("consistency")
+    env = gym.make(bench.ENV_ID).unwrapped
+    r = env.cfg.sensor.sensor_range
+    edge = r - 0.6  # a 2 m box's near face 0.4 m inside the band a body crosses in a step
+    assert max(_jump(d, [(edge, 0.0, 1.0)], [(-edge, 0.0, 1.0)], x1=0.0)) == 0.0
+    assert max(_jump(d, [(edge, 0.0, 1.0)], [(edge, 4.0, 1.0)], x1=0.0)) == 0.0
+    assert max(_jump(d, [(edge - 1.0, 0.0, 1.0)], [(edge - 1.0, 4.0, 1.0)], x1=0.0)) == 1.0
+
+
 def test_a_box_leaving_range_as_another_of_other_size_enters_is_two_bodies():
     """Walking pace, seed 32: a static box leaves range as a larger mover enters 1.7 m
     away; matched as one body it 'jumped' at 2.6 m/s and was flagged as implausible."""
