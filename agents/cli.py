@@ -8,6 +8,7 @@ from pathlib import Path
 
 from agents.checkpoint import ACTOR_FILE
 from agents.config import AGENTS
+from agents.resume import has_state
 from agents.train import train
 from bench.errors import BenchError
 
@@ -41,7 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="KEY=VALUE", help="override a hyperparameter of <agent>.yaml")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--force", action="store_true",
-                        help="overwrite a checkpoint already in --out")
+                        help="overwrite a checkpoint already in --out, and start a stopped "
+                             "run over instead of resuming it")
     parser.add_argument("--no-progress", action="store_true")
 
 
@@ -55,13 +57,13 @@ def main(args: argparse.Namespace) -> int:
     if args.backend != "local" or args.workers != 1:
         raise BenchError("--workers and --backend go with --seeds")
     out = args.out or DEFAULT_OUT / args.agent / f"seed{args.seed}"
-    if (out / ACTOR_FILE).exists() and not args.force:
+    if (out / ACTOR_FILE).exists() and not args.force and not has_state(out):
         raise BenchError(f"{out} already holds a checkpoint; use --force to overwrite it or "
                          "--out to train elsewhere")
     if args.threads < 1:
         raise BenchError(f"--threads must be >= 1, got {args.threads}")
     card = train(args.agent, args.seed, out, args.steps, args.overrides,
-                 progress=not args.no_progress, threads=args.threads)
+                 progress=not args.no_progress, threads=args.threads, fresh=args.force)
     v = card["validation"]
     print(json.dumps({"out": str(out), "steps": card["steps"], "wall_time_s": card["wall_time_s"],
                       "cpu_time_s": card["cpu_time_s"],

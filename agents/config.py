@@ -82,6 +82,8 @@ class TrainConfig:
     target: TargetConfig = field(default_factory=TargetConfig)
     stop_on_target: bool = False  # stop at the first validation point that meets the target
     tensorboard: bool = False  # SB3 TensorBoard logs too (needs the tensorboard package)
+    save_every: int = 100_000  # env steps between saved training states (0: none); a
+    # stopped run resumes from its last (agents.resume); never changes the weights
     env: dict[str, Any] = field(default_factory=dict)  # bench.env.config overrides
 
     def to_dict(self) -> dict[str, Any]:
@@ -206,6 +208,8 @@ def validate(cfg: TrainConfig) -> None:
         (cfg.frame_stack >= 1, "frame_stack", cfg.frame_stack, "must be >= 1"),
         (not cfg.per or cfg.algo == "eddpg", "per", cfg.per, "prioritized replay is eddpg's"),
         (cfg.n_step >= 1, "n_step", cfg.n_step, "must be an integer >= 1 (steps)"),
+        (cfg.save_every >= 0, "save_every", cfg.save_every,
+         "must be an integer >= 0 (env steps; 0: no saved state)"),
         (cfg.n_step == 1 or not cfg.per, "n_step", cfg.n_step,
          "n-step returns are not built on prioritized replay: set per=false"),
         (cfg.eval.freq >= 1 and cfg.eval.episodes >= 1, "eval", cfg.eval, "need freq, "

@@ -4,9 +4,9 @@ Each seed is an ordinary training run (``agents.train.train``: card, logs, best
 checkpoint) in ``<root>/seed<S>``, its console output in ``seed<S>/train.log``. Seeds run
 in a process pool (``--workers``) or on Ray (``--backend ray``, for a cluster: the worker
 sends the run's files back and the driver writes them). Resumable per seed: a seed whose
-card says ``complete`` and not ``interrupted`` is skipped (``--force`` retrains it); an
-interrupted one is trained again from its start (a training run keeps no replay buffer to
-resume from). While they run, one progress line per seed whenever its validation log
+card says ``complete`` and not ``interrupted`` is skipped (``--force`` retrains it); a
+stopped one resumes from its last saved training state (:mod:`agents.resume`; ``--force``
+starts it over). While they run, one progress line per seed whenever its validation log
 moves on. A local worker whose driver is gone (killed, even with SIGKILL) stops as if
 interrupted, keeping its best checkpoint, and exits, instead of training on unseen.
 """
@@ -60,6 +60,7 @@ class TrainJob:
     steps: int | None = None  # total env steps; None: the config's
     overrides: tuple[str, ...] = ()  # ``key=value`` config overrides, applied in order
     threads: int = 1  # torch threads of the run
+    fresh: bool = False  # start over, not resume a saved training state
 
 
 @dataclass
@@ -87,10 +88,10 @@ def _train_one(job: TrainJob, ship_files: bool) -> TrainResult:
 
     folder = job.out
     folder.mkdir(parents=True, exist_ok=True)
-    with (folder / "train.log").open("w") as log, contextlib.redirect_stdout(log), \
-            contextlib.redirect_stderr(log):
+    with (folder / "train.log").open("w" if job.fresh else "a") as log, \
+            contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
         card = train(job.agent, job.seed, folder, job.steps, list(job.overrides),
-                     progress=False, threads=job.threads)
+                     progress=False, threads=job.threads, fresh=job.fresh)
     files = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} \
         if ship_files else {}
     return TrainResult(job, card, files)
@@ -141,7 +142,7 @@ def train_jobs(jobs: list[TrainJob], *, workers: int = 1, backend: str = "local"
         if SeedRun(job.out).state() is SeedState.DONE and not force:
             print(f"{job.label}: already trained in {job.out} (skipped; --force retrains)")
         else:
-            todo.append(job)
+            todo.append(replace(job, fresh=True) if force else job)
     if not todo:
         return []
     if backend == "ray":

@@ -1,5 +1,7 @@
 """Train DDPG (Gaussian noise, clean env) or EDDPG (OU noise, PER, adversarial training)
-with stable-baselines3, evaluate on validation seeds, keep the best weights.
+with stable-baselines3, evaluate on validation seeds, keep the best weights; every
+``save_every`` steps the whole training state is saved, and a stopped run resumes from it
+(:mod:`agents.resume`).
 
 Hyperparameters are a typed :class:`agents.config.TrainConfig` from ``agents/<agent>.yaml``
 (rl-zoo3 style) and ``--set key=value`` overrides. The command line is :mod:`agents.cli`.
@@ -33,6 +35,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
 import bench
+from agents import resume
 from agents.checkpoint import build_actor, save_checkpoint
 from agents.config import NoiseConfig, TrainConfig, load_config
 from agents.eddpg import EDDPG, ETD3, LeanDDPG, LeanTD3
@@ -72,7 +75,7 @@ def make_vec_env(hp: TrainConfig, seed: int) -> DummyVecEnv:
                 env = AdversarialMixture(env, adv_cfg, seed=seed * MIXTURE_SEED_STRIDE + i,
                                          step_scale=hp.n_envs)
             env = observation_pipeline(env, hp.frame_stack, hp.obs_motion)
-            return Monitor(env, info_keywords=("outcome",))
+            return Monitor(resume.EpisodeLog(env), info_keywords=("outcome",))
         return make
 
     venv = DummyVecEnv([factory(i) for i in range(hp.n_envs)])
@@ -139,15 +142,21 @@ def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | No
 class TrainMonitor(BaseCallback):
     """Progress bar, episode log, periodic validation and best-checkpoint selection."""
 
-    def __init__(self, hp: TrainConfig, out: Path, total: int, progress: bool) -> None:
+    def __init__(self, hp: TrainConfig, out: Path, total: int, progress: bool,
+                 run: dict[str, Any] | None = None,
+                 state: dict[str, Any] | None = None) -> None:
         super().__init__()
         self.hp, self.out, self.total = hp, out, total
+        self.run, self.state = run or {}, state  # the run's fingerprint; a state to resume
+        self.save_every = hp.save_every
+        self.next_save = hp.save_every
         self.eval_freq, self.seeds = hp.eval.freq, validation_seeds(hp.eval.episodes)
         self.target = {k: v for k, v in asdict(hp.target).items() if v is not None}
         self.stop_on_target = hp.stop_on_target
         self.env_kwargs = dict(hp.env)
         self.frame_stack, self.motion = hp.frame_stack, hp.obs_motion
-        self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True)
+        self.bar = tqdm(total=total, unit="step", disable=not progress, dynamic_ncols=True,
+                        initial=state["step"] if state else 0)
         self.t0, self.cpu0 = time.perf_counter(), time.process_time()
         self.cpu_to_target: float | None = None
         self.next_eval = self.eval_freq
@@ -157,7 +166,11 @@ class TrainMonitor(BaseCallback):
         self.steps_to_target: int | None = None
         self.episodes = 0
         self.on_best: Any = None
+        self.resumed: list[int] = []  # the steps this run was resumed at
         out.mkdir(parents=True, exist_ok=True)
+        if state is not None:
+            self._resume(state["monitor"])
+            return
         self.ep_file = (out / "train_episodes.csv").open("w", newline="")
         self.ep_csv = csv.writer(self.ep_file)
         self.ep_csv.writerow(["episode", "step", "return", "length", "outcome", "attacked"])
@@ -166,6 +179,43 @@ class TrainMonitor(BaseCallback):
         self.log_csv.writerow(["step", "wall_s", "cpu_s", "eval_success_clean",
                                "eval_success_attack", "eval_return_clean", "eval_return_attack",
                                "eval_steps_clean", "eval_steps_attack"])
+
+    def _resume(self, m: dict[str, Any]) -> None:
+        """The bookkeeping of a saved state; the logs cut back to where it was saved."""
+        assert self.state is not None
+        self.next_eval, self.next_save = m["next_eval"], m["next_save"]
+        self.best_score, self.best_eval = m["best_score"], m["best_eval"]
+        self.best_state = self.state["model"]["best_actor"]
+        self.time_to_target, self.steps_to_target = m["time_to_target"], m["steps_to_target"]
+        self.cpu_to_target, self.episodes = m["cpu_to_target"], m["episodes"]
+        self.t0 = time.perf_counter() - m["wall_s"]
+        self.cpu0 = time.process_time() - m["cpu_s"]
+        self.resumed = [*m["resumed"], self.state["step"]]
+        self.ep_file = _cut(self.out / "train_episodes.csv", m["episodes_bytes"])
+        self.log_file = _cut(self.out / "train_log.csv", m["log_bytes"])
+        self.ep_csv, self.log_csv = csv.writer(self.ep_file), csv.writer(self.log_file)
+
+    def _on_training_start(self) -> None:
+        if self.state is not None:  # after learn() has set itself up (it resets the noise)
+            resume.restore_rngs(self.model, self.state)
+
+    def _on_rollout_start(self) -> None:
+        """Between a training step and the next env step: where a state is whole."""
+        if not self.save_every or self.num_timesteps < self.next_save:
+            return
+        while self.next_save <= self.num_timesteps:
+            self.next_save += self.save_every
+        self.ep_file.flush()
+        self.log_file.flush()
+        resume.save(self.out, self.model, {
+            "next_eval": self.next_eval, "next_save": self.next_save,
+            "best_score": self.best_score, "best_eval": self.best_eval,
+            "best_state": self.best_state, "time_to_target": self.time_to_target,
+            "steps_to_target": self.steps_to_target, "cpu_to_target": self.cpu_to_target,
+            "episodes": self.episodes, "wall_s": time.perf_counter() - self.t0,
+            "cpu_s": time.process_time() - self.cpu0, "resumed": self.resumed,
+            "episodes_bytes": self.ep_file.tell(), "log_bytes": self.log_file.tell()},
+            self.run)
 
     def _on_step(self) -> bool:
         n = self.training_env.num_envs
@@ -229,16 +279,25 @@ class TrainMonitor(BaseCallback):
 # ---------------------------------------------------------------------------- train
 def train(agent: str, seed: int, out: Path, steps: int | None = None,
           overrides: list[str] | None = None, progress: bool = True,
-          threads: int = 1) -> dict[str, Any]:
-    """Train one agent; write checkpoint, card and logs to ``out``; return the card."""
+          threads: int = 1, fresh: bool = False) -> dict[str, Any]:
+    """Train one agent; write checkpoint, card and logs to ``out``; return the card. A
+    training state saved in ``out`` by the same run is resumed (``fresh``: started over)."""
     th.set_num_threads(threads)
     hp = load_config(agent, overrides)
     total = int(steps if steps is not None else hp.total_timesteps)
     if total <= 0:
         raise BenchError(f"--steps must be > 0, got {total}")
+    weights = {k: v for k, v in hp.to_dict().items() if k != "save_every"}
+    run = resume.fingerprint(agent, seed, total, weights)
+    if fresh:
+        resume.discard(out)
+    state = resume.load(out, run) if resume.has_state(out) else None
     venv = make_vec_env(hp, seed)
     model = make_model(hp, venv, seed, out)
-    mon = TrainMonitor(hp, out, total, progress)
+    mon = TrainMonitor(hp, out, total, progress, run, state)
+    if state is not None:
+        resume.restore_model(model, state)
+        print(f"{out}: resuming from step {state['step']:,} of {total:,}", flush=True)
     obs_dim = int(venv.observation_space.shape[0])  # type: ignore[index]
     net_arch = list(hp.net_arch)
     arch = {"obs_dim": obs_dim, "act_dim": 2, "net_arch": net_arch,
@@ -261,7 +320,8 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     interrupted = False
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        model.learn(total_timesteps=total, callback=mon, progress_bar=False)
+        model.learn(total_timesteps=total - model.num_timesteps, callback=mon,
+                    progress_bar=False, reset_num_timesteps=state is None)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the best checkpoint so far
         interrupted = True
     finally:
@@ -272,8 +332,18 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     finally:
         mon.close()
     card = write(mon, final=True, interrupted=interrupted)
+    if not interrupted:
+        resume.discard(out)  # a complete run needs no state to resume from
     venv.close()
     return card
+
+
+def _cut(path: Path, size: int) -> Any:
+    """``path`` opened for appending after its first ``size`` bytes (the rest dropped)."""
+    f = path.open("r+", newline="")
+    f.truncate(size)
+    f.seek(size)
+    return f
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -293,6 +363,7 @@ def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], mode
         "steps": int(model.num_timesteps),
         "wall_time_s": round(time.perf_counter() - mon.t0, 1),
         "cpu_time_s": round(time.process_time() - mon.cpu0, 1),
+        "resumed_at_steps": mon.resumed,
         "time_to_target_s": mon.time_to_target,
         "cpu_time_to_target_s": mon.cpu_to_target,
         "steps_to_target": mon.steps_to_target,
