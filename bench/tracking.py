@@ -30,6 +30,12 @@ def associate(prev: np.ndarray, cur: np.ndarray, gate: float,
     d = np.abs(cur[:, None, :] - prev[None, :, :]).max(axis=2)  # (N, M)
     wh_cur, wh_prev = cur[:, 2:] - cur[:, :2], prev[:, 2:] - prev[:, :2]  # widths, heights
     d[np.abs(wh_cur[:, None, :] - wh_prev[None, :, :]).max(axis=2) > size_tolerance] = np.inf
+    near = d <= gate
+    if (near.sum(axis=0) <= 1).all() and (near.sum(axis=1) <= 1).all():
+        # the usual case: no box has two candidates, so the greedy order cannot matter
+        i, j = np.nonzero(near)
+        match[i], moved[i] = j, d[i, j]
+        return match, moved
     m = len(prev)
     used_c, used_p = [False] * len(cur), [False] * m
     for k in np.argsort(d, axis=None, kind="stable").tolist():
@@ -56,12 +62,9 @@ class TrackStep:
     def centre_shift(self) -> np.ndarray:
         """(N, 2) displacement (m) of each box's centre since the previous perception,
         NaN for a new box."""
-        out = np.full((len(self.boxes), 2), np.nan)
-        ok = self.match >= 0
-        if ok.any():
-            cur, old = self.boxes[ok], self.prev[self.match[ok]]
-            out[ok] = (cur[:, :2] + cur[:, 2:] - old[:, :2] - old[:, 2:]) / 2
-        return out
+        old = np.concatenate([self.prev, np.full((1, 4), np.nan)])[self.match]  # -1: NaN
+        cur = self.boxes
+        return (cur[:, :2] + cur[:, 2:] - old[:, :2] - old[:, 2:]) / 2
 
 
 class BoxTracker:

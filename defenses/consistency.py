@@ -35,6 +35,11 @@ from bench.tracking import BoxTracker, TrackStep, associate
 from bench.validation import check, is_int, is_number
 
 MODES = ("speed", "motion")
+# A track's state, one row per box, and the row a new box starts from (a box's track is
+# row ``match``: -1, a new box, reads the last row, this one): consecutive steps it moved
+# with the vehicle, its last speed (m/s, NaN: not known), flagged as implausible (1, for
+# good), its distance from the vehicle when lock-flagged (m, NaN: not flagged).
+NEW_TRACK = np.array([[0.0, np.nan, 0.0, np.nan]])
 
 
 class ConsistencyDefense(Defense):
@@ -72,19 +77,15 @@ class ConsistencyDefense(Defense):
         self.dt = perception.vehicle.dt
         self.tracker.reset()
         self.prev_score = np.zeros(0)
-        self.locked = np.zeros(0, dtype=int)  # consecutive steps each box moved with us
-        self.speed = np.zeros(0)  # m/s, each box's last speed (NaN: not known yet)
-        self.wild = np.zeros(0, dtype=bool)  # flagged for implausible motion (for good)
-        self.flagged_at = np.zeros(0)  # m, distance from the vehicle when lock-flagged
+        self.track = NEW_TRACK  # (N + 1, 4) per box of the last step, see NEW_TRACK
         self.at = np.array([perception.x, perception.y])
 
     def assess(self, perception: Perception) -> np.ndarray:
         tr = self.tracker.step(perception)
         if tr.first:  # reset's perception is also the first one assessed
             n = len(tr.boxes)
-            self.prev_score, self.locked = np.zeros(n), np.zeros(n, dtype=int)
-            self.speed = np.full(n, np.nan)
-            self.wild, self.flagged_at = np.zeros(n, dtype=bool), np.full(n, np.nan)
+            self.prev_score = np.zeros(n)
+            self.track = np.repeat(NEW_TRACK, n + 1, axis=0)
             return self.prev_score.copy()
         held = tr.match >= 0
         score = np.zeros(len(tr.boxes))
@@ -101,28 +102,24 @@ class ConsistencyDefense(Defense):
         ego = here - was  # the vehicle's displacement this step (m)
         self.at = here
         boxes, n = tr.boxes, len(tr.boxes)
-        shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes
+        shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes (so every test below fails)
         step = np.hypot(shift[:, 0], shift[:, 1])
         speed = step / self.dt
-        with_us = held & (step >= self.lock) & (np.hypot(*(shift - ego).T) <= self.lock)
+        with_us = (step >= self.lock) & (
+            np.hypot(shift[:, 0] - ego[0], shift[:, 1] - ego[1]) <= self.lock)
         if with_us.any():  # and reaching ahead of the vehicle: a phantom must be ahead
             c, s, b = np.cos(p.heading), np.sin(p.heading), boxes[with_us]
             reach = (np.maximum(b[:, 0] * c, b[:, 2] * c)
                      + np.maximum(b[:, 1] * s, b[:, 3] * s) - (p.x * c + p.y * s))  # m
             with_us[with_us] = reach > 0
-        locked = np.zeros(n, dtype=int)
-        locked[held] = self.locked[tr.match[held]]
-        locked = np.where(with_us, locked + 1, 0)
-        before = np.full(n, np.nan)
-        before[held] = self.speed[tr.match[held]]
-        accel = np.abs(speed - before) / self.dt
-        wild = held & ((speed > self.max_obstacle_speed)
-                       | (np.isfinite(accel) & (accel > self.max_accel)))
-        at = np.full(n, np.nan)  # m, each box's distance from the vehicle when lock-flagged
-        wild[held] |= self.wild[tr.match[held]]
+        last = self.track[tr.match]  # each box's track so far; a new box gets NEW_TRACK
+        locked = np.where(with_us, last[:, 0] + 1, 0.0)
+        accel = np.abs(speed - last[:, 1]) / self.dt  # NaN without two speeds
+        wild = ((speed > self.max_obstacle_speed) | (accel > self.max_accel)
+                | (last[:, 2] > 0))
         if self.rejoin > 0 and not held.all():
             wild |= self._jumped(p, tr, was)
-        at[held] = self.flagged_at[tr.match[held]]
+        at = last[:, 3]  # m, each box's distance from the vehicle when lock-flagged
         flagged = np.isfinite(at)
         new = ~flagged & (locked >= self.lock_steps)
         if (self.release > 0 and flagged.any()) or new.any():
@@ -134,8 +131,7 @@ class ConsistencyDefense(Defense):
                 at[off], locked[off] = np.nan, 0
             at[new] = gap[new]
         score = np.where(wild | np.isfinite(at), 1.0, 0.0)
-        self.locked, self.speed = locked, np.where(held, speed, np.nan)
-        self.wild, self.flagged_at = wild, at
+        self.track = np.concatenate([np.stack([locked, speed, wild, at], axis=1), NEW_TRACK])
         return score
 
     def _jumped(self, p: Perception, tr: TrackStep, was: np.ndarray) -> np.ndarray:
