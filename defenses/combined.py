@@ -46,4 +46,4 @@ class AllDefense(Defense):
         return np.maximum.reduce([d.assess(perception) for d in self.parts])
 
     def recover(self, perception: Perception) -> np.ndarray:
-        return np.concatenate([d.recover(perception) for d in self.parts])
+        return self.parts[-1].recover(perception)  # the scan's; the list checks add none

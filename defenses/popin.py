@@ -127,11 +127,11 @@ class PopInDefense(Defense):
         p = perception
         tr = self.tracker.step(p)
         cur, match = tr.boxes, tr.match
-        score = np.zeros(len(cur))
-        if not tr.first:
-            held = match >= 0
-            score[held] = self.prev_score[match[held]]
-            new = ~held
+        if tr.first:
+            score = np.zeros(len(cur))
+        else:  # a box keeps its track's score; a new one reads the 0 appended
+            score = np.append(self.prev_score, 0.0)[match]
+            new = match < 0
             if self.entry > 0 and new.any():  # an arrival across the sensor's edge is let be
                 new[new] = box_distance(p.x, p.y, cur[new]) < p.sensor_range - self.entry
             for i in np.flatnonzero(new):

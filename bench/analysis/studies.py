@@ -32,7 +32,8 @@ from bench.harness.study_record import Study, Variant
 STUDY_FILE = "study.json"
 WORST = "worst attacked"  # the column of each seed's lowest success over the attacked levels
 COLUMNS = ["study", "variant", "agent", "seed", "split", "level", "episodes", "success",
-           "collision", "phantom_contact", "mean_steps", "train_steps", "best_step"]
+           "collision", "phantom_contact", "mean_steps", "train_steps", "best_step",
+           "train_cpu_s"]
 
 
 def read_study(folder: Path, name: str) -> Study:
@@ -124,7 +125,7 @@ def _row(study: Study, v: str, spec: Variant, sf: Path, card: dict[str, Any],
             "success": float(success), "collision": float(collision),
             "phantom_contact": phantom_contact, "mean_steps": steps,
             "train_steps": card.get("steps"), "best_step": card.get("validation", {}).get("step"),
-            "folder": sf.name}
+            "train_cpu_s": card.get("cpu_time_s"), "folder": sf.name}
 
 
 def _pct(t: tuple[float, float, float]) -> str:
@@ -164,6 +165,24 @@ def _poi_table(g: pd.DataFrame, levels: list[str], study: Study) -> list[str]:
     return lines
 
 
+def _cost_table(g: pd.DataFrame) -> list[str]:
+    """Rows: variants; what a seed's training cost (its card's CPU time, one core)."""
+    lines = ["| variant | seeds | env steps per seed | CPU h per seed (median [min, max]) "
+             "| env steps per CPU s |", "|---|---|---|---|---|"]
+    per_seed = g.drop_duplicates(["variant", "seed"])
+    for v, gv in per_seed.groupby("variant", sort=False):
+        cpu = pd.to_numeric(gv["train_cpu_s"], errors="coerce").dropna()
+        steps = pd.to_numeric(gv["train_steps"], errors="coerce").dropna()
+        if cpu.empty:
+            lines.append(f"| {v} | {len(gv)} | {steps.median():,.0f} | – | – |")
+            continue
+        h = cpu / 3600
+        rate = (steps / cpu).median() if len(steps) == len(cpu) else float("nan")
+        lines.append(f"| {v} | {len(gv)} | {steps.median():,.0f} | {h.median():.2f} "
+                     f"[{h.min():.2f}, {h.max():.2f}] | {rate:,.0f} |")
+    return lines
+
+
 def with_worst(g: pd.DataFrame, attacked: list[str]) -> tuple[pd.DataFrame, list[str]]:
     """Add each seed's worst attacked level as level ``WORST`` (its lowest success over
     ``attacked``), when the split has two or more attacked levels to take it over."""
@@ -194,4 +213,6 @@ def study_md(table: pd.DataFrame, study: Study, header: str,
                 else _metric_table(g, levels, m)))
         blocks.append(f"### {tag}{split} seeds: P(success > baseline)\n\n"
                       + "\n".join(_poi_table(gw, levels + extra, study)))
+    if "train_cpu_s" in table:
+        blocks.append(f"### {tag}training cost\n\n" + "\n".join(_cost_table(table)))
     return "\n\n".join(blocks) + "\n"
