@@ -12,6 +12,7 @@ tests below.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -206,7 +207,16 @@ def remaining_length(path: np.ndarray, seg: int, q: np.ndarray) -> float:
 def scan_angles(heading: float, n: int) -> np.ndarray:
     """The (n,) angles (rad) of a range scan's rays: ray k at ``heading + 2 pi k / n``,
     counter-clockwise (``bench.env.perception.Perception.scan``)."""
-    return heading + 2.0 * np.pi * np.arange(n) / n
+    return heading + _ray_offsets(n)
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_offsets(n: int) -> np.ndarray:
+    """``2 pi k / n`` for k < n, made once per n (the env and every scan check ask each
+    step); read-only, since every caller shares it."""
+    out = 2.0 * np.pi * np.arange(n) / n
+    out.flags.writeable = False
+    return out
 
 
 def ray_entries(x: float, y: float, angles: np.ndarray, boxes: np.ndarray) -> np.ndarray:

@@ -1,5 +1,6 @@
 """``all``: the three built-in list checks at once, each box scored by the largest of
-them, with the scan's recovery; consistency and pop-in share one box tracker."""
+them, with the scan's recovery; consistency and pop-in share one box tracker, and pop-in
+reads the scan check's ray entries."""
 
 from __future__ import annotations
 
@@ -27,9 +28,10 @@ class AllDefense(Defense):
         consistency = ConsistencyDefense(threshold, max_speed=max_speed, gate=gate, mode=mode)
         popin = PopInDefense(threshold, resolution=resolution, margin=margin, gate=gate,
                              entry=entry, corroborate=corroborate, tol=tol)
+        scan = ScanDefense(threshold, tol=tol, recovery=recovery)
         popin.tracker = consistency.tracker  # one association per step
-        self.parts: list[Defense] = [consistency, popin,
-                                     ScanDefense(threshold, tol=tol, recovery=recovery)]
+        popin.rays = scan.rays  # and one ray cast against the listed boxes
+        self.parts: list[Defense] = [consistency, popin, scan]
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {}

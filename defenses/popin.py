@@ -33,6 +33,7 @@ pop-in score and is dropped as the vehicle closes in.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -64,6 +65,8 @@ class PopInDefense(Defense):
         self.gate, self.entry = float(gate), float(entry)
         self.corroborate, self.tol = float(corroborate), float(tol)
         self.tracker = BoxTracker(self.gate)  # ``all`` gives its checks one shared tracker
+        # ``all`` also gives it the scan check's ray entries (p -> angles, boxes, entries)
+        self.rays: Callable[[Perception], tuple[np.ndarray, ...]] | None = None
 
     def reset(self, perception: Perception, *, seed: int) -> None:
         super().reset(perception, seed=seed)
@@ -109,13 +112,18 @@ class PopInDefense(Defense):
         m = self.disk[i0 - (ci - k): i1 - (ci - k), j0 - (cj - k): j1 - (cj - k)]
         self.seen[i0:i1, j0:j1] |= m
 
-    def _seen_by_scan(self, p: Perception, boxes: np.ndarray) -> np.ndarray:
-        """(N,) whether the scan shows each box: no ray passes through it (returns beyond
-        its face), and the rays that return at its face span more than ``corroborate``
-        degrees (a nearer body may hide the rest)."""
+    def _seen_by_scan(self, p: Perception, which: np.ndarray) -> np.ndarray:
+        """Whether the scan shows each box of ``which`` (a mask over the perceived boxes):
+        no ray passes through it (returns beyond its face), and the rays that return at
+        its face span more than ``corroborate`` degrees (a nearer body may hide the rest)."""
         scan = np.asarray(p.scan, dtype=float)
-        angles = scan_angles(p.heading, len(scan))
-        entries = ray_entries(p.x, p.y, angles, boxes)  # (R, N), inf where a ray misses
+        boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)[which]
+        if self.rays is not None:  # inside ``all``: the scan check's entries, per box
+            angles, _, every = self.rays(p)
+            entries = every[:, which]
+        else:
+            angles = scan_angles(p.heading, len(scan))
+            entries = ray_entries(p.x, p.y, angles, boxes)  # (R, N), inf where a ray misses
         at_face = np.abs(entries - scan[:, None]) <= self.tol
         mid, _ = angular_span(p.x, p.y, boxes)
         rel = np.degrees((angles[:, None] - mid[None, :] + np.pi) % (2 * np.pi) - np.pi)
@@ -141,7 +149,7 @@ class PopInDefense(Defense):
         if self.corroborate > 0 and len(p.scan) and (score > 0).any():
             # the scan shows it: a real body (one the attacker hid), now or since it grew
             suspect = score > 0
-            suspect[suspect] = self._seen_by_scan(p, cur[suspect])
+            suspect[suspect] = self._seen_by_scan(p, suspect)
             score[suspect] = 0.0
         for k in np.flatnonzero(~(tr.moved == 0.0)):  # a box that has not moved covers
             self.covered[self._cells(cur[k])[0]] = True  # nothing new

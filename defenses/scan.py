@@ -47,7 +47,7 @@ class ScanDefense(Defense):
         self.link, self.pad = float(link), float(pad)
         self._of: Perception | None = None
 
-    def _rays(self, p: Perception) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def rays(self, p: Perception) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The scan's ray angles (rad), the listed boxes, and where each ray enters each
         box (:func:`bench.geometry.ray_entries`, (R, N)): once per perception, for assess
         and recover both."""
@@ -61,7 +61,7 @@ class ScanDefense(Defense):
 
     def assess(self, perception: Perception) -> np.ndarray:
         p = perception
-        _, boxes, entries = self._rays(p)
+        _, boxes, entries = self.rays(p)
         if not len(boxes):
             return np.zeros(0)
         k = np.sum(entries + self.tol < np.asarray(p.scan)[:, None], axis=0)
@@ -73,7 +73,7 @@ class ScanDefense(Defense):
         if not self.recovery or not len(scan):
             return geometry.EMPTY_BOXES
         hit = scan < p.sensor_range - self.tol
-        angles, boxes, entries = self._rays(p)
+        angles, boxes, entries = self.rays(p)
         if len(boxes):  # a return where a ray enters a listed box is explained by it: the
             # hit point is that close to the box (half the tolerance leaves rounding room)
             hit &= np.abs(entries.min(axis=1) - scan) > self.tol / 2
