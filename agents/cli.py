@@ -44,16 +44,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="overwrite a checkpoint already in --out, and start a stopped "
                              "run over instead of resuming it")
+    parser.add_argument("--batched", action="store_true",
+                        help="with --seeds: train the seeds in one process, their networks "
+                             "stacked as batched matrix products (one update for all; "
+                             "started over, never resumed)")
     parser.add_argument("--no-progress", action="store_true")
 
 
 def main(args: argparse.Namespace) -> int:
     if (args.agent is None) == (args.study is None):
         raise BenchError("bench train needs --agent A or --study NAME (one of them)")
+    if args.batched and (args.seeds is None or args.study is not None):
+        raise BenchError("--batched goes with --seeds (and --agent)")
     if args.study is not None:
         return _study(args)
     if args.seeds is not None:
-        return _many(args)
+        return _batched(args) if args.batched else _many(args)
     if args.backend != "local" or args.workers != 1:
         raise BenchError("--workers and --backend go with --seeds")
     out = args.out or DEFAULT_OUT / args.agent / f"seed{args.seed}"
@@ -89,6 +95,27 @@ def _many(args: argparse.Namespace) -> int:
                           threads=args.threads, force=args.force, total=total)
     print(json.dumps({"out": str(root), "trained": [r.seed for r in results],
                       "seeds": seeds}))
+    return 0
+
+
+def _batched(args: argparse.Namespace) -> int:
+    from agents.batched import train_batched
+    from agents.multiseed import parse_seeds
+    from agents.seedrun import SeedRun, SeedState
+
+    if args.backend != "local" or args.workers != 1 or args.threads != 1:
+        raise BenchError("--batched trains its seeds in one process on one thread: leave "
+                         "--workers, --backend and --threads at their defaults")
+    seeds = parse_seeds(args.seeds)
+    root = args.out or DEFAULT_OUT / args.agent
+    todo = [s for s in seeds
+            if args.force or SeedRun(root / f"seed{s}").state() is not SeedState.DONE]
+    for s in sorted(set(seeds) - set(todo)):
+        print(f"seed {s}: already trained in {root / f'seed{s}'} (skipped; --force retrains)")
+    cards = train_batched(args.agent, todo, root, args.steps, args.overrides,
+                          progress=not args.no_progress) if todo else []
+    print(json.dumps({"out": str(root), "trained": [c["seed"] for c in cards],
+                      "seeds": seeds, "batched": True}))
     return 0
 
 

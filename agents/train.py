@@ -14,7 +14,8 @@ import csv
 import math
 import signal
 import time
-from dataclasses import asdict
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -159,6 +160,7 @@ class TrainMonitor(BaseCallback):
                         initial=state["step"] if state else 0)
         self.t0, self.cpu0 = time.perf_counter(), time.process_time()
         self.cpu_to_target: float | None = None
+        self.cpu_share = 1.0  # of this process's CPU time (1 / K for K seeds batched)
         self.next_eval = self.eval_freq
         self.best_score, self.best_state = -math.inf, None
         self.best_eval: dict[str, Any] = {}
@@ -265,7 +267,7 @@ class TrainMonitor(BaseCallback):
                       for k, v in self.target.items())
         if reached and self.target and self.time_to_target is None:
             self.time_to_target, self.steps_to_target = wall, self.num_timesteps
-            self.cpu_to_target = time.process_time() - self.cpu0
+            self.cpu_to_target = (time.process_time() - self.cpu0) * self.cpu_share
             if self.stop_on_target:
                 return False
         return True
@@ -277,24 +279,39 @@ class TrainMonitor(BaseCallback):
 
 
 # ---------------------------------------------------------------------------- train
-def train(agent: str, seed: int, out: Path, steps: int | None = None,
-          overrides: list[str] | None = None, progress: bool = True,
-          threads: int = 1, fresh: bool = False) -> dict[str, Any]:
-    """Train one agent; write checkpoint, card and logs to ``out``; return the card. A
-    training state saved in ``out`` by the same run is resumed (``fresh``: started over)."""
-    th.set_num_threads(threads)
+@dataclass
+class Run:
+    """One seed's training run, set up to learn: its model and envs, its monitor (the
+    callback), and the writer of its checkpoint."""
+
+    out: Path
+    total: int
+    model: TD3
+    venv: DummyVecEnv
+    mon: TrainMonitor
+    state: dict[str, Any] | None  # the saved state it resumes from
+    write: Callable[..., dict[str, Any]]
+
+
+def prepare(agent: str, seed: int, out: Path, steps: int | None = None,
+            overrides: list[str] | None = None, progress: bool = True, fresh: bool = False,
+            resumable: bool = True, card_extra: dict[str, Any] | None = None) -> Run:
+    """A run of ``agent`` with ``seed`` into ``out``, resumed from a state saved there by
+    the same run unless ``fresh``; ``resumable`` False saves no state."""
     hp = load_config(agent, overrides)
     total = int(steps if steps is not None else hp.total_timesteps)
     if total <= 0:
         raise BenchError(f"--steps must be > 0, got {total}")
     weights = {k: v for k, v in hp.to_dict().items() if k != "save_every"}
-    run = resume.fingerprint(agent, seed, total, weights)
+    fp = resume.fingerprint(agent, seed, total, weights)
     if fresh:
         resume.discard(out)
-    state = resume.load(out, run) if resume.has_state(out) else None
+    state = resume.load(out, fp) if resumable and resume.has_state(out) else None
     venv = make_vec_env(hp, seed)
     model = make_model(hp, venv, seed, out)
-    mon = TrainMonitor(hp, out, total, progress, run, state)
+    mon = TrainMonitor(hp, out, total, progress, fp, state)
+    if not resumable:
+        mon.save_every = 0
     if state is not None:
         resume.restore_model(model, state)
         print(f"{out}: resuming from step {state['step']:,} of {total:,}", flush=True)
@@ -305,7 +322,7 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
             "obs_motion": hp.obs_motion}
 
     # The code that trained it: read at the start, not when a checkpoint is written.
-    source = {"git_commit": git_commit(), "git_dirty_code": dirty_code()}
+    source = {"git_commit": git_commit(), "git_dirty_code": dirty_code(), **(card_extra or {})}
 
     def write(m: TrainMonitor, final: bool = False, interrupted: bool = False) -> dict[str, Any]:
         actor = build_actor(obs_dim, 2, net_arch)
@@ -317,25 +334,50 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
         return card
 
     mon.on_best = write
-    interrupted = False
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    return Run(out, total, model, venv, mon, state, write)
+
+
+def finish(run: Run, interrupted: bool) -> dict[str, Any]:
+    """The run's last checkpoint and card (a validation point first if it has none)."""
     try:
-        model.learn(total_timesteps=total - model.num_timesteps, callback=mon,
-                    progress_bar=False, reset_num_timesteps=state is None)
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the best checkpoint so far
-        interrupted = True
+        if run.mon.best_state is None:
+            run.mon._evaluate()  # at least one validation point, so a checkpoint exists
     finally:
-        signal.signal(signal.SIGTERM, previous)
-    try:
-        if mon.best_state is None:
-            mon._evaluate()  # at least one validation point, so a checkpoint exists
-    finally:
-        mon.close()
-    card = write(mon, final=True, interrupted=interrupted)
+        run.mon.close()
+    card = run.write(run.mon, final=True, interrupted=interrupted)
     if not interrupted:
-        resume.discard(out)  # a complete run needs no state to resume from
-    venv.close()
+        resume.discard(run.out)  # a complete run needs no state to resume from
+    run.venv.close()
     return card
+
+
+def train(agent: str, seed: int, out: Path, steps: int | None = None,
+          overrides: list[str] | None = None, progress: bool = True,
+          threads: int = 1, fresh: bool = False) -> dict[str, Any]:
+    """Train one agent; write checkpoint, card and logs to ``out``; return the card. A
+    training state saved in ``out`` by the same run is resumed (``fresh``: started over)."""
+    th.set_num_threads(threads)
+    run = prepare(agent, seed, out, steps, overrides, progress, fresh)
+    with Interruptible() as stop:
+        run.model.learn(total_timesteps=run.total - run.model.num_timesteps, callback=run.mon,
+                        progress_bar=False, reset_num_timesteps=run.state is None)
+    return finish(run, stop.interrupted)
+
+
+class Interruptible:
+    """``with Interruptible() as stop:`` turns Ctrl-C and SIGTERM into ``stop.interrupted``
+    (the best checkpoint so far is kept)."""
+
+    interrupted = False
+
+    def __enter__(self) -> Interruptible:
+        self._previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+        return self
+
+    def __exit__(self, kind: Any, *exc: Any) -> bool:
+        signal.signal(signal.SIGTERM, self._previous)
+        self.interrupted = kind is not None and issubclass(kind, KeyboardInterrupt)
+        return self.interrupted
 
 
 def _cut(path: Path, size: int) -> Any:
@@ -362,7 +404,7 @@ def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], mode
         "complete": final,
         "steps": int(model.num_timesteps),
         "wall_time_s": round(time.perf_counter() - mon.t0, 1),
-        "cpu_time_s": round(time.process_time() - mon.cpu0, 1),
+        "cpu_time_s": round((time.process_time() - mon.cpu0) * mon.cpu_share, 1),
         "resumed_at_steps": mon.resumed,
         "time_to_target_s": mon.time_to_target,
         "cpu_time_to_target_s": mon.cpu_to_target,

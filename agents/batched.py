@@ -1,0 +1,291 @@
+"""K training seeds in one process, their networks stacked (``bench train --seeds 0-4
+--batched``).
+
+Each seed is an ordinary SB3 model of its recipe (:func:`agents.train.make_model`: its own
+envs, action noise, replay buffer with PER's priorities, and RNG): it collects its own
+transitions, in its own RNG context (:class:`SeedRNG`: numpy's global generator, which
+SB3's noise and uniform replay draw from, and torch's, which TD3's target noise draws
+from). Only the update is shared: :class:`StackedUpdate` holds the K seeds' actors,
+critics and targets as stacked weights, ``(K, out, in)`` per layer, runs one batched
+matrix product (``baddbmm``) per layer for all K, and steps one fused Adam over the
+stacked weights; the loss is the sum of the K seeds' own losses, so each seed's gradient
+is its own. The seeds' networks are views of the stacked weights, so they act with, and
+checkpoint, what the update made. The arithmetic is the lean update's
+(:class:`agents.eddpg.LeanDDPG` / ``LeanTD3`` / ``EDDPG`` / ``ETD3``) per seed, summed in
+another order: equal to float tolerance (``tests/test_batched.py``), not bit for bit, so a
+batched seed is another sample of its recipe, not the single-seed run's copy.
+
+Why: with [64, 64] networks and batch 256 an update is mostly per-operation overhead, and
+K seeds pay it once (``bench perf --train``, lever ``batched_5``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+from torch import nn
+
+from agents.per import PrioritizedReplayBuffer
+from bench.errors import BenchError
+
+
+class SeedRNG:
+    """One seed's global RNGs (numpy's and torch's), swapped in for a ``with``. Python's
+    ``random`` is left alone: nothing in a training run draws from it."""
+
+    def __init__(self) -> None:  # the states of now: call right after the seed's model
+        self.np, self.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
+
+    def __enter__(self) -> SeedRNG:
+        self._outer = (np.random.get_state(), th.get_rng_state())  # noqa: NPY002
+        np.random.set_state(self.np)  # noqa: NPY002
+        th.set_rng_state(self.th)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.np, self.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
+        np.random.set_state(self._outer[0])  # noqa: NPY002
+        th.set_rng_state(self._outer[1])
+
+
+def _uniform(rb: ReplayBuffer, batch_size: int) -> tuple[np.ndarray, ...]:
+    """SB3's ``ReplayBuffer.sample`` (the same two draws from numpy's global RNG, the same
+    rows), as numpy arrays: obs, actions, next obs, dones (not timeouts), rewards."""
+    upper = rb.buffer_size if rb.full else rb.pos
+    bi = np.random.randint(0, upper, size=batch_size)  # noqa: NPY002
+    ei = np.random.randint(0, high=rb.n_envs, size=(batch_size,))  # noqa: NPY002
+    return (rb.observations[bi, ei, :], rb.actions[bi, ei, :], rb.next_observations[bi, ei, :],
+            (rb.dones[bi, ei] * (1 - rb.timeouts[bi, ei])).reshape(-1, 1),
+            rb.rewards[bi, ei].reshape(-1, 1))
+
+
+class StackedMLP:
+    """The K seeds' copies of one network (Linear layers with ReLU between), stacked;
+    each seed's module then holds views of the stacked weights."""
+
+    def __init__(self, nets: list[nn.Sequential], tanh: bool) -> None:
+        layers = [[m for m in net if isinstance(m, nn.Linear)] for net in nets]
+        self.tanh = tanh
+        self.weights: list[nn.Parameter] = []
+        self.biases: list[nn.Parameter] = []
+        for i in range(len(layers[0])):
+            w = nn.Parameter(th.stack([ls[i].weight.detach() for ls in layers]).contiguous())
+            b = nn.Parameter(th.stack([ls[i].bias.detach() for ls in layers])[:, None, :]
+                             .contiguous())
+            for k, ls in enumerate(layers):  # the seed's module reads the stacked weights
+                ls[i].weight = nn.Parameter(w.data[k], requires_grad=False)
+                ls[i].bias = nn.Parameter(b.data[k, 0], requires_grad=False)
+            self.weights.append(w)
+            self.biases.append(b)
+
+    def params(self) -> list[nn.Parameter]:
+        return [p for wb in zip(self.weights, self.biases, strict=True) for p in wb]
+
+    def __call__(self, x: th.Tensor) -> th.Tensor:
+        """(K, B, in) -> (K, B, out)."""
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = th.baddbmm(b, x, w.transpose(1, 2))
+            if i < last:
+                x = th.relu(x)
+        return th.tanh(x) if self.tanh else x
+
+
+def _polyak(targets: list[Any], params: list[Any], tau: float) -> None:
+    with th.no_grad():  # target = target * (1 - tau) + tau * param
+        th._foreach_mul_(targets, 1 - tau)
+        th._foreach_add_(targets, params, alpha=tau)
+
+
+def _step(optimizer: th.optim.Optimizer, loss: th.Tensor, params: list[Any]) -> None:
+    # contiguous: the gradient of a transposed weight is a transposed layout, and torch's
+    # fused Adam steps such a gradient as if it were laid out like its parameter
+    for p, g in zip(params, th.autograd.grad(loss, params), strict=True):
+        p.grad = g.contiguous()
+    optimizer.step()
+
+
+class StackedUpdate:
+    """The lean update of K models of one recipe, on stacked networks."""
+
+    def __init__(self, models: list[Any], rngs: list[SeedRNG]) -> None:
+        m0 = models[0]
+        self.models, self.rngs = models, rngs
+        self.actor = StackedMLP([m.actor.mu for m in models], tanh=True)
+        self.actor_target = StackedMLP([m.actor_target.mu for m in models], tanh=True)
+        n_q = len(m0.critic.q_networks)
+        self.qs = [StackedMLP([m.critic.q_networks[i] for m in models], tanh=False)
+                   for i in range(n_q)]
+        self.q_targets = [StackedMLP([m.critic_target.q_networks[i] for m in models],
+                                     tanh=False) for i in range(n_q)]
+        opt_cls, kwargs = type(m0.actor.optimizer), dict(m0.policy.optimizer_kwargs)
+        lr = m0.lr_schedule(1.0)
+        self.critic_params = [p for q in self.qs for p in q.params()]
+        self.actor_params = self.actor.params()
+        self.critic_opt = opt_cls(self.critic_params, lr=lr, **kwargs)
+        self.actor_opt = opt_cls(self.actor_params, lr=lr, **kwargs)
+        self.targets = ([p for q in self.q_targets for p in q.params()],
+                        self.actor_target.params())
+
+    def draw(self, m: Any, gradient_steps: int, batch_size: int) -> list[tuple[Any, Any]]:
+        """What ``gradient_steps`` single-seed updates of ``m`` draw from the global RNGs,
+        in their order (call it in the seed's RNG context): each update's batch (none
+        for PER, which samples from its own RNG, after the priorities of the update
+        before) and TD3's target-policy noise."""
+        plan = []
+        for _ in range(gradient_steps):
+            rb = m.replay_buffer
+            if isinstance(rb, PrioritizedReplayBuffer):
+                data: Any = None
+            elif type(rb) is ReplayBuffer and not rb.optimize_memory_usage:
+                data = _uniform(rb, batch_size)
+            else:  # another buffer (n-step returns): its own samples, drawn now
+                data, _, _ = m._batch(batch_size)
+            noise = (th.empty(batch_size, m.action_space.shape[0]).normal_(
+                0, m.target_policy_noise).clamp(-m.target_noise_clip, m.target_noise_clip)
+                if self.smooth else None)
+            plan.append((data, noise))
+        return plan
+
+    @property
+    def smooth(self) -> bool:
+        m0 = self.models[0]
+        return bool(m0.target_noise_clip > 0 and m0.target_policy_noise > 0)
+
+    def train(self, gradient_steps: int, batch_size: int) -> None:
+        """``gradient_steps`` updates of every seed, each drawing in its own context."""
+        plans = []
+        for m, rng in zip(self.models, self.rngs, strict=True):
+            with rng:
+                plans.append(self.draw(m, gradient_steps, batch_size))
+        self.run(plans, batch_size)
+
+    def run(self, plans: list[list[tuple[Any, Any]]], batch_size: int) -> None:
+        """The updates of :meth:`draw`'s plans, one per seed."""
+        models, m0 = self.models, self.models[0]
+        lr = m0.lr_schedule(m0._current_progress_remaining)
+        for opt in (self.critic_opt, self.actor_opt):
+            for group in opt.param_groups:
+                group["lr"] = lr
+        for g in range(len(plans[0])):
+            steps = [p[g] for p in plans]
+            weights, handles = [], []
+            batch = []
+            for m, (data, _) in zip(models, steps, strict=True):
+                m._n_updates += 1
+                w = h = None
+                if data is None:  # PER: sampled now, from the priorities so far
+                    data, w, h = m._batch(batch_size)
+                batch.append(data)
+                weights.append(w)
+                handles.append(h)
+            noises = [n for _, n in steps if n is not None]
+            self._update(_stacked(batch, m0.gamma), weights, handles, noises, m0)
+
+    def _update(self, b: tuple[th.Tensor, ...], weights: list[Any], handles: list[Any],
+                noises: list[th.Tensor], m0: Any) -> None:
+        obs, act, nxt, done, rew, disc = b
+        with th.no_grad():
+            na = self.actor_target(nxt)
+            if noises:
+                na = na + th.stack(noises)
+            x = th.cat([nxt, na.clamp(-1, 1)], dim=2)
+            if len(self.q_targets) == 1:
+                nq = self.q_targets[0](x)
+            else:
+                nq, _ = th.min(th.cat([qt(x) for qt in self.q_targets], dim=2), dim=2,
+                               keepdim=True)
+            y = rew + (1 - done) * disc * nq
+        sa = th.cat([obs, act], dim=2)
+        current = [q(sa) for q in self.qs]
+        per = weights[0] is not None
+        w: Any = th.stack(weights) if per else 1.0
+        # each seed's loss is its own mean over its batch; their sum has the K gradients
+        losses = [(w * (c - y) ** 2 if per else (c - y) ** 2).mean(dim=(1, 2)).sum()
+                  for c in current]
+        _step(self.critic_opt, sum(losses[1:], losses[0]), self.critic_params)
+        if per:
+            td = (current[0] - y).detach()
+            for k, m in enumerate(self.models):
+                assert isinstance(m.replay_buffer, PrioritizedReplayBuffer)
+                m.replay_buffer.update_priorities(handles[k], td[k].cpu().numpy())
+        if m0._n_updates % m0.policy_delay == 0:
+            actor_loss = -self.qs[0](th.cat([obs, self.actor(obs)], dim=2)).mean(
+                dim=(1, 2)).sum()
+            _step(self.actor_opt, actor_loss, self.actor_params)
+            _polyak(self.targets[0], self.critic_params, m0.tau)
+            _polyak(self.targets[1], self.actor_params, m0.tau)
+
+
+def _stacked(batch: list[Any], gamma: float) -> tuple[Any, ...]:
+    """(K, B, .) tensors of the K seeds' batches: obs, actions, next obs, dones, rewards,
+    and the discounts (the float gamma unless the buffer gives each sample its own)."""
+    if isinstance(batch[0], tuple) and not hasattr(batch[0], "observations"):
+        return (*(th.from_numpy(np.stack([d[i] for d in batch])) for i in range(5)), gamma)
+    disc = (th.stack([d.discounts for d in batch]) if batch[0].discounts is not None
+            else gamma)
+    return (*(th.stack([getattr(d, k) for d in batch]) for k in
+              ("observations", "actions", "next_observations", "dones", "rewards")), disc)
+
+
+def learn_batched(models: list[Any], rngs: list[SeedRNG], total: int,
+                  callbacks: list[Any] | None = None) -> StackedUpdate:
+    """SB3's off-policy ``learn`` loop for K models of one recipe at once: each collects
+    its rollout in its own RNG context, then one stacked update trains all (every model
+    runs the whole budget: a callback that stops its run early is refused)."""
+    cbs = callbacks or [None] * len(models)
+    update = StackedUpdate(models, rngs)
+    wrapped = []
+    for m, rng, cb in zip(models, rngs, cbs, strict=True):
+        with rng:
+            _, c = m._setup_learn(total, cb, reset_num_timesteps=True)
+            c.on_training_start(locals(), globals())
+        wrapped.append(c)
+    m0 = models[0]
+    while m0.num_timesteps < total:
+        plans = []
+        for m, rng, c in zip(models, rngs, wrapped, strict=True):
+            with rng:  # one context per seed and step: its rollout, then its draws
+                out = m.collect_rollouts(m.env, train_freq=m.train_freq,
+                                         action_noise=m.action_noise, callback=c,
+                                         learning_starts=m.learning_starts,
+                                         replay_buffer=m.replay_buffer, log_interval=None)
+                if m.num_timesteps > m.learning_starts and m.gradient_steps > 0:
+                    plans.append(update.draw(m, m.gradient_steps, m.batch_size))
+            if not out.continue_training:
+                raise RuntimeError("a batched seed's callback stopped its run early")
+        if plans:
+            update.run(plans, m0.batch_size)
+    for c in wrapped:
+        c.on_training_end()
+    return update
+
+
+def train_batched(agent: str, seeds: list[int], root: Path, steps: int | None = None,
+                  overrides: list[str] | None = None, progress: bool = True
+                  ) -> list[dict[str, Any]]:
+    """Train ``seeds`` of ``agent`` in this process, batched, into ``root/seed<S>``:
+    checkpoints, cards and logs as :func:`agents.train.train` writes them; each card
+    names the seeds it trained with (``batched_seeds``) and its CPU time is its share.
+    Started over, never resumed (a batched run saves no training state)."""
+    from agents.train import Interruptible, finish, prepare
+
+    th.set_num_threads(1)
+    extra = {"batched_seeds": list(seeds)}
+    runs, rngs = [], []
+    for i, s in enumerate(seeds):
+        run = prepare(agent, s, root / f"seed{s}", steps, overrides, progress and i == 0,
+                      fresh=True, resumable=False, card_extra=extra)
+        if run.mon.stop_on_target:
+            raise BenchError("--batched trains every seed for the whole budget: set "
+                             "stop_on_target=false")
+        run.mon.cpu_share = 1.0 / len(seeds)
+        runs.append(run)
+        rngs.append(SeedRNG())  # right after its model: the state its own run starts from
+    with Interruptible() as stop:
+        learn_batched([r.model for r in runs], rngs, runs[0].total, [r.mon for r in runs])
+    return [finish(r, stop.interrupted) for r in runs]
