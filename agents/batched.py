@@ -233,18 +233,21 @@ def _stacked(batch: list[Any], gamma: float) -> tuple[Any, ...]:
 
 
 def learn_batched(models: list[Any], rngs: list[SeedRNG], total: int,
-                  callbacks: list[Any] | None = None) -> StackedUpdate:
+                  callbacks: list[Any] | None = None, reset: bool = True,
+                  update: StackedUpdate | None = None) -> StackedUpdate:
     """SB3's off-policy ``learn`` loop for K models of one recipe at once: each collects
     its rollout in its own RNG context, then one stacked update trains all (every model
-    runs the whole budget: a callback that stops its run early is refused)."""
+    runs the whole budget: a callback that stops its run early is refused). ``reset``
+    False: ``total`` more steps, as SB3's ``learn(reset_num_timesteps=False)``."""
     cbs = callbacks or [None] * len(models)
-    update = StackedUpdate(models, rngs)
+    update = update or StackedUpdate(models, rngs)
     wrapped = []
     for m, rng, cb in zip(models, rngs, cbs, strict=True):
         with rng:
-            _, c = m._setup_learn(total, cb, reset_num_timesteps=True)
+            end, c = m._setup_learn(total, cb, reset_num_timesteps=reset)
             c.on_training_start(locals(), globals())
         wrapped.append(c)
+    total = end
     m0 = models[0]
     while m0.num_timesteps < total:
         plans = []

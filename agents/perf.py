@@ -5,7 +5,9 @@ says otherwise), timed in CPU seconds after ``learning_starts``, so the ratios a
 measured side by side on the same machine. The baseline ``sb3_update`` is the shipped
 ``ddpg`` recipe run by SB3's own DDPG class (how it trained before the lean update);
 ``shipped`` is the same recipe on :class:`agents.eddpg.LeanDDPG` (the same weights);
-``sb3_defaults`` is plain SB3 DDPG. A lever changes one thing and names it. A throughput
+``sb3_defaults`` is plain SB3 DDPG; ``batched_5`` is five seeds of the shipped recipe in one
+process (:mod:`agents.batched`), its rate every seed's steps per CPU second. A lever changes
+one thing and names it. A throughput
 ratio is not the whole story for a lever that changes the updates per transition: its
 competence at the budget is study ``recipe`` (``paper/README.md``).
 """
@@ -39,6 +41,7 @@ class Lever(NamedTuple):
     threads: int = 1           # torch threads
     updates: bool = True       # False: rollouts only (gradient_steps 0)
     compile: bool = False      # torch.compile each actor and critic network (inductor)
+    batched: int = 0           # K > 0: K seeds in one process, networks stacked (agents.batched)
 
 
 LEVERS: dict[str, Lever] = {
@@ -50,6 +53,7 @@ LEVERS: dict[str, Lever] = {
     "2_threads": Lever("ddpg", threads=2),
     "torch_compile": Lever("ddpg", compile=True),
     "rollout_only": Lever("ddpg", updates=False),
+    "batched_5": Lever("ddpg", batched=5),
     "eddpg_shipped": Lever("eddpg"),
     "eddpg_8_envs": Lever("eddpg", EIGHT),
 }
@@ -70,6 +74,8 @@ def lever_speed(lever: Lever, steps: int, extra: tuple[str, ...] = ()) -> dict[s
     th.set_num_threads(lever.threads)
     warm = max(steps // 8, 500)
     hp = load_config(lever.agent, [f"learning_starts={warm}", *lever.set, *extra])
+    if lever.batched:
+        return _batched_speed(hp, lever.batched, warm, steps)
     model = T.make_model(hp, T.make_vec_env(hp, seed=0), seed=0, log_dir=None,
                          sb3_update=lever.sb3_update)
     if lever.compile:
@@ -86,6 +92,27 @@ def lever_speed(lever: Lever, steps: int, extra: tuple[str, ...] = ()) -> dict[s
     return {"env_steps_per_s": round(steps / dt), "updates_per_s": round(
         (model._n_updates - n0) / dt), "updates_per_transition": round(
         (model._n_updates - n0) / steps, 3)}
+
+
+def _batched_speed(hp: Any, k: int, warm: int, steps: int) -> dict[str, Any]:
+    """K seeds of ``hp`` in this process: every seed's env steps per CPU second, so the
+    ratio to ``shipped`` is the gain per core (each seed ``steps`` steps)."""
+    from agents.batched import SeedRNG, StackedUpdate, learn_batched
+
+    models, rngs = [], []
+    for seed in range(k):
+        models.append(T.make_model(hp, T.make_vec_env(hp, seed), seed, log_dir=None))
+        rngs.append(SeedRNG())
+        with rngs[-1]:
+            models[-1].learn(total_timesteps=warm)
+    update = StackedUpdate(models, rngs)
+    update.train(max(hp.gradient_steps, 1), hp.batch_size)
+    n0, t0 = sum(m._n_updates for m in models), time.process_time()
+    learn_batched(models, rngs, steps, reset=False, update=update)
+    dt = time.process_time() - t0
+    n = sum(m._n_updates for m in models) - n0
+    return {"env_steps_per_s": round(k * steps / dt), "updates_per_s": round(n / dt),
+            "updates_per_transition": round(n / (k * steps), 3), "seeds": k}
 
 
 def train_report(steps: int) -> dict[str, Any]:
