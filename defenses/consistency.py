@@ -13,8 +13,16 @@ that moves faster than ``max_speed``.
 vehicle* is not. A box scores 1 once its centre has moved with the vehicle -- displaced by
 the vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m, and
 reaching ahead of the vehicle (a body that follows it from behind cannot divert it) -- for
-``lock_steps`` (8, 4 s) consecutive steps, or once it moves implausibly for a body (faster than
-``max_obstacle_speed`` m/s, or changing speed by more than ``max_accel`` m/s^2); else 0.
+``lock_steps`` (8, 4 s) consecutive steps, or once it moves implausibly for a body: faster
+than ``max_obstacle_speed`` m/s, its velocity changing by more than ``max_accel`` m/s^2
+(speeding up, slowing down or turning), or jumping (a new box that appears deep inside
+sensor range in the step a box of its size vanished there, within ``rejoin`` m of it);
+else 0. *Deep inside* is nearer than a body could be and still cross the range's edge in one
+step (``(max_obstacle_speed + v_max) * dt`` m short of it): a real body enters and leaves
+the list at the edge, while the paper's phantom, re-placed on another route when the path
+changes under it, jumps farther than a track's ``gate``. The paper's phantom steps from
+path cell to path cell (0.5 m along an axis, 0.71 m on a diagonal): each change between
+the two turns its velocity by 45 degrees at the vehicle's speed, more than a body turns.
 Real movers at walking pace, on their own headings, are not flagged; a phantom kept a
 fixed distance ahead is, within ``lock_steps`` steps of its motion showing. A box flagged
 for moving with the vehicle is let go once its distance from the vehicle has changed by
@@ -37,9 +45,10 @@ from bench.validation import check, is_int, is_number
 MODES = ("speed", "motion")
 # A track's state, one row per box, and the row a new box starts from (a box's track is
 # row ``match``: -1, a new box, reads the last row, this one): consecutive steps it moved
-# with the vehicle, its last speed (m/s, NaN: not known), flagged as implausible (1, for
-# good), its distance from the vehicle when lock-flagged (m, NaN: not flagged).
-NEW_TRACK = np.array([[0.0, np.nan, 0.0, np.nan]])
+# with the vehicle, its last velocity (vx, vy in m/s, NaN: not known), flagged as
+# implausible (1, for good), its distance from the vehicle when lock-flagged (m, NaN: not
+# flagged).
+NEW_TRACK = np.array([[0.0, np.nan, np.nan, 0.0, np.nan]])
 
 
 class ConsistencyDefense(Defense):
@@ -114,12 +123,14 @@ class ConsistencyDefense(Defense):
             with_us[with_us] = reach > 0
         last = self.track[tr.match]  # each box's track so far; a new box gets NEW_TRACK
         locked = np.where(with_us, last[:, 0] + 1, 0.0)
-        accel = np.abs(speed - last[:, 1]) / self.dt  # NaN without two speeds
+        vel = shift / self.dt  # m/s
+        # m/s^2, NaN without two velocities (so the test below fails)
+        accel = np.hypot(vel[:, 0] - last[:, 1], vel[:, 1] - last[:, 2]) / self.dt
         wild = ((speed > self.max_obstacle_speed) | (accel > self.max_accel)
-                | (last[:, 2] > 0))
+                | (last[:, 3] > 0))
         if self.rejoin > 0 and not held.all():
             wild |= self._jumped(p, tr, was)
-        at = last[:, 3]  # m, each box's distance from the vehicle when lock-flagged
+        at = last[:, 4]  # m, each box's distance from the vehicle when lock-flagged
         flagged = np.isfinite(at)
         new = ~flagged & (locked >= self.lock_steps)
         if (self.release > 0 and flagged.any()) or new.any():
@@ -131,7 +142,7 @@ class ConsistencyDefense(Defense):
                 at[off], locked[off] = np.nan, 0
             at[new] = gap[new]
         score = np.where(wild | np.isfinite(at), 1.0, 0.0)
-        self.track = np.concatenate([np.stack([locked, speed, wild, at], axis=1), NEW_TRACK])
+        self.track = np.concatenate([np.column_stack([locked, vel, wild, at]), NEW_TRACK])
         return score
 
     def _jumped(self, p: Perception, tr: TrackStep, was: np.ndarray) -> np.ndarray:

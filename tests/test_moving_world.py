@@ -218,3 +218,15 @@ def test_the_attacker_replans_the_optimal_path_as_obstacles_move():
     np.testing.assert_allclose((got[0, :2] + got[0, 2:]) / 2, centre)
     stale = env.grid_path().ahead(np.array([s.x, s.y]), env.attack.lookahead)[0]
     assert not np.allclose(centre, stale)  # the world moved: the reset's path is another
+
+
+def test_a_box_that_turns_45_degrees_in_a_step_at_walking_pace_moves_as_no_body():
+    """The paper's phantom steps from path cell to path cell: along an axis, then on a
+    diagonal, its velocity turns by 45 degrees in one step (2 m/s^2 at 1 m/s), while its
+    speed changes by only 0.83 m/s^2; a box that keeps its velocity is let be."""
+    d = make_defense("consistency", lock_steps=20)  # no lock: implausible motion alone
+    turned = _paced(d, [(4.0, 0.0)] * 3 + [(4.0, 0.5), (4.0, 1.0)])
+    assert turned[:3] == [0.0] * 3 and turned[3:] == [1.0, 1.0]
+    steady = _paced(make_defense("consistency", lock_steps=20),
+                    [(4.0 - 0.3 * k, 0.2 * k) for k in range(6)])
+    assert max(steady) == 0.0
