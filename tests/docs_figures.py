@@ -108,7 +108,7 @@ def run_value(run: Path, what: str) -> str:
 
     if what == "wall":
         m = json.loads((run / "manifest.json").read_text())
-        secs = sum(r.get("wall_s", 0.0) for r in m.get("runs", []))
+        secs = sum(r.get("wall_s") or 0.0 for r in m.get("runs", []))  # a killed run: null
         m, s = divmod(round(secs), 60)  # 419.7 s is "7 min 0 s", not "6 min 60 s"
         return f"{m} min {s} s"
     if what == "episodes":
