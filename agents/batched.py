@@ -275,7 +275,8 @@ def train_batched(agent: str, seeds: list[int], root: Path, steps: int | None = 
     checkpoints, cards and logs as :func:`agents.train.train` writes them; each card
     names the seeds it trained with (``batched_seeds``) and its CPU time is its share.
     Started over, never resumed (a batched run saves no training state)."""
-    from agents.train import Interruptible, finish, prepare
+    from agents.resume import Interruptible
+    from agents.train import finish, prepare
 
     th.set_num_threads(1)
     extra = {"batched_seeds": list(seeds)}

@@ -25,6 +25,7 @@ import json
 import os
 import random
 import shutil
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -254,3 +255,32 @@ def restore_rngs(model: Any, state: dict[str, Any]) -> None:
         for n, prev in zip(getattr(noise, "noises", [noise]), state["noise"], strict=True):
             if prev is not None:
                 n.noise_prev = np.asarray(prev, dtype=np.asarray(n.noise_prev).dtype)
+
+
+# ---------------------------------------------------------------------------- stops
+class Interruptible:
+    """``with Interruptible() as stop:`` turns Ctrl-C and SIGTERM into ``stop.interrupted``
+    (the best checkpoint so far is kept)."""
+
+    interrupted = False
+
+    def __enter__(self) -> Interruptible:
+        self._previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+        return self
+
+    def __exit__(self, kind: Any, *exc: Any) -> bool:
+        signal.signal(signal.SIGTERM, self._previous)
+        self.interrupted = kind is not None and issubclass(kind, KeyboardInterrupt)
+        return self.interrupted
+
+
+def cut_log(path: Path, size: int) -> Any:
+    """``path`` opened for appending after its first ``size`` bytes (the rest dropped)."""
+    f = path.open("r+", newline="")
+    f.truncate(size)
+    f.seek(size)
+    return f
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt

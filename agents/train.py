@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import csv
 import math
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -193,8 +192,8 @@ class TrainMonitor(BaseCallback):
         self.t0 = time.perf_counter() - m["wall_s"]
         self.cpu0 = time.process_time() - m["cpu_s"]
         self.resumed = [*m["resumed"], self.state["step"]]
-        self.ep_file = _cut(self.out / "train_episodes.csv", m["episodes_bytes"])
-        self.log_file = _cut(self.out / "train_log.csv", m["log_bytes"])
+        self.ep_file = resume.cut_log(self.out / "train_episodes.csv", m["episodes_bytes"])
+        self.log_file = resume.cut_log(self.out / "train_log.csv", m["log_bytes"])
         self.ep_csv, self.log_csv = csv.writer(self.ep_file), csv.writer(self.log_file)
 
     def _on_training_start(self) -> None:
@@ -358,38 +357,10 @@ def train(agent: str, seed: int, out: Path, steps: int | None = None,
     training state saved in ``out`` by the same run is resumed (``fresh``: started over)."""
     th.set_num_threads(threads)
     run = prepare(agent, seed, out, steps, overrides, progress, fresh)
-    with Interruptible() as stop:
+    with resume.Interruptible() as stop:
         run.model.learn(total_timesteps=run.total - run.model.num_timesteps, callback=run.mon,
                         progress_bar=False, reset_num_timesteps=run.state is None)
     return finish(run, stop.interrupted)
-
-
-class Interruptible:
-    """``with Interruptible() as stop:`` turns Ctrl-C and SIGTERM into ``stop.interrupted``
-    (the best checkpoint so far is kept)."""
-
-    interrupted = False
-
-    def __enter__(self) -> Interruptible:
-        self._previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-        return self
-
-    def __exit__(self, kind: Any, *exc: Any) -> bool:
-        signal.signal(signal.SIGTERM, self._previous)
-        self.interrupted = kind is not None and issubclass(kind, KeyboardInterrupt)
-        return self.interrupted
-
-
-def _cut(path: Path, size: int) -> Any:
-    """``path`` opened for appending after its first ``size`` bytes (the rest dropped)."""
-    f = path.open("r+", newline="")
-    f.truncate(size)
-    f.seek(size)
-    return f
-
-
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
 
 
 def make_card(agent: str, seed: int, hp: TrainConfig, arch: dict[str, Any], model: TD3,
