@@ -29,6 +29,7 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from torch import nn
 
+from agents.eddpg import polyak, step
 from agents.per import PrioritizedReplayBuffer
 from bench.errors import BenchError
 
@@ -93,20 +94,6 @@ class StackedMLP:
             if i < last:
                 x = th.relu(x)
         return th.tanh(x) if self.tanh else x
-
-
-def _polyak(targets: list[Any], params: list[Any], tau: float) -> None:
-    with th.no_grad():  # target = target * (1 - tau) + tau * param
-        th._foreach_mul_(targets, 1 - tau)
-        th._foreach_add_(targets, params, alpha=tau)
-
-
-def _step(optimizer: th.optim.Optimizer, loss: th.Tensor, params: list[Any]) -> None:
-    # contiguous: the gradient of a transposed weight is a transposed layout, and torch's
-    # fused Adam steps such a gradient as if it were laid out like its parameter
-    for p, g in zip(params, th.autograd.grad(loss, params), strict=True):
-        p.grad = g.contiguous()
-    optimizer.step()
 
 
 class StackedUpdate:
@@ -207,7 +194,7 @@ class StackedUpdate:
         # each seed's loss is its own mean over its batch; their sum has the K gradients
         losses = [(w * (c - y) ** 2 if per else (c - y) ** 2).mean(dim=(1, 2)).sum()
                   for c in current]
-        _step(self.critic_opt, sum(losses[1:], losses[0]), self.critic_params)
+        step(self.critic_opt, sum(losses[1:], losses[0]), self.critic_params)
         if per:
             td = (current[0] - y).detach()
             for k, m in enumerate(self.models):
@@ -216,9 +203,9 @@ class StackedUpdate:
         if m0._n_updates % m0.policy_delay == 0:
             actor_loss = -self.qs[0](th.cat([obs, self.actor(obs)], dim=2)).mean(
                 dim=(1, 2)).sum()
-            _step(self.actor_opt, actor_loss, self.actor_params)
-            _polyak(self.targets[0], self.critic_params, m0.tau)
-            _polyak(self.targets[1], self.actor_params, m0.tau)
+            step(self.actor_opt, actor_loss, self.actor_params)
+            polyak(self.targets[0], self.critic_params, m0.tau)
+            polyak(self.targets[1], self.actor_params, m0.tau)
 
 
 def _stacked(batch: list[Any], gamma: float) -> tuple[Any, ...]:

@@ -100,18 +100,14 @@ def _many(args: argparse.Namespace) -> int:
 
 def _batched(args: argparse.Namespace) -> int:
     from agents.batched import train_batched
-    from agents.multiseed import parse_seeds
-    from agents.seedrun import SeedRun, SeedState
+    from agents.multiseed import parse_seeds, to_train
 
     if args.backend != "local" or args.workers != 1 or args.threads != 1:
         raise BenchError("--batched trains its seeds in one process on one thread: leave "
                          "--workers, --backend and --threads at their defaults")
     seeds = parse_seeds(args.seeds)
     root = args.out or DEFAULT_OUT / args.agent
-    todo = [s for s in seeds
-            if args.force or SeedRun(root / f"seed{s}").state() is not SeedState.DONE]
-    for s in sorted(set(seeds) - set(todo)):
-        print(f"seed {s}: already trained in {root / f'seed{s}'} (skipped; --force retrains)")
+    todo = [s for s in seeds if to_train(f"seed {s}", root / f"seed{s}", args.force)]
     cards = train_batched(args.agent, todo, root, args.steps, args.overrides,
                           progress=not args.no_progress) if todo else []
     print(json.dumps({"out": str(root), "trained": [c["seed"] for c in cards],

@@ -52,11 +52,23 @@ class LeanPolicy(TD3Policy):
             super().set_training_mode(mode)
 
 
-def _step(optimizer: th.optim.Optimizer, loss: th.Tensor, params: list[th.Tensor]) -> None:
-    """One optimizer step on the gradients of ``loss`` w.r.t. ``params`` only."""
+def step(optimizer: th.optim.Optimizer, loss: th.Tensor, params: list[Any]) -> None:
+    """One optimizer step on the gradients of ``loss`` w.r.t. ``params`` only: what
+    zero_grad() + backward() leave in .grad, for these parameters. Contiguous, because
+    torch's fused Adam steps a gradient laid out otherwise than its parameter (that of a
+    transposed weight, as in :mod:`agents.batched`) as if it were laid out like it; a
+    contiguous gradient is passed as it is."""
     for p, g in zip(params, th.autograd.grad(loss, params), strict=True):
-        p.grad = g  # what zero_grad() + backward() leave in .grad, for these parameters
+        p.grad = g.contiguous()
     optimizer.step()
+
+
+def polyak(targets: list[Any], params: list[Any], tau: float) -> None:
+    """SB3's target update, target = target * (1 - tau) + tau * param, one ``_foreach``
+    call per list."""
+    with th.no_grad():
+        th._foreach_mul_(targets, 1 - tau)
+        th._foreach_add_(targets, params, alpha=tau)
 
 
 class _LeanUpdate:
@@ -113,19 +125,16 @@ class _LeanUpdate:
                 parts = [weighted_td_loss(c, target_q, weights) for c in current]
                 critic_loss, td = cast(th.Tensor, sum(p[0] for p in parts)), parts[0][1]
             critic_losses.append(critic_loss.item())
-            _step(m.critic.optimizer, critic_loss, critic_params)
+            step(m.critic.optimizer, critic_loss, critic_params)
             if td is not None:
                 self._after_critic(handle, td)
             if m._n_updates % m.policy_delay == 0:
                 obs = data.observations
                 actor_loss = -qs[0](th.cat([obs, mu(obs)], dim=1)).mean()
                 actor_losses.append(actor_loss.item())
-                _step(m.actor.optimizer, actor_loss, actor_params)  # SB3 (3)
-                with th.no_grad():  # SB3 (4): target = target * (1 - tau) + tau * param
-                    for targets, params in ((critic_targets, critic_params),
-                                            (actor_targets, actor_params)):
-                        th._foreach_mul_(targets, 1 - m.tau)
-                        th._foreach_add_(targets, params, alpha=m.tau)
+                step(m.actor.optimizer, actor_loss, actor_params)  # SB3 (3)
+                polyak(critic_targets, critic_params, m.tau)  # SB3 (4)
+                polyak(actor_targets, actor_params, m.tau)
         m.logger.record("train/n_updates", m._n_updates, exclude="tensorboard")
         if actor_losses:
             m.logger.record("train/actor_loss", float(np.mean(actor_losses)))

@@ -131,18 +131,23 @@ def train_seeds(agent: str, seeds: list[int], root: Path, *, workers: int = 1,
                       total=total)
 
 
+def to_train(label: str, folder: Path, force: bool) -> bool:
+    """Whether the seed run in ``folder`` is to be trained: not yet an agent, or
+    ``force``; says so when it is skipped."""
+    if force or SeedRun(folder).state() is not SeedState.DONE:
+        return True
+    print(f"{label}: already trained in {folder} (skipped; --force retrains)")
+    return False
+
+
 def train_jobs(jobs: list[TrainJob], *, workers: int = 1, backend: str = "local",
                address: str | None = None, force: bool = False, total: int | None = None
                ) -> list[TrainResult]:
     """Train each job in its ``out`` folder, ``workers`` at once; skip finished ones."""
     if workers < 1:
         raise BenchError(f"--workers must be >= 1, got {workers}")
-    todo = []
-    for job in jobs:
-        if SeedRun(job.out).state() is SeedState.DONE and not force:
-            print(f"{job.label}: already trained in {job.out} (skipped; --force retrains)")
-        else:
-            todo.append(replace(job, fresh=True) if force else job)
+    todo = [replace(job, fresh=True) if force else job for job in jobs
+            if to_train(job.label, job.out, force)]
     if not todo:
         return []
     if backend == "ray":

@@ -27,7 +27,7 @@ import random
 import shutil
 import signal
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -40,6 +40,7 @@ from bench.errors import BenchError
 RESUME_DIR = "resume"  # inside the run folder; removed once the run completes
 STATE_FILE = "state.json"
 STATE_VERSION = 1
+W = TypeVar("W", bound=gym.Wrapper)
 BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones",
                  "timeouts")
 
@@ -55,7 +56,7 @@ class EpisodeLog(gym.Wrapper):
         self.actions: list[Any] = []
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        mix = _mixture(self.env)
+        mix = _wrapper(self.env, AdversarialMixture)
         self.start = {
             "seed": kwargs.get("seed"),
             "np_random": self.env.unwrapped.np_random.bit_generator.state,
@@ -70,10 +71,11 @@ class EpisodeLog(gym.Wrapper):
         return self.env.step(action)
 
 
-def _mixture(env: gym.Env) -> AdversarialMixture | None:
+def _wrapper(env: gym.Env, kind: type[W]) -> W | None:
+    """The wrapper of type ``kind`` in ``env``'s chain, or None."""
     e: Any = env
     while isinstance(e, gym.Wrapper):
-        if isinstance(e, AdversarialMixture):
+        if isinstance(e, kind):
             return e
         e = e.env
     return None
@@ -84,7 +86,7 @@ def rebuild(env: gym.Env, start: dict[str, Any], actions: list[Any], dtype: str)
     RNG states and replay the actions; its last observation. Through the outermost
     wrapper, so that every wrapper (the episode monitor's return too) is where it was."""
     env.unwrapped.np_random.bit_generator.state = start["np_random"]
-    mix = _mixture(env)
+    mix = _wrapper(env, AdversarialMixture)
     if mix is not None and start["mixture"] is not None:
         mix.rng.bit_generator.state = start["mixture"]["rng"]
         mix.steps = start["mixture"]["steps"]
@@ -96,12 +98,10 @@ def rebuild(env: gym.Env, start: dict[str, Any], actions: list[Any], dtype: str)
 
 
 def _log_of(env: gym.Env) -> EpisodeLog:
-    e: Any = env
-    while isinstance(e, gym.Wrapper):
-        if isinstance(e, EpisodeLog):
-            return e
-        e = e.env
-    raise BenchError("the training env has no EpisodeLog wrapper to resume from")
+    log = _wrapper(env, EpisodeLog)
+    if log is None:
+        raise BenchError("the training env has no EpisodeLog wrapper to resume from")
+    return log
 
 
 def fingerprint(agent: str, seed: int, total: int, hp: dict[str, Any]) -> dict[str, Any]:

@@ -31,6 +31,7 @@ class AllDefense(Defense):
         scan = ScanDefense(threshold, tol=tol, recovery=recovery)
         popin.tracker = consistency.tracker  # one association per step
         popin.rays = scan.rays  # and one ray cast against the listed boxes
+        self.scan = scan  # the one part that recovers boxes
         self.parts: list[Defense] = [consistency, popin, scan]
 
     def params(self) -> dict[str, Any]:
@@ -48,4 +49,4 @@ class AllDefense(Defense):
         return np.maximum.reduce([d.assess(perception) for d in self.parts])
 
     def recover(self, perception: Perception) -> np.ndarray:
-        return self.parts[-1].recover(perception)  # the scan's; the list checks add none
+        return self.scan.recover(perception)  # the list checks recover none

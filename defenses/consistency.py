@@ -86,7 +86,7 @@ class ConsistencyDefense(Defense):
         self.dt = perception.vehicle.dt
         self.tracker.reset()
         self.prev_score = np.zeros(0)
-        self.track = NEW_TRACK  # (N + 1, 4) per box of the last step, see NEW_TRACK
+        self.track = NEW_TRACK  # (N + 1, 5): the last step's boxes, then NEW_TRACK
         self.at = np.array([perception.x, perception.y])
 
     def assess(self, perception: Perception) -> np.ndarray:

@@ -112,12 +112,12 @@ class PopInDefense(Defense):
         m = self.disk[i0 - (ci - k): i1 - (ci - k), j0 - (cj - k): j1 - (cj - k)]
         self.seen[i0:i1, j0:j1] |= m
 
-    def _seen_by_scan(self, p: Perception, which: np.ndarray) -> np.ndarray:
-        """Whether the scan shows each box of ``which`` (a mask over the perceived boxes):
+    def _seen_by_scan(self, p: Perception, boxes: np.ndarray, which: np.ndarray
+                      ) -> np.ndarray:
+        """Whether the scan shows each of ``boxes``, the perceived boxes of mask ``which``:
         no ray passes through it (returns beyond its face), and the rays that return at
         its face span more than ``corroborate`` degrees (a nearer body may hide the rest)."""
         scan = np.asarray(p.scan, dtype=float)
-        boxes = np.asarray(p.obstacles, dtype=float).reshape(-1, 4)[which]
         if self.rays is not None:  # inside ``all``: the scan check's entries, per box
             angles, _, every = self.rays(p)
             entries = every[:, which]
@@ -149,7 +149,7 @@ class PopInDefense(Defense):
         if self.corroborate > 0 and len(p.scan) and (score > 0).any():
             # the scan shows it: a real body (one the attacker hid), now or since it grew
             suspect = score > 0
-            suspect[suspect] = self._seen_by_scan(p, suspect)
+            suspect[suspect] = self._seen_by_scan(p, cur[suspect], suspect)
             score[suspect] = 0.0
         for k in np.flatnonzero(~(tr.moved == 0.0)):  # a box that has not moved covers
             self.covered[self._cells(cur[k])[0]] = True  # nothing new
