@@ -15,6 +15,7 @@ import numpy as np
 from bench.env.perception import Perception
 
 SIZE_TOLERANCE = 0.25  # m: a body keeps its size; a box that grew or shrank is another one
+RIGID = 1e-6  # m: a rigid body's width and height do not change at all (float error aside)
 
 
 def associate(prev: np.ndarray, cur: np.ndarray, gate: float,

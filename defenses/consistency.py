@@ -16,7 +16,7 @@ reaching ahead of the vehicle (a body that follows it from behind cannot divert 
 ``lock_steps`` (8, 4 s) consecutive steps, or once it moves implausibly for a body: faster
 than ``max_obstacle_speed`` m/s, its velocity changing by more than ``max_accel`` m/s^2
 (speeding up, slowing down or turning), or jumping (a new box that appears deep inside
-sensor range in the step a box of its size vanished there, within ``rejoin`` m of it);
+sensor range in the step a box of exactly its size vanished there, within ``rejoin`` m of it);
 else 0. *Deep inside* is nearer than a body could be and still cross the range's edge in one
 step (``(max_obstacle_speed + v_max) * dt`` m short of it): a real body enters and leaves
 the list at the edge, while the paper's phantom, re-placed on another route when the path
@@ -35,11 +35,13 @@ Either way a box seen for the first time scores 0: one frame tells nothing about
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from bench.api import Defense, Perception
 from bench.geometry import box_distance
-from bench.tracking import BoxTracker, TrackStep, associate
+from bench.tracking import RIGID, BoxTracker, TrackStep, associate
 from bench.validation import check, is_int, is_number
 
 MODES = ("speed", "motion")
@@ -102,7 +104,8 @@ class ConsistencyDefense(Defense):
             v = tr.moved[held] / self.dt  # m/s; a new box has no speed yet and scores 0
             score[held] = np.maximum(v / (v + self.max_speed), self.prev_score[tr.match[held]])
         else:
-            score = self._motion(perception, tr, held)
+            tr = rigid(tr, self.gate)
+            score = self._motion(perception, tr, tr.match >= 0)
         self.prev_score = score
         return score
 
@@ -159,6 +162,30 @@ class ConsistencyDefense(Defense):
         new = new[box_distance(p.x, p.y, tr.boxes[new]) < deep]
         gone = gone[box_distance(was[0], was[1], tr.prev[gone]) < deep]
         if len(new) and len(gone):
-            match, _ = associate(tr.prev[gone], tr.boxes[new], self.rejoin)
+            match, _ = associate(tr.prev[gone], tr.boxes[new], self.rejoin, RIGID)
             out[new[match >= 0]] = True
         return out
+
+
+def rigid(tr: TrackStep, gate: float) -> TrackStep:
+    """``tr`` with each box that continues one of another size (within the tracker's size
+    tolerance, not exactly: the env's bodies are rigid) matched again, among the boxes left
+    over, only to one of exactly its size within ``gate`` m, else new. A mover of about a
+    phantom's size that passes beside it then keeps its own track, and the phantom's flag
+    stays with the phantom."""
+    m = tr.match
+    held = np.flatnonzero(m >= 0)
+    wh, old = tr.boxes[held, 2:] - tr.boxes[held, :2], tr.prev[m[held]]
+    odd = held[np.abs(wh - (old[:, 2:] - old[:, :2])).max(axis=1, initial=0.0) > RIGID]
+    if len(odd) == 0:
+        return tr
+    m = m.copy()
+    m[odd] = -1
+    free = np.ones(len(tr.prev), dtype=bool)
+    free[m[m >= 0]] = False
+    cur, prev = np.flatnonzero(m < 0), np.flatnonzero(free)
+    sub, d = associate(tr.prev[prev], tr.boxes[cur], gate, RIGID)
+    moved = tr.moved.copy()
+    moved[cur] = d
+    m[cur[sub >= 0]] = prev[sub[sub >= 0]]
+    return replace(tr, match=m, moved=moved)

@@ -230,3 +230,31 @@ def test_a_box_that_turns_45_degrees_in_a_step_at_walking_pace_moves_as_no_body(
     steady = _paced(make_defense("consistency", lock_steps=20),
                     [(4.0 - 0.3 * k, 0.2 * k) for k in range(6)])
     assert max(steady) == 0.0
+
+
+def test_a_mover_of_about_a_phantoms_size_that_crosses_its_place_keeps_its_own_track():
+    """Walking pace: a 1.76 x 2.02 m body crosses, at 1 m/s, where a 2 m phantom kept 4 m
+    ahead of the vehicle was a step ago; the tracker (0.25 m size tolerance) swaps the two.
+    Bodies are rigid: each keeps its own track, so the phantom stays flagged and the body,
+    moving steadily on its own, is never flagged (it inherited the phantom's velocity,
+    an implausible turn, when the swap stood)."""
+    from bench.env.perception import Perception
+
+    d = make_defense("consistency", lock_steps=3)
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = env.perceive()
+    d.reset(p0, seed=0)
+    swap = 5  # the step at which the body stands where the phantom was
+    xm = p0.x + 0.5 * (swap - 1) + 4.0
+    got = []
+    for k in range(11):
+        x, ym = p0.x + 0.5 * k, p0.y + 0.5 * (k - swap)
+        boxes = np.array([[x + 3.0, p0.y - 1.0, x + 5.0, p0.y + 1.0],
+                          [xm - 0.88, ym - 1.01, xm + 0.88, ym + 1.01]])
+        p = Perception(x, p0.y, 0.0, 1.0, p0.target, boxes, p0.vector, k, p0.world_size,
+                       p0.sensor_range, p0.vehicle)
+        got.append(d.assess(p))
+    assert d.tracker.step(p).match.tolist() == [0, 1]
+    assert [s[0] for s in got][3:] == [1.0] * 8
+    assert max(s[1] for s in got) == 0.0
