@@ -8,6 +8,7 @@ however many checks read it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,30 +25,35 @@ def associate(prev: np.ndarray, cur: np.ndarray, gate: float,
     -1, and its largest corner displacement (m) since then, NaN if new: greedy one-to-one
     matching by that displacement, nearest pairs first, none farther than ``gate`` m and
     none whose width or height changed by more than ``size_tolerance`` m (a box leaving
-    range as another enters is two bodies, not one that jumped)."""
-    match, moved = np.full(len(cur), -1, dtype=int), np.full(len(cur), np.nan)
-    if len(prev) == 0 or len(cur) == 0:
-        return match, moved
-    d = np.abs(cur[:, None, :] - prev[None, :, :]).max(axis=2)  # (N, M)
-    wh_cur, wh_prev = cur[:, 2:] - cur[:, :2], prev[:, 2:] - prev[:, :2]  # widths, heights
-    d[np.abs(wh_cur[:, None, :] - wh_prev[None, :, :]).max(axis=2) > size_tolerance] = np.inf
-    near = d <= gate
-    if (near.sum(axis=0) <= 1).all() and (near.sum(axis=1) <= 1).all():
-        # the usual case: no box has two candidates, so the greedy order cannot matter
-        i, j = np.nonzero(near)
-        match[i], moved[i] = j, d[i, j]
-        return match, moved
-    m = len(prev)
-    used_c, used_p = [False] * len(cur), [False] * m
-    for k in np.argsort(d, axis=None, kind="stable").tolist():
-        i, j = divmod(k, m)
-        dij = float(d[i, j])
-        if dij > gate:
-            break
-        if not used_c[i] and not used_p[j]:
-            match[i], moved[i] = j, dij
-            used_c[i] = used_p[j] = True
-    return match, moved
+    range as another enters is two bodies, not one that jumped).
+
+    The displacements are one numpy expression; the few candidate pairs within ``gate``
+    are then sized and matched in plain Python, cheaper than more numpy calls on a step's
+    handful of boxes."""
+    n = len(cur)
+    match, moved = [-1] * n, [math.nan] * n
+    if len(prev) and n:
+        d = np.abs(cur[:, None, :] - prev[None, :, :]).max(axis=2)  # (N, M)
+        i, j = np.nonzero(d <= gate)
+        if len(i):
+            c, p, dl = cur.tolist(), prev.tolist(), d.tolist()
+            pairs = [(a, b) for a, b in zip(i.tolist(), j.tolist(), strict=True)
+                     if abs((c[a][2] - c[a][0]) - (p[b][2] - p[b][0])) <= size_tolerance
+                     and abs((c[a][3] - c[a][1]) - (p[b][3] - p[b][1])) <= size_tolerance]
+            rows, cols = {a for a, _ in pairs}, {b for _, b in pairs}
+            if len(rows) < len(pairs) or len(cols) < len(pairs):  # a box with two
+                # candidates: nearest pairs first (ties in row-major order, as listed)
+                pairs.sort(key=lambda ab: dl[ab[0]][ab[1]])
+                used_c, used_p = set(), set()
+                for a, b in pairs:
+                    if a not in used_c and b not in used_p:
+                        match[a], moved[a] = b, dl[a][b]
+                        used_c.add(a)
+                        used_p.add(b)
+            else:  # the usual case: no box has two candidates, so the order cannot matter
+                for a, b in pairs:
+                    match[a], moved[a] = b, dl[a][b]
+    return np.array(match, dtype=int), np.array(moved, dtype=float)
 
 
 @dataclass(frozen=True)

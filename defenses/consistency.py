@@ -35,6 +35,7 @@ Either way a box seen for the first time scores 0: one frame tells nothing about
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -45,12 +46,13 @@ from bench.tracking import RIGID, BoxTracker, TrackStep, associate
 from bench.validation import check, is_int, is_number
 
 MODES = ("speed", "motion")
-# A track's state, one row per box, and the row a new box starts from (a box's track is
-# row ``match``: -1, a new box, reads the last row, this one): consecutive steps it moved
-# with the vehicle, its last velocity (vx, vy in m/s, NaN: not known), flagged as
-# implausible (1, for good), its distance from the vehicle when lock-flagged (m, NaN: not
+# A track's state, one tuple per box, and the one a new box starts from (a box's track is
+# entry ``match``: -1, a new box, reads the last entry, this one): consecutive steps it
+# moved with the vehicle, its last velocity (vx, vy in m/s, NaN: not known), flagged as
+# implausible (for good), its distance from the vehicle when lock-flagged (m, NaN: not
 # flagged).
-NEW_TRACK = np.array([[0.0, np.nan, np.nan, 0.0, np.nan]])
+Track = tuple[float, float, float, bool, float]
+NEW_TRACK: Track = (0.0, math.nan, math.nan, False, math.nan)
 
 
 class ConsistencyDefense(Defense):
@@ -88,15 +90,15 @@ class ConsistencyDefense(Defense):
         self.dt = perception.vehicle.dt
         self.tracker.reset()
         self.prev_score = np.zeros(0)
-        self.track = NEW_TRACK  # (N + 1, 5): the last step's boxes, then NEW_TRACK
-        self.at = np.array([perception.x, perception.y])
+        self.track: list[Track] = [NEW_TRACK]  # the last step's boxes, then NEW_TRACK
+        self.at = (perception.x, perception.y)
 
     def assess(self, perception: Perception) -> np.ndarray:
         tr = self.tracker.step(perception)
         if tr.first:  # reset's perception is also the first one assessed
             n = len(tr.boxes)
             self.prev_score = np.zeros(n)
-            self.track = np.repeat(NEW_TRACK, n + 1, axis=0)
+            self.track = [NEW_TRACK] * (n + 1)
             return self.prev_score.copy()
         held = tr.match >= 0
         score = np.zeros(len(tr.boxes))
@@ -104,49 +106,58 @@ class ConsistencyDefense(Defense):
             v = tr.moved[held] / self.dt  # m/s; a new box has no speed yet and scores 0
             score[held] = np.maximum(v / (v + self.max_speed), self.prev_score[tr.match[held]])
         else:
-            tr = rigid(tr, self.gate)
-            score = self._motion(perception, tr, tr.match >= 0)
+            score = self._motion(perception, tr)
         self.prev_score = score
         return score
 
-    def _motion(self, p: Perception, tr: TrackStep, held: np.ndarray) -> np.ndarray:
-        here, was = np.array([p.x, p.y]), self.at
-        ego = here - was  # the vehicle's displacement this step (m)
-        self.at = here
-        boxes, n = tr.boxes, len(tr.boxes)
-        shift = tr.centre_shift()  # (N, 2) m, NaN for new boxes (so every test below fails)
-        step = np.hypot(shift[:, 0], shift[:, 1])
-        speed = step / self.dt
-        with_us = (step >= self.lock) & (
-            np.hypot(shift[:, 0] - ego[0], shift[:, 1] - ego[1]) <= self.lock)
-        if with_us.any():  # and reaching ahead of the vehicle: a phantom must be ahead
-            c, s, b = np.cos(p.heading), np.sin(p.heading), boxes[with_us]
-            reach = (np.maximum(b[:, 0] * c, b[:, 2] * c)
-                     + np.maximum(b[:, 1] * s, b[:, 3] * s) - (p.x * c + p.y * s))  # m
-            with_us[with_us] = reach > 0
-        last = self.track[tr.match]  # each box's track so far; a new box gets NEW_TRACK
-        locked = np.where(with_us, last[:, 0] + 1, 0.0)
-        vel = shift / self.dt  # m/s
-        # m/s^2, NaN without two velocities (so the test below fails)
-        accel = np.hypot(vel[:, 0] - last[:, 1], vel[:, 1] - last[:, 2]) / self.dt
-        wild = ((speed > self.max_obstacle_speed) | (accel > self.max_accel)
-                | (last[:, 3] > 0))
-        if self.rejoin > 0 and not held.all():
-            wild |= self._jumped(p, tr, was)
-        at = last[:, 4]  # m, each box's distance from the vehicle when lock-flagged
-        flagged = np.isfinite(at)
-        new = ~flagged & (locked >= self.lock_steps)
-        if (self.release > 0 and flagged.any()) or new.any():
-            look = flagged | new
-            gap = np.full(n, np.nan)
-            gap[look] = box_distance(p.x, p.y, boxes[look])
-            if self.release > 0:  # a lock-flagged box that moved off on its own is let go
-                off = flagged & (np.abs(gap - at) > self.release)
-                at[off], locked[off] = np.nan, 0
-            at[new] = gap[new]
-        score = np.where(wild | np.isfinite(at), 1.0, 0.0)
-        self.track = np.concatenate([np.column_stack([locked, vel, wild, at]), NEW_TRACK])
-        return score
+    def _motion(self, p: Perception, tr: TrackStep) -> np.ndarray:
+        """One box at a time, in plain Python: a step lists a handful of boxes, where
+        numpy's per-call overhead would cost several times the arithmetic."""
+        was = self.at
+        ex, ey = p.x - was[0], p.y - was[1]  # the vehicle's displacement this step (m)
+        self.at = (p.x, p.y)
+        boxes, prev, match = tr.boxes.tolist(), tr.prev.tolist(), tr.match.tolist()
+        if any(m >= 0 and _resized(b, prev[m]) for b, m in zip(boxes, match, strict=True)):
+            tr = rigid(tr, self.gate)  # rare: a box matched to one of another size
+            match = tr.match.tolist()
+        dt, lock, release = self.dt, self.lock, self.release
+        front = None  # the heading's unit vector and the vehicle's reach along it
+        rows: list[Track] = []
+        for b, m in zip(boxes, match, strict=True):
+            if m < 0:  # a new box: one frame tells nothing about motion
+                rows.append(NEW_TRACK)
+                continue
+            locked, vx0, vy0, wild, at = self.track[m]
+            q = prev[m]
+            sx = (b[0] + b[2] - q[0] - q[2]) / 2  # m, the centre's shift this step
+            sy = (b[1] + b[3] - q[1] - q[3]) / 2
+            step = math.hypot(sx, sy)
+            with_us = step >= lock and math.hypot(sx - ex, sy - ey) <= lock
+            if with_us:  # and reaching ahead of the vehicle: a phantom must be ahead
+                if front is None:
+                    c, s = math.cos(p.heading), math.sin(p.heading)
+                    front = (c, s, p.x * c + p.y * s)
+                c, s, ahead = front
+                with_us = max(b[0] * c, b[2] * c) + max(b[1] * s, b[3] * s) - ahead > 0
+            locked = locked + 1 if with_us else 0.0
+            vx, vy = sx / dt, sy / dt  # m/s
+            accel = math.hypot(vx - vx0, vy - vy0) / dt  # m/s^2, NaN without two velocities
+            wild = (wild or step / dt > self.max_obstacle_speed or accel > self.max_accel)
+            flagged = not math.isnan(at)
+            new = not flagged and locked >= self.lock_steps
+            if (release > 0 and flagged) or new:
+                gap = math.hypot(min(max(p.x, b[0]), b[2]) - p.x,
+                                 min(max(p.y, b[1]), b[3]) - p.y)  # m to the vehicle
+                if release > 0 and flagged and abs(gap - at) > release:
+                    at, locked = math.nan, 0.0  # a box that moved off on its own is let go
+                if new:
+                    at = gap
+            rows.append((locked, vx, vy, wild, at))
+        if self.rejoin > 0 and min(match, default=0) < 0:
+            for i in np.flatnonzero(self._jumped(p, tr, was)).tolist():
+                rows[i] = (*NEW_TRACK[:3], True, math.nan)
+        self.track = [*rows, NEW_TRACK]
+        return np.array([1.0 if r[3] or not math.isnan(r[4]) else 0.0 for r in rows])
 
     def _jumped(self, p: Perception, tr: TrackStep, was: np.ndarray) -> np.ndarray:
         """(N,) the new boxes that continue a box of their size that vanished deep inside
@@ -165,6 +176,12 @@ class ConsistencyDefense(Defense):
             match, _ = associate(tr.prev[gone], tr.boxes[new], self.rejoin, RIGID)
             out[new[match >= 0]] = True
         return out
+
+
+def _resized(box: list[float], was: list[float]) -> bool:
+    """Whether a box's width or height differs from the one it continues (m)."""
+    return (abs((box[2] - box[0]) - (was[2] - was[0])) > RIGID
+            or abs((box[3] - box[1]) - (was[3] - was[1])) > RIGID)
 
 
 def rigid(tr: TrackStep, gate: float) -> TrackStep:

@@ -78,15 +78,15 @@ class PopInDefense(Defense):
         self.disk = off[:, None] ** 2 + off[None, :] ** 2 <= radius**2
         self.covered = np.zeros((n, n), dtype=bool)
         self.tracker.reset()
-        self.prev_score = np.zeros(0)
+        self.prev_score: list[float] = []
         self.at: tuple[int, int] | None = None  # the vehicle's cell when last marked seen
 
-    def _cells(self, box: np.ndarray) -> tuple[tuple[slice, slice], int]:
+    def _cells(self, box: list[float]) -> tuple[tuple[slice, slice], int]:
         """The grid's cells whose centre lies inside ``box`` (at least the one under its
         centre), and how many such cells the box has in all: a part beyond the world's
         edge has no cells here and counts as never seen (it never was)."""
         n, r = self.seen.shape[0], self.resolution
-        x0, y0, x1, y1 = (float(v) for v in box)
+        x0, y0, x1, y1 = box
         lo = [math.ceil(x0 / r - 0.5), math.ceil(y0 / r - 0.5)]
         hi = [math.floor(x1 / r - 0.5), math.floor(y1 / r - 0.5)]
         if hi[0] < lo[0] or hi[1] < lo[1]:
@@ -132,27 +132,34 @@ class PopInDefense(Defense):
         return ~refuted(entries, scan, self.tol) & (hi - lo > self.corroborate)
 
     def assess(self, perception: Perception) -> np.ndarray:
+        # per box in plain Python: a step lists a handful of boxes
         p = perception
         tr = self.tracker.step(p)
-        cur, match = tr.boxes, tr.match
+        cur = tr.boxes
+        listed = cur.tolist()
         if tr.first:
-            score = np.zeros(len(cur))
-        else:  # a box keeps its track's score; a new one reads the 0 appended
-            score = np.append(self.prev_score, 0.0)[match]
-            new = match < 0
-            if self.entry > 0 and new.any():  # an arrival across the sensor's edge is let be
-                new[new] = box_distance(p.x, p.y, cur[new]) < p.sensor_range - self.entry
-            for i in np.flatnonzero(new):
-                cells, total = self._cells(cur[i])
+            score = [0.0] * len(listed)
+        else:  # a box keeps its track's score; a new one is judged below
+            was = self.prev_score
+            match = tr.match.tolist()
+            score = [was[m] if m >= 0 else 0.0 for m in match]
+            new = [i for i, m in enumerate(match) if m < 0]
+            if self.entry > 0 and new:  # an arrival across the sensor's edge is let be
+                near = box_distance(p.x, p.y, cur[new]) < p.sensor_range - self.entry
+                new = [i for i, ok in zip(new, near.tolist(), strict=True) if ok]
+            for i in new:
+                cells, total = self._cells(listed[i])
                 free = self.seen[cells] & ~self.covered[cells]
                 score[i] = float(free.sum()) / total
-        if self.corroborate > 0 and len(p.scan) and (score > 0).any():
+        if self.corroborate > 0 and len(p.scan) and max(score, default=0.0) > 0:
             # the scan shows it: a real body (one the attacker hid), now or since it grew
-            suspect = score > 0
-            suspect[suspect] = self._seen_by_scan(p, cur[suspect], suspect)
-            score[suspect] = 0.0
-        for k in np.flatnonzero(~(tr.moved == 0.0)):  # a box that has not moved covers
-            self.covered[self._cells(cur[k])[0]] = True  # nothing new
+            suspect = np.array(score) > 0
+            seen = np.flatnonzero(suspect)[self._seen_by_scan(p, cur[suspect], suspect)]
+            for i in seen.tolist():
+                score[i] = 0.0
+        for box, moved in zip(listed, tr.moved.tolist(), strict=True):
+            if moved != 0.0:  # a box that has not moved covers nothing new
+                self.covered[self._cells(box)[0]] = True
         self._see(p.x, p.y)
         self.prev_score = score
-        return score
+        return np.array(score)
