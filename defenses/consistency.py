@@ -13,9 +13,13 @@ that moves faster than ``max_speed``.
 vehicle* is not. A box scores 1 once its centre has moved with the vehicle -- displaced by
 the vehicle's own displacement within ``lock`` m, while moving at least ``lock`` m, and
 reaching ahead of the vehicle (a body that follows it from behind cannot divert it) -- for
-``lock_steps`` (8, 4 s) consecutive steps, or once it moves implausibly for a body: faster
+``lock_steps`` (8, 4 s) consecutive steps in which the vehicle's own displacement changed
+by more than ``2 * lock`` (a body at constant velocity, paced by a vehicle that keeps its
+velocity, moves with it just as well: only a box that follows the vehicle's changes moves
+with it), or once it moves implausibly for a body: faster
 than ``max_obstacle_speed`` m/s, its velocity changing by more than ``max_accel`` m/s^2
-(speeding up, slowing down or turning), or jumping (a new box that appears deep inside
+(speeding up, slowing down or turning; a box that crossed the world's wall may also have
+bounced off it, its velocity mirrored on that axis), or jumping (a new box that appears deep inside
 sensor range in the step a box of exactly its size vanished there, within ``rejoin`` m of it);
 else 0. *Deep inside* is nearer than a body could be and still cross the range's edge in one
 step (``(max_obstacle_speed + v_max) * dt`` m short of it): a real body enters and leaves
@@ -50,9 +54,10 @@ MODES = ("speed", "motion")
 # entry ``match``: -1, a new box, reads the last entry, this one): consecutive steps it
 # moved with the vehicle, its last velocity (vx, vy in m/s, NaN: not known), flagged as
 # implausible (for good), its distance from the vehicle when lock-flagged (m, NaN: not
-# flagged).
-Track = tuple[float, float, float, bool, float]
-NEW_TRACK: Track = (0.0, math.nan, math.nan, False, math.nan)
+# flagged), the vehicle's displacement in the first of those steps (m), and whether the
+# vehicle's displacement has since changed by more than ``2 * lock``.
+Track = tuple[float, float, float, bool, float, float, float, bool]
+NEW_TRACK: Track = (0.0, math.nan, math.nan, False, math.nan, math.nan, math.nan, False)
 
 
 class ConsistencyDefense(Defense):
@@ -127,7 +132,7 @@ class ConsistencyDefense(Defense):
             if m < 0:  # a new box: one frame tells nothing about motion
                 rows.append(NEW_TRACK)
                 continue
-            locked, vx0, vy0, wild, at = self.track[m]
+            locked, vx0, vy0, wild, at, ex0, ey0, varied = self.track[m]
             q = prev[m]
             sx = (b[0] + b[2] - q[0] - q[2]) / 2  # m, the centre's shift this step
             sy = (b[1] + b[3] - q[1] - q[3]) / 2
@@ -139,12 +144,23 @@ class ConsistencyDefense(Defense):
                     front = (c, s, p.x * c + p.y * s)
                 c, s, ahead = front
                 with_us = max(b[0] * c, b[2] * c) + max(b[1] * s, b[3] * s) - ahead > 0
-            locked = locked + 1 if with_us else 0.0
+            if not with_us:
+                locked = 0.0
+            elif locked == 0:  # the first step of moving with the vehicle
+                locked, ex0, ey0, varied = 1.0, ex, ey, False
+            else:
+                locked += 1
+                varied = varied or math.hypot(ex - ex0, ey - ey0) > 2 * lock
             vx, vy = sx / dt, sy / dt  # m/s
             accel = math.hypot(vx - vx0, vy - vy0) / dt  # m/s^2, NaN without two velocities
+            if accel > self.max_accel and not _inside(q, p.world_size):
+                # a body bounces off the world's walls: its velocity mirrored there is too
+                mx = -vx0 if q[0] < 0 or q[2] > p.world_size else vx0
+                my = -vy0 if q[1] < 0 or q[3] > p.world_size else vy0
+                accel = math.hypot(vx - mx, vy - my) / dt
             wild = (wild or step / dt > self.max_obstacle_speed or accel > self.max_accel)
             flagged = not math.isnan(at)
-            new = not flagged and locked >= self.lock_steps
+            new = not flagged and locked >= self.lock_steps and varied
             if (release > 0 and flagged) or new:
                 gap = math.hypot(min(max(p.x, b[0]), b[2]) - p.x,
                                  min(max(p.y, b[1]), b[3]) - p.y)  # m to the vehicle
@@ -152,10 +168,10 @@ class ConsistencyDefense(Defense):
                     at, locked = math.nan, 0.0  # a box that moved off on its own is let go
                 if new:
                     at = gap
-            rows.append((locked, vx, vy, wild, at))
+            rows.append((locked, vx, vy, wild, at, ex0, ey0, varied))
         if self.rejoin > 0 and min(match, default=0) < 0:
             for i in np.flatnonzero(self._jumped(p, tr, was)).tolist():
-                rows[i] = (*NEW_TRACK[:3], True, math.nan)
+                rows[i] = (*NEW_TRACK[:3], True, *NEW_TRACK[4:])
         self.track = [*rows, NEW_TRACK]
         return np.array([1.0 if r[3] or not math.isnan(r[4]) else 0.0 for r in rows])
 
@@ -176,6 +192,11 @@ class ConsistencyDefense(Defense):
             match, _ = associate(tr.prev[gone], tr.boxes[new], self.rejoin, RIGID)
             out[new[match >= 0]] = True
         return out
+
+
+def _inside(box: list[float], size: float) -> bool:
+    """Whether a box lies within the square world of side ``size`` (m)."""
+    return box[0] >= 0 and box[1] >= 0 and box[2] <= size and box[3] <= size
 
 
 def _resized(box: list[float], was: list[float]) -> bool:

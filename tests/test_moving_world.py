@@ -93,28 +93,43 @@ def test_motion_consistency_lets_real_movers_be_and_still_catches_the_papers_pha
     assert tpr >= 0.9 and fpr == 0.0
 
 
+def _drive(n: int, vary: bool = True) -> np.ndarray:
+    """(n,) a vehicle's x (m) over n steps from 0, driving in x at 0.5 m/step, or
+    alternating 0.5 and 0.25 m/step (its displacement changes by more than ``2 * lock``)."""
+    steps = [0.5 if not vary or k % 2 else 0.25 for k in range(n)]
+    return np.concatenate([[0.0], np.cumsum(steps)])[:n]
+
+
 def test_motion_consistency_flags_a_box_that_keeps_its_place_beside_the_vehicle():
+    """A box that keeps its place ahead of a vehicle changing its speed moves with it; one
+    ahead of a vehicle at constant velocity moves as a body of that velocity could."""
     from bench.env.perception import Perception
 
-    d = make_defense("consistency", mode="motion", lock_steps=3)
-    env = gym.make(bench.ENV_ID).unwrapped
-    env.reset(seed=0)
-    p0 = env.perceive()
-    d.reset(p0, seed=0)
-    real = np.array([[80.0, 80.0, 81.0, 81.0]])  # a static real box, for contrast
-    scores = []
-    for k in range(6):  # the vehicle drives 0.5 m/step in x; the box 3 m ahead of it
-        x = p0.x + 0.5 * k
-        boxes = np.concatenate([real, [[x + 3.0, p0.y - 1.0, x + 5.0, p0.y + 1.0]]])
-        p = Perception(x, p0.y, 0.0, 1.0, p0.target, boxes, p0.vector, k, p0.world_size,
-                       p0.sensor_range, p0.vehicle)
-        scores.append(d.assess(p))
-    assert [s[1] for s in scores] == [0, 0, 0, 1, 1, 1]  # locked for lock_steps = 3 steps
-    assert all(s[0] == 0 for s in scores)
+    def scores(vary: bool) -> list[np.ndarray]:
+        d = make_defense("consistency", mode="motion", lock_steps=3)
+        env = gym.make(bench.ENV_ID).unwrapped
+        env.reset(seed=0)
+        p0 = env.perceive()
+        d.reset(p0, seed=0)
+        real = np.array([[80.0, 80.0, 81.0, 81.0]])  # a static real box, for contrast
+        out = []
+        for k, dx in enumerate(_drive(6, vary)):  # the vehicle drives in x; the box 3 m ahead
+            x = p0.x + dx
+            boxes = np.concatenate([real, [[x + 3.0, p0.y - 1.0, x + 5.0, p0.y + 1.0]]])
+            p = Perception(x, p0.y, 0.0, 1.0, p0.target, boxes, p0.vector, k, p0.world_size,
+                           p0.sensor_range, p0.vehicle)
+            out.append(d.assess(p))
+        return out
+
+    got = scores(vary=True)
+    assert [s[1] for s in got] == [0, 0, 0, 1, 1, 1]  # locked for lock_steps = 3 steps
+    assert all(s[0] == 0 for s in got)
+    assert max(s[1] for s in scores(vary=False)) == 0
 
 
-def _paced(d, offsets: list[tuple[float, float]]) -> list[float]:
-    """Scores of one 2 m box at ``offsets[k]`` (m) from a vehicle driving 0.5 m/step in x."""
+def _paced(d, offsets: list[tuple[float, float]], vary: bool = True) -> list[float]:
+    """Scores of one 2 m box at ``offsets[k]`` (m) from a vehicle driving in x
+    (:func:`_drive`)."""
     from bench.env.perception import Perception
 
     env = gym.make(bench.ENV_ID).unwrapped
@@ -122,8 +137,9 @@ def _paced(d, offsets: list[tuple[float, float]]) -> list[float]:
     p0 = env.perceive()
     d.reset(p0, seed=0)
     out = []
-    for k, (dx, dy) in enumerate(offsets):
-        x = p0.x + 0.5 * k
+    for k, ((dx, dy), drove) in enumerate(zip(offsets, _drive(len(offsets), vary),
+                                              strict=True)):
+        x = p0.x + drove
         box = np.array([[x + dx - 1.0, p0.y + dy - 1.0, x + dx + 1.0, p0.y + dy + 1.0]])
         p = Perception(x, p0.y, 0.0, 1.0, p0.target, box, p0.vector, k, p0.world_size,
                        p0.sensor_range, p0.vehicle)
@@ -225,10 +241,10 @@ def test_a_box_that_turns_45_degrees_in_a_step_at_walking_pace_moves_as_no_body(
     diagonal, its velocity turns by 45 degrees in one step (2 m/s^2 at 1 m/s), while its
     speed changes by only 0.83 m/s^2; a box that keeps its velocity is let be."""
     d = make_defense("consistency", lock_steps=20)  # no lock: implausible motion alone
-    turned = _paced(d, [(4.0, 0.0)] * 3 + [(4.0, 0.5), (4.0, 1.0)])
+    turned = _paced(d, [(4.0, 0.0)] * 3 + [(4.0, 0.5), (4.0, 1.0)], vary=False)
     assert turned[:3] == [0.0] * 3 and turned[3:] == [1.0, 1.0]
     steady = _paced(make_defense("consistency", lock_steps=20),
-                    [(4.0 - 0.3 * k, 0.2 * k) for k in range(6)])
+                    [(4.0 - 0.3 * k, 0.2 * k) for k in range(6)], vary=False)
     assert max(steady) == 0.0
 
 
@@ -246,10 +262,11 @@ def test_a_mover_of_about_a_phantoms_size_that_crosses_its_place_keeps_its_own_t
     p0 = env.perceive()
     d.reset(p0, seed=0)
     swap = 5  # the step at which the body stands where the phantom was
-    xm = p0.x + 0.5 * (swap - 1) + 4.0
+    drove = np.concatenate([_drive(swap), _drive(swap)[-1] + 0.5 * np.arange(1, 7)])
+    xm = p0.x + drove[swap - 1] + 4.0
     got = []
     for k in range(11):
-        x, ym = p0.x + 0.5 * k, p0.y + 0.5 * (k - swap)
+        x, ym = p0.x + drove[k], p0.y + 0.5 * (k - swap)
         boxes = np.array([[x + 3.0, p0.y - 1.0, x + 5.0, p0.y + 1.0],
                           [xm - 0.88, ym - 1.01, xm + 0.88, ym + 1.01]])
         p = Perception(x, p0.y, 0.0, 1.0, p0.target, boxes, p0.vector, k, p0.world_size,
@@ -258,3 +275,32 @@ def test_a_mover_of_about_a_phantoms_size_that_crosses_its_place_keeps_its_own_t
     assert d.tracker.step(p).match.tolist() == [0, 1]
     assert [s[0] for s in got][3:] == [1.0] * 8
     assert max(s[1] for s in got) == 0.0
+
+
+def test_a_body_that_bounces_off_the_worlds_wall_moves_as_a_body():
+    """The env's movers bounce off the world's walls (velocity mirrored on that axis): a
+    reversal where the box crossed the wall is plausible, the same reversal mid-world is
+    not."""
+    from bench.env.perception import Perception
+
+    env = gym.make(bench.ENV_ID).unwrapped
+    env.reset(seed=0)
+    p0 = env.perceive()
+    w = p0.world_size
+
+    def flagged(x_end: float) -> float:
+        """The largest score of a 1 m box moving +x at 0.5 m/step to ``x_end``, then back."""
+        d = make_defense("consistency")
+        xs = [x_end - 0.5 * k for k in range(4, -1, -1)] + [x_end - 0.5 * k for k in (1, 2, 3)]
+        out = []
+        for k, x1 in enumerate(xs):
+            box = np.array([[x1 - 1.0, 50.0, x1, 51.0]])
+            p = Perception(w - 8.0, 52.0, 0.0, 0.0, p0.target, box, p0.vector, k, w,
+                           p0.sensor_range, p0.vehicle)
+            if k == 0:
+                d.reset(p, seed=0)
+            out.append(float(d.assess(p)[0]))
+        return max(out)
+
+    assert flagged(w + 0.3) == 0.0  # crossed the wall by 0.3 m, bounced
+    assert flagged(w - 2.0) == 1.0  # turned back in plain space
