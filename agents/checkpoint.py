@@ -68,6 +68,16 @@ class LoadedActor:
         """RL vectors per input, oldest first, as trained (``frame_stack`` of the recipe)."""
         return int(self.card["architecture"].get("frame_stack", 1))
 
+    def expect(self, obs_dim: int) -> None:
+        """Refuse (one-line :class:`BenchError`) observations of another size than the
+        actor was trained on: ``obs_dim`` per frame, ``frame_stack`` frames."""
+        arch, k = self.card["architecture"], self.frame_stack
+        if int(arch["obs_dim"]) != obs_dim * k:
+            raise BenchError(
+                f"checkpoint {self.folder} expects observations of size "
+                f"{int(arch['obs_dim']) // k}{f' x {k} frames' if k > 1 else ''}, the env "
+                f"gives {obs_dim} (check n_closest / obs settings)")
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.exact(obs)
 
@@ -105,12 +115,8 @@ def load_checkpoint(folder: Path, agent: str = "ddpg", obs_dim: int | None = Non
         raise BenchError(
             f"checkpoint {weights} does not match its card's architecture: {msg}"
         ) from e
-    k = int(arch.get("frame_stack", 1))
-    if obs_dim is not None and int(arch["obs_dim"]) != obs_dim * k:
-        raise BenchError(
-            f"checkpoint {folder} expects observations of size {int(arch['obs_dim']) // k}"
-            f"{f' x {k} frames' if k > 1 else ''}, the env gives {obs_dim} "
-            "(check n_closest / obs settings)"
-        )
     net.eval()
-    return LoadedActor(net, card, folder)
+    actor = LoadedActor(net, card, folder)
+    if obs_dim is not None:
+        actor.expect(obs_dim)
+    return actor

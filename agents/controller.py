@@ -18,7 +18,7 @@ import numpy as np
 
 from agents.checkpoint import ACTOR_FILE, LoadedActor, load_checkpoint, shipped_dir
 from agents.motion import MotionTracker
-from agents.seedrun import SeedRun, SeedState, seed_runs, trained
+from agents.seedrun import SeedState, seed_runs, trained
 from bench.env.config import SensorConfig
 from bench.env.perception import Perception, obs_size, vector_with
 from bench.errors import BenchError
@@ -27,19 +27,19 @@ TRAIN_EPISODES = "train_episodes.csv"  # the log a training run leaves (agents.t
 
 
 @lru_cache(maxsize=32)
-def _load(folder: str, mtime_ns: int, agent: str, obs_dim: int) -> LoadedActor:
+def _load(folder: str, mtime_ns: int, agent: str) -> LoadedActor:
     """Checkpoints are read once per process (the runner builds a controller per episode);
     the file's mtime is part of the key, so a retrained checkpoint is read again."""
-    return load_checkpoint(Path(folder), agent, obs_dim)
+    return load_checkpoint(Path(folder), agent)
 
 
-def _trained_sensor(agent: str, folders: list[Path]) -> tuple[int, str]:
+def _trained_sensor(agent: str, actors: list[LoadedActor]) -> tuple[int, str]:
     """The number of obstacles and the frame the checkpoints were trained to observe (their
     cards' env settings; the defaults where a card names none)."""
     default = SensorConfig()
     seen = set()
-    for f in folders:
-        env = ((SeedRun(f).card() or {}).get("hyperparameters") or {}).get("env") or {}
+    for a in actors:
+        env = (a.card.get("hyperparameters") or {}).get("env") or {}
         seen.add((int(env.get("n_closest", default.n_closest)),
                   str(env.get("obs_frame", default.obs_frame))))
     if len(seen) > 1:
@@ -64,13 +64,14 @@ class _ActorController:
                 + (f" (not trained yet: {', '.join(started)})" if started else "")
                 + f"; make one with: bench train --agent {self.agent} --seed 0"
             )
-        self.n_closest, self.obs_frame = _trained_sensor(self.agent, folders)
-        self.obs_dim, self.folders = obs_size(self.n_closest), folders
-        frame = self.obs_dim + (2 * self.n_closest if self.motion else 0)
         self.actors: list[LoadedActor] = [
             _load(str(f), (f / ACTOR_FILE).stat().st_mtime_ns
-                  if (f / ACTOR_FILE).exists() else 0, self.agent, frame)
+                  if (f / ACTOR_FILE).exists() else 0, self.agent)
             for f in folders]
+        self.n_closest, self.obs_frame = _trained_sensor(self.agent, self.actors)
+        self.obs_dim, self.folders = obs_size(self.n_closest), folders
+        for a in self.actors:  # what each was trained on: its cards' sensor, with motion
+            a.expect(self.obs_dim + (2 * self.n_closest if self.motion else 0))
         self.track = MotionTracker(self.n_closest)
         self.actor = self.actors[0]
         self.frames: deque[np.ndarray] = deque(maxlen=1)
