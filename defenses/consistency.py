@@ -175,7 +175,7 @@ class ConsistencyDefense(Defense):
         self.track = [*rows, NEW_TRACK]
         return np.array([1.0 if r[3] or not math.isnan(r[4]) else 0.0 for r in rows])
 
-    def _jumped(self, p: Perception, tr: TrackStep, was: np.ndarray) -> np.ndarray:
+    def _jumped(self, p: Perception, tr: TrackStep, was: tuple[float, float]) -> np.ndarray:
         """(N,) the new boxes that continue a box of their size that vanished deep inside
         sensor range this step, within ``rejoin`` m (greedy, nearest pairs first)."""
         out = np.zeros(len(tr.boxes), dtype=bool)
