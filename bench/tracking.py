@@ -19,6 +19,13 @@ SIZE_TOLERANCE = 0.25  # m: a body keeps its size; a box that grew or shrank is 
 RIGID = 1e-6  # m: a rigid body's width and height do not change at all (float error aside)
 
 
+def resized(box: list[float], was: list[float], tolerance: float) -> bool:
+    """Whether a box's width or height differs by more than ``tolerance`` m from the
+    box ``was`` (both ``[xmin, ymin, xmax, ymax]``)."""
+    return (abs((box[2] - box[0]) - (was[2] - was[0])) > tolerance
+            or abs((box[3] - box[1]) - (was[3] - was[1])) > tolerance)
+
+
 def associate(prev: np.ndarray, cur: np.ndarray, gate: float,
               size_tolerance: float = SIZE_TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
     """For each current box (N, 4) the index of the previous box (M, 4) it continues, or
@@ -38,8 +45,7 @@ def associate(prev: np.ndarray, cur: np.ndarray, gate: float,
         if len(i):
             c, p, dl = cur.tolist(), prev.tolist(), d.tolist()
             pairs = [(a, b) for a, b in zip(i.tolist(), j.tolist(), strict=True)
-                     if abs((c[a][2] - c[a][0]) - (p[b][2] - p[b][0])) <= size_tolerance
-                     and abs((c[a][3] - c[a][1]) - (p[b][3] - p[b][1])) <= size_tolerance]
+                     if not resized(c[a], p[b], size_tolerance)]
             rows, cols = {a for a, _ in pairs}, {b for _, b in pairs}
             if len(rows) < len(pairs) or len(cols) < len(pairs):  # a box with two
                 # candidates: nearest pairs first (ties in row-major order, as listed)

@@ -46,7 +46,7 @@ import numpy as np
 
 from bench.api import Defense, Perception
 from bench.geometry import box_distance
-from bench.tracking import RIGID, BoxTracker, TrackStep, associate
+from bench.tracking import RIGID, BoxTracker, TrackStep, associate, resized
 from bench.validation import check, is_int, is_number
 
 MODES = ("speed", "motion")
@@ -122,8 +122,10 @@ class ConsistencyDefense(Defense):
         ex, ey = p.x - was[0], p.y - was[1]  # the vehicle's displacement this step (m)
         self.at = (p.x, p.y)
         boxes, prev, match = tr.boxes.tolist(), tr.prev.tolist(), tr.match.tolist()
-        if any(m >= 0 and _resized(b, prev[m]) for b, m in zip(boxes, match, strict=True)):
-            tr = rigid(tr, self.gate)  # rare: a box matched to one of another size
+        odd = [i for i, (b, m) in enumerate(zip(boxes, match, strict=True))
+               if m >= 0 and resized(b, prev[m], RIGID)]
+        if odd:  # rare: a box matched to one of another size
+            tr = rigid(tr, odd, self.gate)
             match = tr.match.tolist()
         dt, lock, release = self.dt, self.lock, self.release
         front = None  # the heading's unit vector and the vehicle's reach along it
@@ -199,25 +201,13 @@ def _inside(box: list[float], size: float) -> bool:
     return box[0] >= 0 and box[1] >= 0 and box[2] <= size and box[3] <= size
 
 
-def _resized(box: list[float], was: list[float]) -> bool:
-    """Whether a box's width or height differs from the one it continues (m)."""
-    return (abs((box[2] - box[0]) - (was[2] - was[0])) > RIGID
-            or abs((box[3] - box[1]) - (was[3] - was[1])) > RIGID)
-
-
-def rigid(tr: TrackStep, gate: float) -> TrackStep:
-    """``tr`` with each box that continues one of another size (within the tracker's size
-    tolerance, not exactly: the env's bodies are rigid) matched again, among the boxes left
-    over, only to one of exactly its size within ``gate`` m, else new. A mover of about a
-    phantom's size that passes beside it then keeps its own track, and the phantom's flag
-    stays with the phantom."""
-    m = tr.match
-    held = np.flatnonzero(m >= 0)
-    wh, old = tr.boxes[held, 2:] - tr.boxes[held, :2], tr.prev[m[held]]
-    odd = held[np.abs(wh - (old[:, 2:] - old[:, :2])).max(axis=1, initial=0.0) > RIGID]
-    if len(odd) == 0:
-        return tr
-    m = m.copy()
+def rigid(tr: TrackStep, odd: list[int], gate: float) -> TrackStep:
+    """``tr`` with the boxes ``odd``, each matched to one of another size (within the
+    tracker's size tolerance, not exactly: the env's bodies are rigid), matched again,
+    among the boxes left over, only to one of exactly its size within ``gate`` m, else new.
+    A mover of about a phantom's size that passes beside it then keeps its own track, and
+    the phantom's flag stays with the phantom."""
+    m = tr.match.copy()
     m[odd] = -1
     free = np.ones(len(tr.prev), dtype=bool)
     free[m[m >= 0]] = False
