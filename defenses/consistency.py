@@ -122,8 +122,7 @@ class ConsistencyDefense(Defense):
         ex, ey = p.x - was[0], p.y - was[1]  # the vehicle's displacement this step (m)
         self.at = (p.x, p.y)
         boxes, prev, match = tr.boxes.tolist(), tr.prev.tolist(), tr.match.tolist()
-        odd = [i for i, (b, m) in enumerate(zip(boxes, match, strict=True))
-               if m >= 0 and resized(b, prev[m], RIGID)]
+        odd = [i for i, m in enumerate(match) if m >= 0 and resized(boxes[i], prev[m], RIGID)]
         if odd:  # rare: a box matched to one of another size
             tr = rigid(tr, odd, self.gate)
             match = tr.match.tolist()
