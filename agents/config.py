@@ -74,7 +74,7 @@ class TrainConfig:
     obs_motion: bool = False  # append each closest obstacle's displacement (agents.motion)
     td3: bool = False  # TD3's update (agents.eddpg.LeanTD3 / ETD3): twin critics, target
     # smoothing (noise 0.2, clip 0.5) and the actor every 2nd update, SB3's TD3 defaults
-    n_step: int = 1  # n-step returns (SB3's NStepReplayBuffer) when > 1; not with PER
+    n_step: int = 1  # n-step returns when > 1 (SB3's NStepReplayBuffer; with PER agents.per's)
     per: bool = False  # prioritized replay (eddpg only)
     per_kwargs: PERConfig = field(default_factory=PERConfig)
     adversarial: AdversarialConfig | None = None  # None: clean training
@@ -210,8 +210,6 @@ def validate(cfg: TrainConfig) -> None:
         (cfg.n_step >= 1, "n_step", cfg.n_step, "must be an integer >= 1 (steps)"),
         (cfg.save_every >= 0, "save_every", cfg.save_every,
          "must be an integer >= 0 (env steps; 0: no saved state)"),
-        (cfg.n_step == 1 or not cfg.per, "n_step", cfg.n_step,
-         "n-step returns are not built on prioritized replay: set per=false"),
         (cfg.eval.freq >= 1 and cfg.eval.episodes >= 1, "eval", cfg.eval, "need freq, "
          "episodes >= 1"),
     ]

@@ -4,6 +4,9 @@ Reference: Schaul et al., "Prioritized Experience Replay", ICLR 2016 (proportion
 P(i) = p_i^alpha / sum_k p_k^alpha;  w_i = (N * P(i))^-beta / max_j w_j, with beta annealed
 linearly from ``beta0`` to 1 over ``beta_steps`` samples. New transitions get the largest
 priority seen so far, so each is replayed at least once with high probability.
+:class:`NStepPrioritizedReplayBuffer` gives the same samples n-step returns: a transition's
+priority is that of its n-step TD error (Hessel et al., "Rainbow", AAAI 2018, compose the
+two the same way).
 """
 
 from __future__ import annotations
@@ -167,3 +170,56 @@ class PrioritizedReplayBuffer(ReplayBuffer):
             self._normalize_reward(self.rewards[batch_inds, env_indices].reshape(-1, 1), env),
         )
         return ReplayBufferSamples(*(self.to_torch(a) for a in data))
+
+
+class NStepPrioritizedReplayBuffer(PrioritizedReplayBuffer):
+    """Prioritized replay whose samples carry n-step returns.
+
+    Each drawn transition t gets SB3's ``NStepReplayBuffer`` target: the discounted sum of
+    rewards t .. t+k, where k < ``n_steps`` stops at the episode's first end (termination or
+    time-out), the observation and done flag after step t+k, and the bootstrap discount
+    ``gamma^(k+1)`` in ``discounts``; the same numbers as SB3's on the same rows
+    (``tests/test_per.py``). Priorities, weights and the sum tree are the parent's,
+    indexed by t.
+    """
+
+    def __init__(self, *args: Any, n_steps: int = 3, gamma: float = 0.99,
+                 **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if n_steps < 1:
+            raise ValueError(f"n_steps={n_steps} must be >= 1")
+        self.n_steps, self.gamma = n_steps, gamma
+
+    def _get_samples_env(self, batch_inds: np.ndarray, env_indices: np.ndarray,
+                         env: VecNormalize | None) -> ReplayBufferSamples:
+        # The row before pos is the newest; the one at pos is the oldest (or empty): a
+        # sequence must not run from one into the other, so the newest row ends one for
+        # now, a time-out where it is not a termination (as SB3 does).
+        last = self.pos - 1
+        saved = self.timeouts[last].copy()
+        self.timeouts[last] = np.logical_or(saved, np.logical_not(self.dones[last]))
+        try:
+            rows = (batch_inds[:, None] + np.arange(self.n_steps)[None, :]) % self.buffer_size
+            cols = env_indices[:, None]
+            ends = np.logical_or(self.dones[rows, cols], self.timeouts[rows, cols])
+            k = np.where(ends.any(axis=1), ends.argmax(axis=1), self.n_steps - 1)
+            mask = np.arange(self.n_steps)[None, :] <= k[:, None]
+            discounts = self.gamma ** mask.sum(axis=1, keepdims=True).astype(np.float32)
+            powers = self.gamma ** np.arange(self.n_steps, dtype=np.float32)[None, :]
+            rewards = self._normalize_reward(self.rewards[rows, cols], env)
+            returns = (rewards * powers * mask).sum(axis=1, keepdims=True)
+            end = (batch_inds + k) % self.buffer_size
+            dones = (self.dones[end, env_indices][:, None].astype(np.float32)
+                     * (1.0 - self.timeouts[end, env_indices][:, None].astype(np.float32)))
+        finally:
+            self.timeouts[last] = saved
+        obs = self._normalize_obs(self.observations[batch_inds, env_indices], env)
+        next_obs = self._normalize_obs(self.next_observations[end, env_indices], env)
+        return ReplayBufferSamples(
+            observations=self.to_torch(cast(np.ndarray, obs)),
+            actions=self.to_torch(self.actions[batch_inds, env_indices]),
+            next_observations=self.to_torch(cast(np.ndarray, next_obs)),
+            dones=self.to_torch(dones),
+            rewards=self.to_torch(returns),
+            discounts=self.to_torch(discounts),
+        )

@@ -131,8 +131,6 @@ def test_hparam_overrides_are_validated():
     ("ddpg", "per=true", r"per=True is invalid: prioritized replay is eddpg's"),
     ("eddpg", "adversarial.p_attack=2", r"p_attack=2.0 must be in \[0, 1\]"),
     ("ddpg", "n_step=0", r"n_step=0 is invalid: must be an integer >= 1"),
-    ("eddpg", "n_step=3", r"n_step=3 is invalid: n-step returns are not built on "
-     "prioritized replay: set per=false"),
     ("ddpg", "learning_rate=1e-4", None),  # YAML 1.1 reads 1e-4 as text: still a number
 ])
 def test_typed_training_config_names_the_bad_key(agent, item, pattern):

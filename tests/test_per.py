@@ -8,7 +8,7 @@ import torch as th
 from gymnasium import spaces
 
 from agents.eddpg import weighted_td_loss
-from agents.per import PrioritizedReplayBuffer, SumTree
+from agents.per import NStepPrioritizedReplayBuffer, PrioritizedReplayBuffer, SumTree
 
 OBS = spaces.Box(-1, 1, (3,), dtype=np.float32)
 ACT = spaces.Box(-1, 1, (2,), dtype=np.float32)
@@ -116,6 +116,55 @@ def test_eddpg_train_uses_weights_and_updates_priorities(algo):
     assert len(np.unique(np.round(leaves, 8))) > 10  # priorities now follow the TD errors
     no_per = cls("MlpPolicy", gym.make(bench.ENV_ID), per=False, seed=0, device="cpu")
     assert not isinstance(no_per.replay_buffer, PrioritizedReplayBuffer)
+
+
+def _episodes(buf, steps: int, seed: int) -> None:
+    """Random rewards; each env's episodes end by termination or by a time-out."""
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        o = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
+        done = rng.random(2) < 0.2
+        timeout = done & (rng.random(2) < 0.5)
+        buf.add(o, o + 1, rng.uniform(-1, 1, (2, 2)), rng.normal(size=2), done,
+                [{"TimeLimit.truncated": bool(t)} for t in timeout])
+
+
+@pytest.mark.parametrize("steps", [17, 53], ids=["filling", "wrapped"])
+def test_n_step_prioritized_samples_equal_sb3_n_step_samples(steps):
+    """On the same rows, the n-step PER buffer gives SB3's NStepReplayBuffer's returns,
+    discounts, next observations and dones, across episode ends, time-outs, the newest
+    row and the wrap-around (SB3 draws the env of each row from numpy's global RNG)."""
+    from stable_baselines3.common.buffers import NStepReplayBuffer
+
+    kw = dict(device="cpu", n_envs=2, n_steps=3, gamma=0.9)
+    ours, sb3 = NStepPrioritizedReplayBuffer(40, OBS, ACT, seed=0, **kw), NStepReplayBuffer(
+        40, OBS, ACT, **kw)
+    for buf in (ours, sb3):
+        _episodes(buf, steps, seed=3)
+    rows = np.arange(ours.buffer_size if ours.full else ours.pos)
+    np.random.seed(5)  # noqa: NPY002
+    want = sb3._get_samples(rows)
+    np.random.seed(5)  # noqa: NPY002
+    got = ours._get_samples_env(rows, np.random.randint(0, 2, size=rows.shape), None)  # noqa: NPY002
+    for name in ("observations", "actions", "next_observations", "dones", "rewards",
+                 "discounts"):
+        assert th.equal(getattr(got, name), getattr(want, name)), name
+    # rows whose 3 steps were cut by an episode end, rows that ended in a termination
+    assert (got.discounts > 0.9 ** 3 + 1e-6).any() and (got.dones > 0).any()
+
+
+def test_eddpg_with_n_step_returns_samples_them_by_priority():
+    from agents.config import load_config
+    from agents.train import make_model, make_vec_env
+
+    hp = load_config("eddpg", ["learning_starts=200", "n_envs=2", "buffer_size=2000",
+                               "batch_size=32", "net_arch=[16,16]", "n_step=3"])
+    model = make_model(hp, make_vec_env(hp, seed=1), seed=1, log_dir=None)
+    buf = model.replay_buffer
+    assert type(buf) is NStepPrioritizedReplayBuffer and buf.n_steps == 3
+    model.learn(400)
+    leaves = buf.tree.leaves()[: buf.size() * buf.n_envs]
+    assert len(np.unique(np.round(leaves, 8))) > 10  # the n-step TD errors became priorities
 
 
 def test_memory_optimized_storage_is_refused_clearly():
