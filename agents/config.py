@@ -21,7 +21,7 @@ from bench.env.config import make_config
 from bench.errors import BenchError
 from bench.validation import is_int, is_number
 
-AGENTS = ("ddpg", "eddpg", "eddpg-motion")  # agents/<name>.yaml
+AGENTS = ("ddpg", "eddpg", "eddpg-motion", "ddpg-strong", "eddpg-strong")  # agents/<name>.yaml
 ALGOS = ("ddpg", "eddpg")
 
 
@@ -175,11 +175,33 @@ def _override(raw: dict[str, Any], item: str) -> None:
     node[leaf] = value
 
 
+def _merged(base: dict[str, Any], own: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``own``'s keys over it, table by table."""
+    out = dict(base)
+    for key, value in own.items():
+        both = isinstance(value, dict) and isinstance(out.get(key), dict)
+        out[key] = _merged(out[key], value) if both else value
+    return out
+
+
+def recipe(agent: str, seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``agents/<agent>.yaml`` as a table; one that names a ``base`` recipe is that
+    recipe with its own keys over it (so a variant states only what it changes)."""
+    raw = yaml.safe_load((resources.files("agents") / f"{agent}.yaml").read_text()) or {}
+    base = raw.pop("base", None)
+    if base is None:
+        return raw
+    if base not in AGENTS or base in (*seen, agent):
+        raise BenchError(f"agents/{agent}.yaml: base {base!r} is not another recipe; "
+                         f"valid: {', '.join(a for a in AGENTS if a != agent)}")
+    return _merged(recipe(base, (*seen, agent)), raw)
+
+
 def load_config(agent: str, overrides: list[str] | None = None) -> TrainConfig:
     """The agent's YAML defaults with ``--set`` overrides, as a checked TrainConfig."""
     if agent not in AGENTS:
         raise BenchError(f"unknown agent {agent!r}; valid: {', '.join(AGENTS)}")
-    raw = yaml.safe_load((resources.files("agents") / f"{agent}.yaml").read_text()) or {}
+    raw = recipe(agent)
     for item in overrides or []:
         _override(raw, item)
     cfg: TrainConfig = build(TrainConfig, raw)

@@ -1,4 +1,4 @@
-"""``ddpg``, ``eddpg`` and ``eddpg-motion`` as controllers: shipped actor weights,
+"""``ddpg``, ``eddpg``, ``eddpg-motion`` and the strong recipes as controllers: shipped actor weights,
 deterministic actions.
 
 With ``checkpoint_seed="all"`` (default) every trained seed is loaded (a seed folder
@@ -150,3 +150,15 @@ class EDDPGMotionController(_ActorController):
 
     agent = "eddpg-motion"
     motion = True
+
+
+class DDPGStrongController(_ActorController):
+    """DDPG at the strong recipe (3-step returns): the competence study's best lever."""
+
+    agent = "ddpg-strong"
+
+
+class EDDPGStrongController(_ActorController):
+    """EDDPG at the strong recipe: EDDPG's enhancements on ``ddpg-strong``'s 3-step returns."""
+
+    agent = "eddpg-strong"

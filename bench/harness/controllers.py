@@ -33,6 +33,8 @@ BUILTINS: dict[str, str] = {
     "ddpg": "agents.controller:DDPGController",
     "eddpg": "agents.controller:EDDPGController",
     "eddpg-motion": "agents.controller:EDDPGMotionController",
+    "ddpg-strong": "agents.controller:DDPGStrongController",
+    "eddpg-strong": "agents.controller:EDDPGStrongController",
 }
 
 
