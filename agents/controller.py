@@ -1,4 +1,5 @@
-"""``ddpg``, ``eddpg``, ``eddpg-motion`` and the strong recipes as controllers: shipped actor weights,
+"""``ddpg``, ``eddpg``, ``eddpg-motion`` and the strong recipes as controllers: shipped
+actor weights, deterministic actions.
 deterministic actions.
 
 With ``checkpoint_seed="all"`` (default) every trained seed is loaded (a seed folder
