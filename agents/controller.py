@@ -1,6 +1,5 @@
 """``ddpg``, ``eddpg``, ``eddpg-motion`` and the strong recipes as controllers: shipped
 actor weights, deterministic actions.
-deterministic actions.
 
 With ``checkpoint_seed="all"`` (default) every trained seed is loaded (a seed folder
 that is not an agent yet is left out: :class:`agents.seedrun.SeedState`) and an
