@@ -152,7 +152,30 @@ def test_learning_rate_decays_linearly_when_asked():
         learning_rate(load_config("ddpg", ["learning_rate_final=0.01"]))
 
 
-@pytest.mark.parametrize("name", ["ddpg", "eddpg", "eddpg-motion"])
+@pytest.mark.parametrize(("agent", "base"), [("ddpg-strong", "ddpg"),
+                                             ("eddpg-strong", "eddpg")])
+def test_a_strong_recipe_is_its_base_with_3_step_returns(agent, base):
+    assert load_config(agent) == load_config(base, ["n_step=3"])
+    assert load_config(agent, ["gamma=0.9"]) == load_config(base, ["n_step=3", "gamma=0.9"])
+
+
+def test_the_shipped_strong_seeds_were_trained_by_the_strong_recipe():
+    """ddpg-strong's seeds come from study competence's n-step variant: each card's
+    hyperparameters are the recipe's (save_every, the resume period, postdates them and
+    does not change the weights: tests/test_resume.py)."""
+    from agents.checkpoint import shipped_dir
+    from agents.seedrun import trained
+
+    want = load_config("ddpg-strong").to_dict()
+    runs = trained(shipped_dir("ddpg-strong"))
+    assert [r.index for r in runs] == [0, 1, 2, 3, 4]
+    for run in runs:
+        card = run.card() or {}
+        got = {**card["hyperparameters"], "save_every": want["save_every"]}
+        assert got == want and card["seed"] == run.index and card["complete"], run.name
+
+
+@pytest.mark.parametrize("name", ["ddpg", "eddpg", "eddpg-motion", "ddpg-strong"])
 def test_shipped_agents_act_finite_and_bounded(name):
     import gymnasium as gym
 

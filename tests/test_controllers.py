@@ -136,7 +136,8 @@ KNOWN_PARAM = {"apf": "k_rep", "apf-escape": "escape_window", "rrtstar": "margin
                "rrtstar-predict": "predict",
                "oracle": "improve_iterations", "blind": "lookahead_min",
                "ddpg": "checkpoint_seed", "eddpg": "checkpoint_dir",
-               "eddpg-motion": "checkpoint_seed"}
+               "eddpg-motion": "checkpoint_seed", "ddpg-strong": "checkpoint_seed",
+               "eddpg-strong": "checkpoint_dir"}
 
 
 @pytest.mark.parametrize("name", sorted(BUILTINS))
@@ -148,7 +149,7 @@ def test_unknown_parameter_lists_the_valid_ones(name):
     assert KNOWN_PARAM[name] in msg.split("valid: ")[1].split(", ")
 
 
-@pytest.mark.parametrize("agent", ["ddpg", "eddpg", "eddpg-motion"])
+@pytest.mark.parametrize("agent", ["ddpg", "eddpg", "eddpg-motion", "ddpg-strong"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_shipped_agents_reach_the_target_on_open_layouts(agent, seed):
     """Each shipped training seed drives to the target on open layouts, also starting far

@@ -432,6 +432,35 @@ def test_resuming_with_another_suite_is_a_typed_refusal(smoke_run, tmp_path):
         run_suite(other, run_dir, workers=1, resume=True, progress=False)
 
 
+def test_a_suite_grown_by_a_controller_resumes_its_new_cells_only(tmp_path):
+    """Adding a controller to a suite keeps every episode already run: a resume runs the
+    added controller's cells only and ends with the CSV of a fresh run of the grown suite;
+    any other change is still refused."""
+    from dataclasses import replace
+
+    from bench.errors import SuiteMismatchError
+    from bench.harness.manifest import RunManifest
+    from bench.harness.runner import run_suite
+    from bench.harness.suite_entries import ControllerEntry
+    from bench.harness.tasks import plan
+
+    smoke = load_suite("smoke")  # blind and apf; then an agent, then another one
+    first = replace(smoke, controllers=(*smoke.controllers, ControllerEntry("ddpg", "ddpg")))
+    grown = replace(first, controllers=(*first.controllers,
+                                        ControllerEntry("ddpg-strong", "ddpg-strong")))
+    out, fresh = tmp_path / "grown", tmp_path / "fresh"
+    run_suite(first, out, workers=1, progress=False)
+    r = run_suite(grown, out, workers=1, resume=True, progress=False)
+    assert r.tasks_run == sum(t.id.startswith("ddpg-strong__") for t in plan(grown)) > 0
+    assert RunManifest.load(out / "manifest.json").suite_hash == grown.hash
+    run_suite(grown, fresh, workers=1, progress=False)
+    pd.testing.assert_frame_equal(csv_without_timing(out / "episodes.csv"),
+                                  csv_without_timing(fresh / "episodes.csv"))
+    for other in (replace(grown, episodes=5), replace(grown, controllers=grown.controllers[1:])):
+        with pytest.raises(SuiteMismatchError, match="made from a different suite"):
+            run_suite(other, out, workers=1, resume=True, progress=False)
+
+
 def test_an_episode_row_is_every_column_once_and_a_shard_reads_back_the_same():
     """The row record is the one list of columns: its typed parts (who ran, what was
     measured, detection, tampering, the field's metrics) give each column exactly once, a

@@ -117,11 +117,21 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> RunManif
         if has_shards:
             raise BenchError(f"{out} has shards but no manifest; use --force to start over")
         return None
-    if old.suite_hash != suite.hash:
+    if old.suite_hash != suite.hash and not grows(old.suite, suite):
         raise SuiteMismatchError(f"{out} was made from a different suite (hash "
                          f"{old.suite_hash[:12]} != {suite.hash[:12]}): resume "
                          "with the same suite and options, or use --force")
     return old
+
+
+def grows(old: Suite, new: Suite) -> bool:
+    """``new`` is ``old`` with controllers added (its description aside): every episode
+    of the old cells stands, so resuming runs only the added controllers' cells."""
+    a, b = old.to_dict(), new.to_dict()
+    before, after = a.pop("controllers"), b.pop("controllers")
+    a.pop("description", None)
+    b.pop("description", None)
+    return a == b and all(c in after for c in before)
 
 
 def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
@@ -157,6 +167,8 @@ def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
 def _check_same_controllers(out: Path, old: RunManifest, prov: dict[str, Any]) -> None:
     """Resuming with retrained weights would mix two agents in one table: refuse."""
     before = old.controller_provenance
+    kept = {c.name for c in old.suite.cells}  # a grown suite's added cells are new
+    prov = {k: v for k, v in prov.items() if k in kept}
     if before is None:
         if prov:  # a run from before weights were hashed: cannot tell, so do not mix
             raise BenchError(f"{out} does not record which weights {', '.join(sorted(prov))} "
