@@ -56,3 +56,13 @@ competence:
     n-step: {agent: ddpg, set: ["n_step=3"]}
     obs-10: {agent: ddpg, set: ["env.n_closest=10"]}   # the controller rebuilds its vector in 5-obstacle suites
     budget-2x: {agent: ddpg, set: ["total_timesteps=2000000"]}
+ablation-strong:
+  description: "EDDPG's three enhancements, one removed at a time, at the strong recipe (3-step returns; ddpg-strong: all three off)"
+  levels: [clean, paper]
+  baseline: eddpg-strong
+  variants:
+    eddpg-strong: {agent: eddpg-strong, shipped: true}   # agents/checkpoints/eddpg-strong
+    gaussian-noise: {agent: eddpg-strong, set: ["noise.type=normal", "noise.sigma=0.15"]}
+    no-per: {agent: eddpg-strong, set: ["per=false"]}
+    no-adversarial: {agent: eddpg-strong, set: ["adversarial=null"]}
+    ddpg-strong: {agent: ddpg-strong, shipped: true}   # agents/checkpoints/ddpg-strong

@@ -39,10 +39,10 @@ def test_a_study_record_reads_back_what_was_written_and_refuses_a_newer_one(tmp_
 
 
 def test_every_shipped_study_loads_and_names_its_baseline():
-    for name in ("ablation", "transfer", "motion", "recipe", "competence"):
+    for name in ("ablation", "transfer", "motion", "recipe", "competence", "ablation-strong"):
         s = load_study(name)
         assert s.baseline in s.variants and s.levels
-    valid = "valid: ablation, competence, motion, recipe, transfer"
+    valid = "valid: ablation, ablation-strong, competence, motion, recipe, transfer"
     with pytest.raises(BenchError, match=f"unknown study 'nope'; {valid}"):
         load_study("nope")
     with pytest.raises(BenchError, match="unknown variant"):
