@@ -8,7 +8,8 @@
 # reads it.
 name: resilience
 description: >-
-  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG and the oracle bound,
+  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG, DDPG at the strong
+  recipe (3-step returns) and the oracle bound,
   each without a defense and behind the consistency, pop-in, scan, combined and
   angular-extent defenses, on clean static, slow-moving and walking-pace worlds and under
   the paper's attack in each, a closer, a static and the four adaptive attacks, and
@@ -19,7 +20,7 @@ episodes: 50
 block: 25
 episode_timeout_s: 300
 env: {scan_rays: 72}
-controllers: [apf, rrtstar, rrtstar-predict, ddpg, eddpg, oracle]
+controllers: [apf, rrtstar, rrtstar-predict, ddpg, eddpg, ddpg-strong, oracle]
 defenses: [none, consistency, popin, scan, all, extent]
 levels:
   - {label: clean, attack: none, description: no attack}
