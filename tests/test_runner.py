@@ -433,9 +433,12 @@ def test_resuming_with_another_suite_is_a_typed_refusal(smoke_run, tmp_path):
 
 
 def test_a_suite_grown_by_a_controller_resumes_its_new_cells_only(tmp_path):
-    """Adding a controller to a suite keeps every episode already run: a resume runs the
-    added controller's cells only and ends with the CSV of a fresh run of the grown suite;
-    any other change is still refused."""
+    """Adding a controller to a suite keeps every episode already run, also where the
+    folder holds only its episodes.csv (a committed reference on a fresh checkout: no
+    shards, no trajectories): a resume runs the added controller's cells only and ends
+    with the CSV of a fresh run of the grown suite; deleting a cell's shards reruns it;
+    any other change of the suite is still refused."""
+    import shutil
     from dataclasses import replace
 
     from bench.errors import SuiteMismatchError
@@ -448,14 +451,22 @@ def test_a_suite_grown_by_a_controller_resumes_its_new_cells_only(tmp_path):
     first = replace(smoke, controllers=(*smoke.controllers, ControllerEntry("ddpg", "ddpg")))
     grown = replace(first, controllers=(*first.controllers,
                                         ControllerEntry("ddpg-strong", "ddpg-strong")))
+    added = sum(t.id.startswith("ddpg-strong__") for t in plan(grown))
     out, fresh = tmp_path / "grown", tmp_path / "fresh"
     run_suite(first, out, workers=1, progress=False)
-    r = run_suite(grown, out, workers=1, resume=True, progress=False)
-    assert r.tasks_run == sum(t.id.startswith("ddpg-strong__") for t in plan(grown)) > 0
-    assert RunManifest.load(out / "manifest.json").suite_hash == grown.hash
+    for folder in ("shards", "trajectories"):
+        shutil.rmtree(out / folder)
+    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == added > 0
+    man = RunManifest.load(out / "manifest.json")
+    assert man.suite_hash == grown.hash and man.kept_cells == ["apf", "blind", "ddpg"]
     run_suite(grown, fresh, workers=1, progress=False)
-    pd.testing.assert_frame_equal(csv_without_timing(out / "episodes.csv"),
-                                  csv_without_timing(fresh / "episodes.csv"))
+    want = csv_without_timing(fresh / "episodes.csv")
+    pd.testing.assert_frame_equal(csv_without_timing(out / "episodes.csv"), want)
+    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == 0
+    for shard in (out / "shards").glob("ddpg-strong__*.json"):
+        shard.unlink()
+    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == added
+    pd.testing.assert_frame_equal(csv_without_timing(out / "episodes.csv"), want)
     for other in (replace(grown, episodes=5), replace(grown, controllers=grown.controllers[1:])):
         with pytest.raises(SuiteMismatchError, match="made from a different suite"):
             run_suite(other, out, workers=1, resume=True, progress=False)

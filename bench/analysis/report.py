@@ -8,6 +8,7 @@ beside the paper's own numbers, then every level) and ``figures/``.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -134,12 +135,16 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
     written.append("damage_detection.csv")
     if fig_damage_detection(dd, out / "figures" / "damage_detection.png", name):
         written.append("figures/damage_detection.png")
-    if (out / "shards").is_dir():
-        roc = roc_table(out, df)
+    roc = roc_table(out, df) if (out / "shards").is_dir() else None
+    if roc is not None:
         roc.to_csv(out / "roc.csv", index=False)
         written.append("roc.csv")
         if fig_roc(roc, out / "figures" / "roc.png", name):
             written.append("figures/roc.png")
+    elif (out / "shards").is_dir():
+        print(f"bench report: roc.csv not written in {out}: some defended cells were kept "
+              "from an earlier episodes.csv without their per-step scores (rerun them "
+              "with --force for the curves)", file=sys.stderr)
     return written
 
 

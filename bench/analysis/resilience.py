@@ -32,14 +32,17 @@ def base_controller(cell: str, defense: str) -> str:
     return cell[: -len(suffix)] if defense != "none" and cell.endswith(suffix) else cell
 
 
-def _scores(out: Path, df: pd.DataFrame) -> dict[tuple[str, str], list[tuple[Any, Any]]]:
-    """(defense, level) -> [(scores, is_phantom)] of every stored episode."""
+def _scores(out: Path, df: pd.DataFrame) -> dict[tuple[str, str], list[tuple[Any, Any]]] | None:
+    """(defense, level) -> [(scores, is_phantom)] of every defended episode; None when
+    some of them have no stored trajectory (cells kept from an earlier run's
+    ``episodes.csv``), as a curve pooled over part of the cells would be another curve."""
     lookup = task_lookup(out)
     tasks: dict[str, tuple[str, str]] = {}
     for r in df[df["defense"] != "none"].itertuples():
         t = lookup.get((r.controller, r.level, int(r.episode)))
-        if t is not None:
-            tasks[t] = (str(r.defense), str(r.level))
+        if t is None:
+            return None
+        tasks[t] = (str(r.defense), str(r.level))
     found: dict[tuple[str, str], list[tuple[Any, Any]]] = {}
     for t, key in tasks.items():
         for a in load_trajectories(out, t).values():
@@ -48,16 +51,21 @@ def _scores(out: Path, df: pd.DataFrame) -> dict[tuple[str, str], list[tuple[Any
     return found
 
 
-def roc_table(out: Path, df: pd.DataFrame) -> pd.DataFrame:
+def roc_table(out: Path, df: pd.DataFrame) -> pd.DataFrame | None:
     """TPR and FPR over the threshold, per defense x level, from the stored scores.
     ``fpr_with_recovery`` also counts the defense's false recoveries (boxes it added
-    where nothing real stands; independent of the threshold) as false alarms."""
+    where nothing real stands; independent of the threshold) as false alarms. None when
+    not every defended episode's scores are stored here."""
     import pandas as pd
+
+    scores = _scores(out, df)
+    if scores is None:
+        return None
 
     false = (df.groupby(["defense", "level"])["recovered_false"].sum()
              if "recovered_false" in df.columns else pd.Series(dtype=float))
     rows = []
-    for (defense, level), parts in _scores(out, df).items():
+    for (defense, level), parts in scores.items():
         fr = int(false.get((defense, level), 0))
         s = np.concatenate([p[0] for p in parts]).astype(float)
         ph = np.concatenate([p[1] for p in parts]).astype(bool)

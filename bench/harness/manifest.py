@@ -84,6 +84,8 @@ class RunManifest:
     errors: int | None = None  # episodes that ended in an error row, once complete
     ray: dict[str, Any] | None = None  # the cluster a Ray run used (free-form)
     merged_from: list[MergedFrom] | None = None  # a merged report's sources, first its own
+    # cells whose rows episodes.csv kept without shards (bench.harness.store.kept_cells)
+    kept_cells: list[str] | None = None
     schema_version: int = SCHEMA_VERSION
 
     @property
@@ -105,7 +107,7 @@ class RunManifest:
         d.pop("provenance")
         d["suite"] = self.suite.to_dict()
         d["status"] = self.status.value
-        for key in ("ray", "merged_from"):
+        for key in ("ray", "merged_from", "kept_cells"):
             if d[key] is None:
                 d.pop(key)
         out = {k: d.pop(k) for k in ("suite", "suite_hash", "suite_source", "seeds", "tasks",
@@ -137,6 +139,8 @@ class RunManifest:
                 errors=data.get("errors"), ray=data.get("ray"),
                 merged_from=None if data.get("merged_from") is None
                 else [MergedFrom(**m) for m in data["merged_from"]],
+                kept_cells=None if data.get("kept_cells") is None
+                else [str(c) for c in data["kept_cells"]],
                 schema_version=SCHEMA_VERSION)
         except BenchError as e:
             raise BenchError(f"{source}: its suite cannot be read: {e}") from e

@@ -29,7 +29,15 @@ from bench.harness.backends import BackendKind, backend_kind, make_backend
 from bench.harness.controllers import controller_provenance, make_controller, uses_ground_truth
 from bench.harness.manifest import RunManifest, RunSegment, RunStatus, SeedRule
 from bench.harness.provenance import now, provenance, same_weights
-from bench.harness.store import EPISODES_CSV, MANIFEST, done_tasks, merge, write_json, write_task
+from bench.harness.store import (
+    EPISODES_CSV,
+    MANIFEST,
+    done_tasks,
+    kept_cells,
+    merge,
+    write_json,
+    write_task,
+)
 from bench.harness.suite import SEED_STRIDE, Suite, episode_seed
 from bench.harness.tasks import Task, plan
 
@@ -228,8 +236,11 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None,
     with _lock(out):
         tasks = plan(suite)
         done = done_tasks(out, tasks) if old is not None or resume else set()
-        todo = [t for t in tasks if t.id not in done]
+        kept, kept_rows = (kept_cells(out, tasks, done, old.kept_cells) if old is not None
+                           else (set(), None))
+        todo = [t for t in tasks if t.id not in done | kept]
         manifest = _manifest(suite, tasks, todo, checked, old, kind.value, workers, argv)
+        manifest.kept_cells = sorted({t.controller.name for t in tasks if t.id in kept}) or None
         write_json(out / MANIFEST, manifest.to_json())
         total = sum(len(t.episodes) for t in tasks)
         bar = tqdm(total=total, initial=total - sum(len(t.episodes) for t in todo), unit="ep",
@@ -245,7 +256,7 @@ def run_suite(suite: Suite, out: Path, *, workers: int | None = None,
         finally:
             bar.close()
         wall = time.monotonic() - t0
-        df = merge(out, suite, tasks)
+        df = merge(out, suite, [t for t in tasks if t.id not in kept], kept_rows)
         errors = int((df["outcome"] == "error").sum())
         manifest.runs[-1].end_time, manifest.runs[-1].wall_s = now(), round(wall, 3)
         manifest.end_time, manifest.status, manifest.errors = now(), RunStatus.COMPLETE, errors

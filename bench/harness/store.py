@@ -146,8 +146,49 @@ def _deviations(out: Path, tasks: list[Task], clean_of: dict[str, str | None]
     return deviation
 
 
-def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
-    """Shards -> ``episodes.csv`` in the suite's order, with the paired derived columns."""
+def kept_cells(out: Path, tasks: list[Task], done: set[str],
+               earlier: list[str] | None = None) -> tuple[set[str], Any]:
+    """The tasks whose rows ``episodes.csv`` already holds and that need no shard, with
+    those rows. Where the folder holds no shard of any cell of the CSV (results without
+    their shards, such as a committed reference on a fresh checkout) every cell of it is
+    a candidate; once cells were kept, only those (``earlier``, the manifest's
+    ``kept_cells``) are; otherwise the shards are the record and nothing is kept
+    (deleting a cell's shards reruns it). Whole cells only: a candidate is kept when it
+    has no shard and the CSV holds every one of its episodes, so its derived columns
+    (against its own clean run) stand as recorded; floats read back to the same bits.
+    Call it only once the folder's manifest is known to be of this suite, or of one it
+    grew from."""
+    import pandas as pd
+
+    path = out / EPISODES_CSV
+    if not path.exists():
+        return set(), None
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    old = pd.read_csv(path, **exact)  # floats back to the bits written
+    have = old.groupby(["controller", "level"])["episode"].apply(set)
+    cells: dict[str, list[Task]] = {}
+    for t in tasks:
+        cells.setdefault(t.controller.name, []).append(t)
+    recorded = set(old["controller"])
+    if earlier is not None:
+        recorded &= set(earlier)
+    elif any(t.id in done for name, ts in cells.items() if name in recorded for t in ts):
+        return set(), None
+    kept: set[str] = set()
+    for name, ts in cells.items():
+        whole = all({e for e, _ in t.episodes} <= have.get((name, t.level.label), set())
+                    for t in ts)
+        if name in recorded and whole and not any(t.id in done for t in ts):
+            kept |= {t.id for t in ts}
+    rows = [(t.controller.name, t.level.label, e) for t in tasks if t.id in kept
+            for e, _ in t.episodes]
+    want = pd.DataFrame(rows, columns=["controller", "level", "episode"])
+    return kept, old.merge(want, on=["controller", "level", "episode"])[list(old.columns)]
+
+
+def merge(out: Path, suite: Suite, tasks: list[Task], kept: Any = None) -> pd.DataFrame:
+    """Shards -> ``episodes.csv`` in the suite's order, with the paired derived columns;
+    ``kept`` (:func:`kept_cells`) joins as it was recorded."""
     import pandas as pd
 
     rows = []
@@ -157,15 +198,17 @@ def merge(out: Path, suite: Suite, tasks: list[Task]) -> pd.DataFrame:
         record_version(shard, ROW_SCHEMA_VERSION, str(path), "row_schema_version")
         rows += [EpisodeRow.from_json(r).to_json() for r in shard["rows"]]
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
+    clean_of = {lv.label: suite.clean_of(lv) for lv in suite.levels}
+    deviation = _deviations(out, tasks, clean_of)
+    df = add_derived(df, clean_of, deviation)[list(COLUMNS)]
+    if kept is not None and len(kept):
+        df = pd.concat([df, kept[list(COLUMNS)]], ignore_index=True)
     corder = {c.name: i for i, c in enumerate(suite.cells)}
     lorder = {lv.label: i for i, lv in enumerate(suite.levels)}
     df = df.sort_values(["controller", "level", "episode"],
                         key=lambda s: s.map(corder) if s.name == "controller"
                         else s.map(lorder) if s.name == "level" else s,
                         kind="stable").reset_index(drop=True)
-    clean_of = {lv.label: suite.clean_of(lv) for lv in suite.levels}
-    deviation = _deviations(out, tasks, clean_of)
-    df = add_derived(df, clean_of, deviation)[list(COLUMNS)]
     buf = io.StringIO()
     df.to_csv(buf, index=False)
     atomic_write(out / EPISODES_CSV, buf.getvalue().encode())
