@@ -107,7 +107,8 @@ def test_training_curves_from_logs(tmp_path):
 
 def test_paper_skips_agents_without_checkpoints(tmp_path):
     s = paper_suite(episodes=2, baselines=False)
-    assert [c.name for c in s.controllers] == ["apf", "ddpg", "eddpg"]
+    assert [c.name for c in s.controllers] == ["apf", "ddpg", "eddpg", "ddpg-strong",
+                                               "eddpg-strong"]
     assert [lv.label for lv in s.levels] == ["clean", "paper"]
     missing = {"checkpoint_dir": str(tmp_path / "nothing-here")}
     s = replace(s, controllers=(s.controllers[0],
@@ -115,7 +116,7 @@ def test_paper_skips_agents_without_checkpoints(tmp_path):
                                   for c in s.controllers[1:])))
     kept, notes = usable(s)
     assert [c.name for c in kept.controllers] == ["apf"]
-    assert len(notes) == 2 and all("bench train --agent" in n for n in notes)
+    assert len(notes) == 4 and all("bench train --agent" in n for n in notes)
     with pytest.raises(BenchError, match="no controller of the paper"):
         usable(replace(s, controllers=s.controllers[1:]))
 

@@ -2,7 +2,8 @@
 
 Runs the ``aoi`` suite's ``clean`` and ``paper`` levels (the paper's Sec. V attack: one
 phantom kept on the optimal path) for the paper's three methods -- APF, Gaussian DDPG,
-EDDPG -- from the shipped checkpoints, and prints our Table I beside the paper's. An agent
+EDDPG -- and, as extra rows, both agents at the strong recipe (``ddpg-strong``,
+``eddpg-strong``), from the shipped checkpoints, and prints our Table I beside the paper's. An agent
 whose checkpoints are missing is skipped with the command that makes them, not a crash.
 The run folder is kept (default ``results/paper-<suite hash>``, one per set of options);
 running again with the same options resumes it, so regenerating the artifacts costs
@@ -27,13 +28,14 @@ from bench.harness.store import MANIFEST
 from bench.harness.suite import ControllerEntry, Suite, load_suite
 
 PAPER_CONTROLLERS = ("apf", "ddpg", "eddpg")
+STRONG = ("ddpg-strong", "eddpg-strong")  # the paper's agents at the strong recipe: extra rows
 BASELINES = ("oracle", "blind")
 LEVELS = ("clean", "paper")
 
 
 def paper_suite(episodes: int, baselines: bool) -> Suite:
     aoi = load_suite("aoi")
-    names = PAPER_CONTROLLERS + (BASELINES if baselines else ())
+    names = PAPER_CONTROLLERS + STRONG + (BASELINES if baselines else ())
     s = aoi.with_overrides(episodes=episodes, controllers=list(names))
     return replace(s, name="paper", levels=tuple(s.level(lb) for lb in LEVELS))
 
