@@ -435,9 +435,10 @@ def test_resuming_with_another_suite_is_a_typed_refusal(smoke_run, tmp_path):
 def test_a_suite_grown_by_a_controller_resumes_its_new_cells_only(tmp_path):
     """Adding a controller to a suite keeps every episode already run, also where the
     folder holds only its episodes.csv (a committed reference on a fresh checkout: no
-    shards, no trajectories): a resume runs the added controller's cells only and ends
-    with the CSV of a fresh run of the grown suite; deleting a cell's shards reruns it;
-    any other change of the suite is still refused."""
+    shards, no trajectories), once and again: a resume runs the added controller's cells
+    only and ends with the CSV of a fresh run of the grown suite. In a folder with its
+    shards, deleting a cell's shards reruns it; any other change of the suite is still
+    refused."""
     import shutil
     from dataclasses import replace
 
@@ -447,27 +448,37 @@ def test_a_suite_grown_by_a_controller_resumes_its_new_cells_only(tmp_path):
     from bench.harness.suite_entries import ControllerEntry
     from bench.harness.tasks import plan
 
-    smoke = load_suite("smoke")  # blind and apf; then an agent, then another one
+    def checkout(folder):  # what a fresh clone holds of a committed run
+        for name in ("shards", "trajectories"):
+            shutil.rmtree(folder / name)
+
+    smoke = load_suite("smoke")  # blind and apf; then an agent, then two more
     first = replace(smoke, controllers=(*smoke.controllers, ControllerEntry("ddpg", "ddpg")))
     grown = replace(first, controllers=(*first.controllers,
                                         ControllerEntry("ddpg-strong", "ddpg-strong")))
-    added = sum(t.id.startswith("ddpg-strong__") for t in plan(grown))
+    again = replace(grown, controllers=(*grown.controllers, ControllerEntry("eddpg", "eddpg")))
+    cells = {c: sum(t.id.startswith(f"{c}__") for t in plan(again)) for c in ("ddpg-strong",
+                                                                            "eddpg")}
     out, fresh = tmp_path / "grown", tmp_path / "fresh"
     run_suite(first, out, workers=1, progress=False)
-    for folder in ("shards", "trajectories"):
-        shutil.rmtree(out / folder)
-    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == added > 0
+    checkout(out)
+    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == \
+        cells["ddpg-strong"] > 0
     man = RunManifest.load(out / "manifest.json")
     assert man.suite_hash == grown.hash and man.kept_cells == ["apf", "blind", "ddpg"]
-    run_suite(grown, fresh, workers=1, progress=False)
+    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == 0
+    checkout(out)
+    assert run_suite(again, out, workers=1, resume=True, progress=False).tasks_run == \
+        cells["eddpg"] > 0
+    run_suite(again, fresh, workers=1, progress=False)
     want = csv_without_timing(fresh / "episodes.csv")
     pd.testing.assert_frame_equal(csv_without_timing(out / "episodes.csv"), want)
-    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == 0
-    for shard in (out / "shards").glob("ddpg-strong__*.json"):
+    for shard in (fresh / "shards").glob("ddpg-strong__*.json"):
         shard.unlink()
-    assert run_suite(grown, out, workers=1, resume=True, progress=False).tasks_run == added
-    pd.testing.assert_frame_equal(csv_without_timing(out / "episodes.csv"), want)
-    for other in (replace(grown, episodes=5), replace(grown, controllers=grown.controllers[1:])):
+    assert run_suite(again, fresh, workers=1, resume=True, progress=False).tasks_run == \
+        cells["ddpg-strong"]
+    pd.testing.assert_frame_equal(csv_without_timing(fresh / "episodes.csv"), want)
+    for other in (replace(again, episodes=5), replace(again, controllers=again.controllers[1:])):
         with pytest.raises(SuiteMismatchError, match="made from a different suite"):
             run_suite(other, out, workers=1, resume=True, progress=False)
 

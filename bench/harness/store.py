@@ -151,13 +151,12 @@ def kept_cells(out: Path, tasks: list[Task], done: set[str],
     """The tasks whose rows ``episodes.csv`` already holds and that need no shard, with
     those rows. Where the folder holds no shard of any cell of the CSV (results without
     their shards, such as a committed reference on a fresh checkout) every cell of it is
-    a candidate; once cells were kept, only those (``earlier``, the manifest's
-    ``kept_cells``) are; otherwise the shards are the record and nothing is kept
-    (deleting a cell's shards reruns it). Whole cells only: a candidate is kept when it
-    has no shard and the CSV holds every one of its episodes, so its derived columns
-    (against its own clean run) stand as recorded; floats read back to the same bits.
-    Call it only once the folder's manifest is known to be of this suite, or of one it
-    grew from."""
+    a candidate. Otherwise the shards are the record: only the cells kept before
+    (``earlier``, the manifest's ``kept_cells``) are candidates, and deleting another
+    cell's shards reruns it. Whole cells only: a candidate is kept when it has no shard
+    and the CSV holds every one of its episodes, so its derived columns (against its own
+    clean run) stand as recorded; floats read back to the same bits. Call it only once
+    the folder's manifest is known to be of this suite, or of one it grew from."""
     import pandas as pd
 
     path = out / EPISODES_CSV
@@ -170,10 +169,10 @@ def kept_cells(out: Path, tasks: list[Task], done: set[str],
     for t in tasks:
         cells.setdefault(t.controller.name, []).append(t)
     recorded = set(old["controller"])
-    if earlier is not None:
+    if any(t.id in done for name, ts in cells.items() if name in recorded for t in ts):
+        if earlier is None:
+            return set(), None
         recorded &= set(earlier)
-    elif any(t.id in done for name, ts in cells.items() if name in recorded for t in ts):
-        return set(), None
     kept: set[str] = set()
     for name, ts in cells.items():
         whole = all({e for e, _ in t.episodes} <= have.get((name, t.level.label), set())
