@@ -159,6 +159,25 @@ def test_a_strong_recipe_is_its_base_with_3_step_returns(agent, base):
     assert load_config(agent, ["gamma=0.9"]) == load_config(base, ["n_step=3", "gamma=0.9"])
 
 
+def test_a_recipe_names_only_another_recipe_as_its_base(tmp_path, monkeypatch):
+    import types
+
+    import agents.config as config
+
+    for name, text in (("a", "base: b\nn_step: 2\n"), ("b", "base: a\n"),
+                       ("c", "base: nope\n"), ("d", "gamma: 0.9\nnoise: {sigma: 0.2}\n"),
+                       ("e", "base: d\nnoise: {type: ou}\n")):
+        (tmp_path / f"{name}.yaml").write_text(text)
+    monkeypatch.setattr(config, "resources", types.SimpleNamespace(files=lambda _: tmp_path))
+    monkeypatch.setattr(config, "AGENTS", ("a", "b", "c", "d", "e"))
+    assert config.recipe("e") == {"gamma": 0.9, "noise": {"sigma": 0.2, "type": "ou"}}
+    with pytest.raises(BenchError, match=r"agents/c.yaml: base 'nope' is not another recipe; "
+                                         r"valid: a, b, d, e"):
+        config.recipe("c")
+    with pytest.raises(BenchError, match=r"agents/b.yaml: base 'a' is not another recipe"):
+        config.recipe("a")  # a -> b -> a
+
+
 def test_the_shipped_strong_seeds_were_trained_by_the_strong_recipe():
     """ddpg-strong's seeds come from study competence's n-step variant: each card's
     hyperparameters are the recipe's (save_every, the resume period, postdates them and
