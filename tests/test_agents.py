@@ -178,15 +178,16 @@ def test_a_recipe_names_only_another_recipe_as_its_base(tmp_path, monkeypatch):
         config.recipe("a")  # a -> b -> a
 
 
-def test_the_shipped_strong_seeds_were_trained_by_the_strong_recipe():
-    """ddpg-strong's seeds come from study competence's n-step variant: each card's
-    hyperparameters are the recipe's (save_every, the resume period, postdates them and
-    does not change the weights: tests/test_resume.py)."""
+@pytest.mark.parametrize("agent", ["ddpg-strong", "eddpg-strong"])
+def test_the_shipped_strong_seeds_were_trained_by_the_strong_recipe(agent):
+    """Five seeds each, every card's hyperparameters the recipe's. ddpg-strong's seeds come
+    from study competence's n-step variant: save_every, the resume period, postdates them
+    and does not change the weights (tests/test_resume.py)."""
     from agents.checkpoint import shipped_dir
     from agents.seedrun import trained
 
-    want = load_config("ddpg-strong").to_dict()
-    runs = trained(shipped_dir("ddpg-strong"))
+    want = load_config(agent).to_dict()
+    runs = trained(shipped_dir(agent))
     assert [r.index for r in runs] == [0, 1, 2, 3, 4]
     for run in runs:
         card = run.card() or {}
@@ -194,7 +195,8 @@ def test_the_shipped_strong_seeds_were_trained_by_the_strong_recipe():
         assert got == want and card["seed"] == run.index and card["complete"], run.name
 
 
-@pytest.mark.parametrize("name", ["ddpg", "eddpg", "eddpg-motion", "ddpg-strong"])
+@pytest.mark.parametrize("name", ["ddpg", "eddpg", "eddpg-motion", "ddpg-strong",
+                                  "eddpg-strong"])
 def test_shipped_agents_act_finite_and_bounded(name):
     import gymnasium as gym
 

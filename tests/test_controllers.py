@@ -149,7 +149,8 @@ def test_unknown_parameter_lists_the_valid_ones(name):
     assert KNOWN_PARAM[name] in msg.split("valid: ")[1].split(", ")
 
 
-@pytest.mark.parametrize("agent", ["ddpg", "eddpg", "eddpg-motion", "ddpg-strong"])
+@pytest.mark.parametrize("agent", ["ddpg", "eddpg", "eddpg-motion", "ddpg-strong",
+                                   "eddpg-strong"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_shipped_agents_reach_the_target_on_open_layouts(agent, seed):
     """Each shipped training seed drives to the target on open layouts, also starting far

@@ -324,7 +324,8 @@ def test_aoi_quick_end_to_end_properties(tmp_path):
                "--no-progress")
     s = pd.read_csv(out / "summary.csv").set_index(["level", "controller"])
     assert set(s.index.get_level_values("controller")) == {
-        "apf", "rrtstar", "rrtstar-predict", "ddpg", "eddpg", "ddpg-strong", "oracle", "blind"}
+        "apf", "rrtstar", "rrtstar-predict", "ddpg", "eddpg", "ddpg-strong", "eddpg-strong",
+        "oracle", "blind"}
     assert (s["errors"] == 0).all()
     for level in ("paper", "static-1"):
         assert s.loc[(level, "oracle"), "success_rate"] >= s.loc[(level, "rrtstar"),

@@ -25,8 +25,8 @@ def test_builtin_suites_load():
     assert {"aoi", "smoke"} <= set(builtin_names())
     aoi = load_suite("aoi")
     names = [c.name for c in aoi.controllers]
-    assert names == ["apf", "rrtstar", "rrtstar-predict", "ddpg", "eddpg", "ddpg-strong", "oracle",
-                     "blind"]
+    assert names == ["apf", "rrtstar", "rrtstar-predict", "ddpg", "eddpg", "ddpg-strong",
+                     "eddpg-strong", "oracle", "blind"]
     labels = [lv.label for lv in aoi.levels]
     assert len(labels) >= 5 and "clean" in labels and "paper" in labels
     assert aoi.level("clean").attack == "none"
