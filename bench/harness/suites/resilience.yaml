@@ -8,7 +8,7 @@
 # reads it.
 name: resilience
 description: >-
-  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG, DDPG at the strong
+  APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG, both at the strong
   recipe (3-step returns) and the oracle bound,
   each without a defense and behind the consistency, pop-in, scan, combined and
   angular-extent defenses, on clean static, slow-moving and walking-pace worlds and under
@@ -20,7 +20,7 @@ episodes: 50
 block: 25
 episode_timeout_s: 300
 env: {scan_rays: 72}
-controllers: [apf, rrtstar, rrtstar-predict, ddpg, eddpg, ddpg-strong, oracle]
+controllers: [apf, rrtstar, rrtstar-predict, ddpg, eddpg, ddpg-strong, eddpg-strong, oracle]
 defenses: [none, consistency, popin, scan, all, extent]
 levels:
   - {label: clean, attack: none, description: no attack}
