@@ -3,6 +3,7 @@ curves from training logs, `bench report` errors, and `bench paper` skipping age
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from dataclasses import replace
@@ -106,7 +107,12 @@ def test_training_curves_from_logs(tmp_path):
 
 
 def test_paper_skips_agents_without_checkpoints(tmp_path):
+    from bench.harness.suite import parse_suite
+
     s = paper_suite(episodes=2, baselines=False)
+    for suite in (s, paper_suite(episodes=2, baselines=True)):  # as its manifest reads back
+        data = json.loads(json.dumps(suite.to_dict()))
+        assert parse_suite(data, plugins=False).hash == suite.hash
     assert [c.name for c in s.controllers] == ["apf", "ddpg", "eddpg", "ddpg-strong",
                                                "eddpg-strong"]
     assert [lv.label for lv in s.levels] == ["clean", "paper"]

@@ -37,7 +37,9 @@ def paper_suite(episodes: int, baselines: bool) -> Suite:
     aoi = load_suite("aoi")
     names = PAPER_CONTROLLERS + STRONG + (BASELINES if baselines else ())
     s = aoi.with_overrides(episodes=episodes, controllers=list(names))
-    return replace(s, name="paper", levels=tuple(s.level(lb) for lb in LEVELS))
+    # No quick section: aoi's names levels this suite does not have (and bench paper has
+    # no --quick), and a manifest must read back as the suite it ran.
+    return replace(s, name="paper", levels=tuple(s.level(lb) for lb in LEVELS), quick={})
 
 
 def usable(suite: Suite) -> tuple[Suite, list[str]]:
