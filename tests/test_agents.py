@@ -186,7 +186,7 @@ def test_the_shipped_strong_seeds_were_trained_by_the_strong_recipe(agent):
     from agents.checkpoint import shipped_dir
     from agents.seedrun import trained
 
-    want = load_config(agent).to_dict()
+    want = json.loads(json.dumps(load_config(agent).to_dict()))  # as a card holds it
     runs = trained(shipped_dir(agent))
     assert [r.index for r in runs] == [0, 1, 2, 3, 4]
     for run in runs:
