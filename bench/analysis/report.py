@@ -135,16 +135,18 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
     written.append("damage_detection.csv")
     if fig_damage_detection(dd, out / "figures" / "damage_detection.png", name):
         written.append("figures/damage_detection.png")
-    roc = roc_table(out, df) if (out / "shards").is_dir() else None
-    if roc is not None:
-        roc.to_csv(out / "roc.csv", index=False)
-        written.append("roc.csv")
-        if fig_roc(roc, out / "figures" / "roc.png", name):
-            written.append("figures/roc.png")
-    elif (out / "shards").is_dir():
+    if not (out / "shards").is_dir():
+        return written
+    roc = roc_table(out, df)
+    if roc is None:
         print(f"bench report: roc.csv not written in {out}: some defended cells were kept "
               "from an earlier episodes.csv without their per-step scores (rerun them "
               "with --force for the curves)", file=sys.stderr)
+        return written
+    roc.to_csv(out / "roc.csv", index=False)
+    written.append("roc.csv")
+    if fig_roc(roc, out / "figures" / "roc.png", name):
+        written.append("figures/roc.png")
     return written
 
 

@@ -175,8 +175,8 @@ def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
 def _check_same_controllers(out: Path, old: RunManifest, prov: dict[str, Any]) -> None:
     """Resuming with retrained weights would mix two agents in one table: refuse."""
     before = old.controller_provenance
-    kept = {c.name for c in old.suite.cells}  # a grown suite's added cells are new
-    prov = {k: v for k, v in prov.items() if k in kept}
+    ran = {c.name for c in old.suite.cells}  # a grown suite's added cells are new
+    prov = {k: v for k, v in prov.items() if k in ran}
     if before is None:
         if prov:  # a run from before weights were hashed: cannot tell, so do not mix
             raise BenchError(f"{out} does not record which weights {', '.join(sorted(prov))} "

@@ -7,8 +7,9 @@ name: aoi
 description: >-
   APF, RRT*, RRT* planning against predicted motion, DDPG, EDDPG, and both at the strong
   recipe (3-step returns), with the oracle and obstacle-blind bounds, under AOI: clean,
-  the paper's one on-path phantom (3 m ahead), one 2 m ahead, 2 and 4 on-path phantoms, 1 and 3 static; clean and the paper's attack
-  with 5 of the 20 obstacles moving at 0.3 m/s, and with 10 moving at 1.0 m/s.
+  the paper's one on-path phantom (3 m ahead), one 2 m ahead, 2 and 4 on-path phantoms,
+  1 and 3 static; clean and the paper's attack with 5 of the 20 obstacles moving at 0.3
+  m/s, and with 10 moving at 1.0 m/s.
 seed: 0
 episodes: 200
 block: 20
