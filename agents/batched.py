@@ -53,6 +53,37 @@ class SeedRNG:
         th.set_rng_state(self._outer[1])
 
 
+class RNGRotation:
+    """Seed after seed, round and round (``with RNGRotation(rngs) as rot: rot.to(k)``):
+    each switch saves the live seed's states and loads the next one's, one get and one
+    set where a context per seed takes two of each (numpy's are ~80 us each); the states
+    of before come back at the end."""
+
+    def __init__(self, rngs: list[SeedRNG]) -> None:
+        self.rngs, self.live = rngs, -1
+
+    def __enter__(self) -> RNGRotation:
+        self._outer = (np.random.get_state(), th.get_rng_state())  # noqa: NPY002
+        return self
+
+    def to(self, k: int) -> None:
+        self._save()
+        np.random.set_state(self.rngs[k].np)  # noqa: NPY002
+        th.set_rng_state(self.rngs[k].th)
+        self.live = k
+
+    def _save(self) -> None:
+        if self.live >= 0:
+            rng = self.rngs[self.live]
+            rng.np, rng.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
+
+    def __exit__(self, *exc: Any) -> None:
+        self._save()
+        self.live = -1
+        np.random.set_state(self._outer[0])  # noqa: NPY002
+        th.set_rng_state(self._outer[1])
+
+
 def _uniform(rb: ReplayBuffer, batch_size: int) -> tuple[np.ndarray, ...]:
     """SB3's ``ReplayBuffer.sample`` (the same two draws from numpy's global RNG, the same
     rows), as numpy arrays: obs, actions, next obs, dones (not timeouts), rewards."""
@@ -236,20 +267,21 @@ def learn_batched(models: list[Any], rngs: list[SeedRNG], total: int,
         wrapped.append(c)
     total = end
     m0 = models[0]
-    while m0.num_timesteps < total:
-        plans = []
-        for m, rng, c in zip(models, rngs, wrapped, strict=True):
-            with rng:  # one context per seed and step: its rollout, then its draws
+    with RNGRotation(rngs) as rot:  # the stacked update draws from no global RNG
+        while m0.num_timesteps < total:
+            plans = []
+            for k, (m, c) in enumerate(zip(models, wrapped, strict=True)):
+                rot.to(k)  # the seed's RNGs, for its rollout and then its draws
                 out = m.collect_rollouts(m.env, train_freq=m.train_freq,
                                          action_noise=m.action_noise, callback=c,
                                          learning_starts=m.learning_starts,
                                          replay_buffer=m.replay_buffer, log_interval=None)
+                if not out.continue_training:
+                    raise RuntimeError("a batched seed's callback stopped its run early")
                 if m.num_timesteps > m.learning_starts and m.gradient_steps > 0:
                     plans.append(update.draw(m, m.gradient_steps, m.batch_size))
-            if not out.continue_training:
-                raise RuntimeError("a batched seed's callback stopped its run early")
-        if plans:
-            update.run(plans, m0.batch_size)
+            if plans:
+                update.run(plans, m0.batch_size)
     for c in wrapped:
         c.on_training_end()
     return update

@@ -29,10 +29,11 @@ from typing import Any, cast
 import numpy as np
 import torch as th
 from stable_baselines3 import DDPG, TD3
+from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 from stable_baselines3.td3.policies import TD3Policy
 from torch.nn import functional as F
 
-from agents.per import PrioritizedReplayBuffer
+from agents.per import NStepPrioritizedReplayBuffer, PrioritizedReplayBuffer
 
 
 def weighted_td_loss(current_q: th.Tensor, target_q: th.Tensor,
@@ -157,14 +158,24 @@ class LeanTD3(_LeanUpdate, TD3):
         super().__init__(LeanPolicy if policy == "MlpPolicy" else policy, *args, **kwargs)
 
 
+# The buffer a recipe asks for -> the same buffer with prioritized draws.
+PRIORITIZED: dict[type, type[PrioritizedReplayBuffer]] = {
+    ReplayBuffer: PrioritizedReplayBuffer, NStepReplayBuffer: NStepPrioritizedReplayBuffer}
+
+
 class _PER:
     """Prioritized replay on a lean update: PER importance-sampling weights in the critic
-    loss, TD errors back as priorities."""
+    loss, TD errors back as priorities. ``per`` makes the buffer the recipe names (SB3's
+    ``ReplayBuffer`` unless ``replay_buffer_class`` says otherwise) prioritized."""
 
     def __init__(self, *args: Any, per: bool = True, per_kwargs: dict[str, Any] | None = None,
                  **kwargs: Any) -> None:
         if per:
-            kwargs.setdefault("replay_buffer_class", PrioritizedReplayBuffer)
+            base = kwargs.get("replay_buffer_class") or ReplayBuffer
+            if base not in PRIORITIZED:
+                raise ValueError(f"per=True: no prioritized {base.__name__}; one of "
+                                 f"{', '.join(b.__name__ for b in PRIORITIZED)}")
+            kwargs["replay_buffer_class"] = PRIORITIZED[base]
             rb_kwargs = dict(kwargs.pop("replay_buffer_kwargs", None) or {})
             rb_kwargs.update(per_kwargs or {})
             if kwargs.get("seed") is not None:

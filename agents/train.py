@@ -41,7 +41,6 @@ from agents.config import NoiseConfig, TrainConfig, load_config
 from agents.eddpg import EDDPG, ETD3, LeanDDPG, LeanTD3
 from agents.evaluate import validate, validation_seeds
 from agents.exact import ExactMLP
-from agents.per import NStepPrioritizedReplayBuffer
 from agents.wrappers import AdversarialMixture, observation_pipeline
 from bench.errors import BenchError
 from bench.harness.provenance import dirty_code, git_commit, versions
@@ -123,9 +122,7 @@ def make_model(hp: TrainConfig, venv: DummyVecEnv, seed: int, log_dir: Path | No
         tensorboard_log=str(log_dir) if log_dir and hp.tensorboard else None,
     )
     if hp.n_step > 1:  # each sample carries its discount gamma^k; every update reads it
-        kwargs["replay_buffer_class"] = (NStepPrioritizedReplayBuffer
-                                         if hp.algo == "eddpg" and hp.per
-                                         else NStepReplayBuffer)
+        kwargs["replay_buffer_class"] = NStepReplayBuffer  # eddpg's per prioritizes it
         kwargs["replay_buffer_kwargs"] = {"n_steps": hp.n_step, "gamma": hp.gamma}
     if sb3_update and hp.algo != "ddpg":
         raise BenchError("sb3_update is for the ddpg recipe (EDDPG's PER update is ours)")

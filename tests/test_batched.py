@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import torch as th
 from conftest import TINY, bench_here, cli, one_line_error
@@ -83,3 +84,29 @@ def test_batched_goes_with_seeds_on_one_process():
     one_line_error(cli("train", "--agent", "ddpg", "--batched"), r"--batched goes with --seeds")
     one_line_error(cli("train", "--agent", "ddpg", "--seeds", "0-1", "--batched",
                        "--workers", "2"), r"one process on one thread")
+
+
+def test_each_batched_seed_draws_its_own_random_stream_as_its_own_run_would():
+    """Rollouts only (no updates, so no float tolerance): a seed of a batched run fills
+    its replay buffer as its own run does, bit for bit, and ends in the same RNG states."""
+    from agents.batched import learn_batched
+
+    hp = load_config("ddpg", [*TINY])
+    single = []
+    for seed in range(K):
+        m = make_model(hp, make_vec_env(hp, seed), seed, None)
+        m.gradient_steps = 0
+        m.learn(total_timesteps=400)  # past learning_starts: the policy acts, noise added
+        single.append((m, np.random.get_state()[1].copy()))  # noqa: NPY002
+    batched, rngs = [], []
+    for seed in range(K):
+        batched.append(make_model(hp, make_vec_env(hp, seed), seed, None))
+        batched[-1].gradient_steps = 0
+        rngs.append(SeedRNG())
+    learn_batched(batched, rngs, 400)
+    for (a, state), b, rng in zip(single, batched, rngs, strict=True):
+        ra, rb = a.replay_buffer, b.replay_buffer
+        assert ra.pos == rb.pos > 0
+        for name in ("observations", "actions", "rewards", "dones"):
+            assert np.array_equal(getattr(ra, name), getattr(rb, name)), name
+        assert np.array_equal(state, rng.np[1])

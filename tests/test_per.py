@@ -7,7 +7,7 @@ import pytest
 import torch as th
 from gymnasium import spaces
 
-from agents.eddpg import weighted_td_loss
+from agents.eddpg import EDDPG, weighted_td_loss
 from agents.per import NStepPrioritizedReplayBuffer, PrioritizedReplayBuffer, SumTree
 
 OBS = spaces.Box(-1, 1, (3,), dtype=np.float32)
@@ -165,6 +165,22 @@ def test_eddpg_with_n_step_returns_samples_them_by_priority():
     model.learn(400)
     leaves = buf.tree.leaves()[: buf.size() * buf.n_envs]
     assert len(np.unique(np.round(leaves, 8))) > 10  # the n-step TD errors became priorities
+
+
+def test_per_makes_the_buffer_the_recipe_names_prioritized_and_no_other():
+    import gymnasium as gym
+    from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer
+
+    import bench
+    from agents.config import load_config
+    from agents.train import make_model, make_vec_env
+
+    hp = load_config("eddpg", ["n_envs=2", "buffer_size=2000", "net_arch=[16,16]",
+                               "n_step=3", "per=false"])
+    model = make_model(hp, make_vec_env(hp, seed=1), seed=1, log_dir=None)
+    assert type(model.replay_buffer) is NStepReplayBuffer  # n-step, drawn uniformly
+    with pytest.raises(ValueError, match="no prioritized DictReplayBuffer"):
+        EDDPG("MlpPolicy", gym.make(bench.ENV_ID), replay_buffer_class=DictReplayBuffer)
 
 
 def test_memory_optimized_storage_is_refused_clearly():
