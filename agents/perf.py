@@ -28,6 +28,7 @@ import bench
 from agents import train as T
 from agents.checkpoint import shipped_dir
 from agents.config import load_config
+from bench.errors import BenchError
 
 EIGHT = ("n_envs=8", "buffer_size=100000")  # 2 updates per 8 env steps (eddpg-motion's)
 
@@ -56,7 +57,11 @@ LEVERS: dict[str, Lever] = {
     "batched_5": Lever("ddpg", batched=5),
     "eddpg_shipped": Lever("eddpg"),
     "eddpg_8_envs": Lever("eddpg", EIGHT),
+    "n_step_3": Lever("ddpg", ("n_step=3",)),              # study competence's n-step
+    "wide_256": Lever("ddpg", ("net_arch=[256, 256]",)),   # study competence's wide
 }
+BASELINE = "sb3_update"
+SB3_DEFAULTS = "sb3_defaults"  # plain SB3 DDPG, not a Lever: another env count and nets
 
 
 def _compile_networks(model: Any) -> None:
@@ -115,18 +120,43 @@ def _batched_speed(hp: Any, k: int, warm: int, steps: int) -> dict[str, Any]:
             "updates_per_transition": round(n / (k * steps), 3), "seeds": k}
 
 
-def train_report(steps: int) -> dict[str, Any]:
-    """Every lever's speed and its ratio to ``sb3_update``, plus plain SB3 DDPG defaults."""
+def pick_levers(names: list[str] | None) -> list[str]:
+    """The levers to time, in :data:`LEVERS`' order, the baseline always among them
+    (``None``: all, and plain SB3 defaults); an unknown name is an error listing the valid."""
+    valid = [*LEVERS, SB3_DEFAULTS]
+    if names is None:
+        return valid
+    unknown = sorted(set(names) - set(valid))
+    if unknown:
+        raise BenchError(f"unknown lever(s) {', '.join(unknown)}; valid: {', '.join(valid)}")
+    return [n for n in valid if n in names or n == BASELINE]
+
+
+def train_report(steps: int, levers: list[str] | None = None) -> dict[str, Any]:
+    """Each picked lever's speed (:func:`pick_levers`) and its ratio to ``sb3_update``,
+    measured in this run, plus plain SB3 DDPG defaults when picked."""
+    picked = pick_levers(levers)
     out: dict[str, Any] = {"steps": steps, "cpu": "process time, after learning_starts"}
-    levers: dict[str, Any] = {}
-    for name, lever in LEVERS.items():
-        levers[name] = {"agent": lever.agent, "set": list(lever.set),
-                        "sb3_update": lever.sb3_update, "torch_threads": lever.threads,
-                        "torch_compile": lever.compile, **lever_speed(lever, steps)}
-    base = levers["sb3_update"]["env_steps_per_s"]
-    for r in levers.values():
+    timed: dict[str, Any] = {}
+    for name in picked:
+        if name == SB3_DEFAULTS:
+            continue
+        lever = LEVERS[name]
+        timed[name] = {"agent": lever.agent, "set": list(lever.set),
+                       "sb3_update": lever.sb3_update, "torch_threads": lever.threads,
+                       "torch_compile": lever.compile, **lever_speed(lever, steps)}
+    base = timed[BASELINE]["env_steps_per_s"]
+    for r in timed.values():
         r["speedup"] = round(r["env_steps_per_s"] / base, 2)
-    out["levers"] = levers
+    out["levers"] = timed
+    if SB3_DEFAULTS in picked:
+        out[SB3_DEFAULTS] = _sb3_defaults(steps, base)
+    out["time_to_target_s"] = shipped_times_to_target()
+    return out
+
+
+def _sb3_defaults(steps: int, base: float) -> dict[str, Any]:
+    """Plain SB3 DDPG at its defaults, for scale: the loop before any of the levers."""
     th.set_num_threads(1)
     env = gym.make(bench.ENV_ID)
     plain = DDPG("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
@@ -136,11 +166,8 @@ def train_report(steps: int) -> dict[str, Any]:
     t0 = time.process_time()
     plain.learn(total_timesteps=n, reset_num_timesteps=False)
     dt = time.process_time() - t0
-    out["sb3_defaults"] = {"config": "SB3 DDPG defaults: 1 env, [400, 300], 1 update/step",
-                           "env_steps_per_s": round(n / dt),
-                           "speedup": round(n / dt / base, 2)}
-    out["time_to_target_s"] = shipped_times_to_target()
-    return out
+    return {"config": "SB3 DDPG defaults: 1 env, [400, 300], 1 update/step",
+            "env_steps_per_s": round(n / dt), "speedup": round(n / dt / base, 2)}
 
 
 def shipped_times_to_target() -> dict[str, list[Any]]:

@@ -281,6 +281,15 @@ def test_training_levers_change_what_they_name():  # (torch.compile's import war
         assert got["env_steps_per_s"] > 0
 
 
+def test_picked_levers_keep_their_order_and_the_baseline():
+    from agents.perf import LEVERS, pick_levers
+
+    assert pick_levers(["wide_256", "shipped"]) == ["sb3_update", "shipped", "wide_256"]
+    assert pick_levers(None) == [*LEVERS, "sb3_defaults"]
+    with pytest.raises(BenchError, match=r"unknown lever\(s\) fast"):
+        pick_levers(["fast"])
+
+
 def test_an_agent_trained_on_more_obstacles_drives_the_paper_env_as_its_own(tmp_path):
     """Trained to observe the 8 nearest obstacles (env n_closest 8), the controller builds
     that vector from the perceived boxes in an env that shows 5: the episode is the one it

@@ -14,6 +14,7 @@ from bench.plugins import load_object
 
 # The training benchmark is the agents' own; named here, imported only for --train.
 TRAIN_REPORT = "agents.perf:train_report"
+PICK_LEVERS = "agents.perf:pick_levers"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,11 +27,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="skip the defenses' decision time (defense_ms_per_step)")
     parser.add_argument("--train", action="store_true", help="also measure the training loop")
     parser.add_argument("--train-steps", type=int, default=20000)
+    parser.add_argument("--levers", default=None, metavar="A,B",
+                        help="with --train: time only these levers (comma list; the "
+                             "baseline sb3_update always; default all)")
 
 
 def main(args: argparse.Namespace) -> int:
     if args.seconds <= 0 or args.episodes <= 0 or args.train_steps <= 0:
         raise BenchError("--seconds, --episodes and --train-steps must be > 0")
+    if args.levers is not None and not args.train:
+        raise BenchError("--levers goes with --train")
+    levers = [n for n in args.levers.split(",") if n] if args.levers is not None else None
+    if args.train:  # a bad lever name fails now, not after the env measurements
+        load_object(PICK_LEVERS, "training levers")(levers)
     report: dict[str, Any] = {"host": platform.node(), "cpu_count": os.cpu_count(),
                               "python": platform.python_version()}
     report.update(env_report(args.seconds))
@@ -40,6 +49,7 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_defenses:
         report["defense_ms_per_step"] = defense_cost(args.episodes, seed=0)
     if args.train:
-        report["train"] = load_object(TRAIN_REPORT, "training benchmark")(args.train_steps)
+        report["train"] = load_object(TRAIN_REPORT, "training benchmark")(args.train_steps,
+                                                                          levers)
     print(json.dumps(report) if args.json else json.dumps(report, indent=2))
     return 0
