@@ -166,16 +166,19 @@ PRIORITIZED: dict[type, type[PrioritizedReplayBuffer]] = {
 class _PER:
     """Prioritized replay on a lean update: PER importance-sampling weights in the critic
     loss, TD errors back as priorities. ``per`` makes the buffer the recipe names (SB3's
-    ``ReplayBuffer`` unless ``replay_buffer_class`` says otherwise) prioritized."""
+    ``ReplayBuffer`` unless ``replay_buffer_class`` says otherwise) prioritized, unless it
+    is already."""
 
     def __init__(self, *args: Any, per: bool = True, per_kwargs: dict[str, Any] | None = None,
                  **kwargs: Any) -> None:
         if per:
             base = kwargs.get("replay_buffer_class") or ReplayBuffer
-            if base not in PRIORITIZED:
+            prioritized = (base if issubclass(base, PrioritizedReplayBuffer)
+                           else PRIORITIZED.get(base))
+            if prioritized is None:
                 raise ValueError(f"per=True: no prioritized {base.__name__}; one of "
                                  f"{', '.join(b.__name__ for b in PRIORITIZED)}")
-            kwargs["replay_buffer_class"] = PRIORITIZED[base]
+            kwargs["replay_buffer_class"] = prioritized
             rb_kwargs = dict(kwargs.pop("replay_buffer_kwargs", None) or {})
             rb_kwargs.update(per_kwargs or {})
             if kwargs.get("seed") is not None:
