@@ -7,7 +7,7 @@ import pickle
 
 import numpy as np
 import pytest
-from conftest import TINY
+from conftest import TINY, bench_here
 from safetensors.torch import load_file
 
 from agents.checkpoint import ACTOR_FILE, CARD_FILE, load_checkpoint
@@ -279,6 +279,15 @@ def test_training_levers_change_what_they_name():  # (torch.compile's import war
         got = lever_speed(LEVERS[name], 400, extra=("buffer_size=5000",))
         assert got["updates_per_transition"] == pytest.approx(ratio, abs=0.02), name
         assert got["env_steps_per_s"] > 0
+
+
+def test_bench_perf_times_the_picked_levers_beside_the_baseline():
+    r = bench_here("perf", "--json", "--train", "--levers", "shipped", "--train-steps", "300",
+                   "--controllers", "", "--no-defenses", "--seconds", "0.1")
+    train = json.loads(r.stdout)["train"]
+    assert list(train["levers"]) == ["sb3_update", "shipped"] and "sb3_defaults" not in train
+    assert train["levers"]["sb3_update"]["speedup"] == 1.0
+    assert train["levers"]["shipped"]["updates_per_transition"] == pytest.approx(0.5, abs=0.02)
 
 
 def test_picked_levers_keep_their_order_and_the_baseline():
