@@ -52,7 +52,7 @@ competence:
   variants:
     ddpg: {agent: ddpg, shipped: true}   # agents/checkpoints/ddpg ([64, 64], 1M steps)
     td3: {agent: ddpg, set: ["td3=true"]}
-    wide: {agent: ddpg, set: ["net_arch=[256, 256]"]}   # ~12x the CPU per step of [64, 64]
+    wide: {agent: ddpg, set: ["net_arch=[256, 256]"]}   # ~3x the CPU per step of [64, 64] (bench perf lever wide_256)
     n-step: {agent: ddpg, set: ["n_step=3"]}
     obs-10: {agent: ddpg, set: ["env.n_closest=10"]}   # the controller rebuilds its vector in 5-obstacle suites
     budget-2x: {agent: ddpg, set: ["total_timesteps=2000000"]}
