@@ -41,16 +41,13 @@ class SeedRNG:
     def __init__(self) -> None:  # the states of now: call right after the seed's model
         self.np, self.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
 
-    def __enter__(self) -> SeedRNG:
-        self._outer = (np.random.get_state(), th.get_rng_state())  # noqa: NPY002
-        np.random.set_state(self.np)  # noqa: NPY002
-        th.set_rng_state(self.th)
+    def __enter__(self) -> SeedRNG:  # a rotation of one seed
+        self._rot = RNGRotation([self]).__enter__()
+        self._rot.to(0)
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        self.np, self.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
-        np.random.set_state(self._outer[0])  # noqa: NPY002
-        th.set_rng_state(self._outer[1])
+        self._rot.__exit__(*exc)
 
 
 class RNGRotation:
