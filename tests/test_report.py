@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.analysis.figures import fig_training
+from bench.analysis.figures import fig_training, heatmap_figure
 from bench.analysis.report import training_logs
 from bench.analysis.tables import load_reference, write_tables
 from bench.errors import BenchError
@@ -161,3 +161,18 @@ def test_bench_paper_refuses_uncommitted_code(monkeypatch, tmp_path):
         paper.make_paper(episodes=2, baselines=False, out=tmp_path / "p", run_dir=None,
                          workers=1, fig_episode=0, force=False, progress=False)
     assert not (tmp_path / "p").exists()
+
+
+@pytest.mark.parametrize("n_levels", [2, 10])
+def test_heatmap_title_inside_the_figure(n_levels):
+    """A study's long title stays inside its figure, narrow (two levels) or wide."""
+    levels = [f"level-{i}" for i in range(n_levels)]
+    cells = pd.DataFrame([{"controller": c, "level": lv, "value": 0.5}
+                          for c in ("ddpg", "eddpg-strong", "no-adversarial") for lv in levels])
+    title = ("Study ablation-strong: suite success (%), IQM over training seeds; rows: "
+             "variant, columns: test level")
+    fig = heatmap_figure(cells, title)
+    renderer = fig.canvas.get_renderer()
+    box, page = fig.axes[0].title.get_window_extent(renderer), fig.bbox
+    assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1
+    assert (fig.axes[0].get_title() == title) == (n_levels == 10)  # wrapped only if needed

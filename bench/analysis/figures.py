@@ -8,6 +8,7 @@ controller class's optional ``training_runs(**params)`` hook (see :mod:`bench.ap
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -330,10 +331,22 @@ def fig_arms_race(summary: pd.DataFrame, path: Path, title: str = "") -> None:
                 f"{title}: success (%) of each controller+defense under each attack")
 
 
+def wrap_title(title: str, width_in: float, fontsize: float) -> str:
+    """``title`` in lines that fit ``width_in`` inches at ``fontsize`` points (a character
+    is about 0.55 em wide): a narrow figure otherwise cuts its title at both edges."""
+    return textwrap.fill(title, max(int(width_in * 72 / (0.55 * fontsize)), 12))
+
+
 def fig_heatmap(cells: pd.DataFrame, path: Path, title: str) -> bool:
     """A success-rate grid: ``controller`` rows, ``level`` columns, ``value`` in [0, 1]."""
     if cells.empty:
         return False
+    _save(heatmap_figure(cells, title), path)
+    return True
+
+
+def heatmap_figure(cells: pd.DataFrame, title: str) -> Any:
+    """:func:`fig_heatmap`'s figure, laid out, not saved."""
     plt = _pyplot()
     rows = list(dict.fromkeys(cells["controller"]))
     levels = list(dict.fromkeys(cells["level"]))
@@ -348,6 +361,6 @@ def fig_heatmap(cells: pd.DataFrame, path: Path, title: str) -> bool:
     ax.set_xticks(range(len(levels)), levels, rotation=40, ha="right", fontsize=7)
     ax.set_yticks(range(len(rows)), rows, fontsize=7)
     fig.colorbar(im, ax=ax, fraction=0.03, label="success rate")
-    ax.set_title(title, fontsize=9)
-    _save(fig, path)
-    return True
+    ax.set_title(wrap_title(title, fig.get_figwidth(), 9), fontsize=9)
+    fig.tight_layout()
+    return fig
