@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.analysis.figures import fig_training, heatmap_figure
+from bench.analysis.figures import _save, fig_training, heatmap_figure
 from bench.analysis.report import training_logs
 from bench.analysis.tables import load_reference, write_tables
 from bench.errors import BenchError
@@ -176,3 +176,17 @@ def test_heatmap_title_inside_the_figure(n_levels):
     box, page = fig.axes[0].title.get_window_extent(renderer), fig.bbox
     assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1
     assert (fig.axes[0].get_title() == title) == (n_levels == 10)  # wrapped only if needed
+
+
+@pytest.mark.parametrize("panels", [1, 4])
+def test_figure_title_inside_the_figure(tmp_path, panels):
+    """A long suptitle stays inside a one-panel figure as inside a wide one."""
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig, _ = plt.subplots(1, panels, figsize=(3.2 * panels, 3.3))
+    title = "resilience / consistency: detection ROC per attack level (threshold swept)"
+    _save(fig, tmp_path / "roc.png", title)
+    box = fig._suptitle.get_window_extent(FigureCanvasAgg(fig).get_renderer())  # saved, closed
+    assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
+    assert (fig._suptitle.get_text() == title) == (panels == 4)  # wrapped only if needed

@@ -34,10 +34,19 @@ def _pyplot() -> Any:
     return plt
 
 
+def wrap_title(title: str, width_in: float, fontsize: float) -> str:
+    """``title`` in lines that fit ``width_in`` inches at ``fontsize`` points (a character
+    is about 0.55 em wide): a narrow figure otherwise cuts its title at both edges. Its
+    own line breaks are kept."""
+    chars = max(int(width_in * 72 / (0.55 * fontsize)), 12)
+    return "\n".join(textwrap.fill(line, chars) for line in title.split("\n"))
+
+
 def _save(fig: Any, path: Path, title: str | None = None, fontsize: int = 10) -> None:
-    """The figure's title, layout, file; then release it (matplotlib keeps figures)."""
+    """The figure's title (wrapped to its width), layout, file; then release it
+    (matplotlib keeps figures)."""
     if title is not None:
-        fig.suptitle(title, fontsize=fontsize)
+        fig.suptitle(wrap_title(title, fig.get_figwidth(), fontsize), fontsize=fontsize)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     _pyplot().close(fig)
@@ -329,12 +338,6 @@ def fig_arms_race(summary: pd.DataFrame, path: Path, title: str = "") -> None:
     """Success rate of every controller+defense (rows) under every level (columns)."""
     fig_heatmap(summary.rename(columns={"success_rate": "value"}), path,
                 f"{title}: success (%) of each controller+defense under each attack")
-
-
-def wrap_title(title: str, width_in: float, fontsize: float) -> str:
-    """``title`` in lines that fit ``width_in`` inches at ``fontsize`` points (a character
-    is about 0.55 em wide): a narrow figure otherwise cuts its title at both edges."""
-    return textwrap.fill(title, max(int(width_in * 72 / (0.55 * fontsize)), 12))
 
 
 def fig_heatmap(cells: pd.DataFrame, path: Path, title: str) -> bool:
