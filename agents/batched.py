@@ -3,9 +3,12 @@
 
 Each seed is an ordinary SB3 model of its recipe (:func:`agents.train.make_model`: its own
 envs, action noise, replay buffer with PER's priorities, and RNG): it collects its own
-transitions, in its own RNG context (:class:`SeedRNG`: numpy's global generator, which
-SB3's noise and uniform replay draw from, and torch's, which TD3's target noise draws
-from). Only the update is shared: :class:`StackedUpdate` holds the K seeds' actors,
+transitions and draws its own random streams (:class:`SeedRNG`: the numpy and torch
+streams a single-seed run draws its noise, uniform batches and TD3's target noise from,
+as generators of their own, so no global state is swapped per step). Shared are the
+actors' forward pass in the rollout (the K seeds' observations through the stacked actor
+in one pass, handed to each seed's SB3 loop as its policy's actions) and the update:
+:class:`StackedUpdate` holds the K seeds' actors,
 critics and targets as stacked weights, ``(K, out, in)`` per layer, runs one batched
 matrix product (``baddbmm``) per layer for all K, and steps one fused Adam over the
 stacked weights; the loss is the sum of the K seeds' own losses, so each seed's gradient
@@ -16,7 +19,10 @@ another order: equal to float tolerance (``tests/test_batched.py``), not bit for
 batched seed is another sample of its recipe, not the single-seed run's copy.
 
 Why: with [64, 64] networks and batch 256 an update is mostly per-operation overhead, and
-K seeds pay it once (``bench perf --train``, lever ``batched_5``).
+K seeds pay it once (``bench perf --train``, lever ``batched_5``). The stacked rollout
+pass gives each seed's actions to float tolerance, not bit for bit (below 4 envs torch's
+``Linear`` takes another kernel), so a seed's rollouts match its own run's to float
+tolerance while it acts with the same weights.
 """
 
 from __future__ import annotations
@@ -30,66 +36,61 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from torch import nn
 
 from agents.eddpg import polyak, step
+from agents.noise import bind as bind_noise
 from agents.per import PrioritizedReplayBuffer
 from bench.errors import BenchError
 
 
 class SeedRNG:
-    """One seed's global RNGs (numpy's and torch's), swapped in for a ``with``. Python's
-    ``random`` is left alone: nothing in a training run draws from it."""
+    """One seed's random streams: numpy's legacy generator (where a single-seed run draws
+    SB3's action noise and uniform replay from: the global one) and torch's (TD3's
+    target-policy noise), copied from the global ones at creation (call it right after
+    the seed's model). Batched mode draws from them directly: the seed's noise is bound to
+    :attr:`rs` (:func:`agents.noise.bind`), its uniform batches and TD3's target noise are
+    drawn from :attr:`rs` and :attr:`gen`. ``with rng:`` lends them to the global
+    generators, for code that draws from those (SB3's own samplers, a warm-up ``learn``).
+    Python's ``random`` is left alone: nothing in a training run draws from it."""
 
-    def __init__(self) -> None:  # the states of now: call right after the seed's model
-        self.np, self.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
+    def __init__(self) -> None:
+        self.rs = np.random.RandomState()  # the legacy stream SB3 draws from
+        self.rs.set_state(np.random.get_state())  # noqa: NPY002
+        self.gen = th.Generator()
+        self.gen.set_state(th.get_rng_state())
 
-    def __enter__(self) -> SeedRNG:  # a rotation of one seed
-        self._rot = RNGRotation([self]).__enter__()
-        self._rot.to(0)
-        return self
+    @property
+    def np(self) -> tuple[Any, ...]:
+        """numpy's state of this seed (as ``np.random.get_state()`` gives it)."""
+        return self.rs.get_state()  # type: ignore[return-value]
 
-    def __exit__(self, *exc: Any) -> None:
-        self._rot.__exit__(*exc)
-
-
-class RNGRotation:
-    """Seed after seed, round and round (``with RNGRotation(rngs) as rot: rot.to(k)``):
-    each switch saves the live seed's states and loads the next one's, one get and one
-    set where a context per seed takes two of each (numpy's are ~80 us each); the states
-    of before come back at the end."""
-
-    def __init__(self, rngs: list[SeedRNG]) -> None:
-        self.rngs, self.live = rngs, -1
-
-    def __enter__(self) -> RNGRotation:
+    def __enter__(self) -> SeedRNG:
         self._outer = (np.random.get_state(), th.get_rng_state())  # noqa: NPY002
+        np.random.set_state(self.rs.get_state())  # noqa: NPY002
+        th.set_rng_state(self.gen.get_state())
         return self
 
-    def to(self, k: int) -> None:
-        self._save()
-        np.random.set_state(self.rngs[k].np)  # noqa: NPY002
-        th.set_rng_state(self.rngs[k].th)
-        self.live = k
-
-    def _save(self) -> None:
-        if self.live >= 0:
-            rng = self.rngs[self.live]
-            rng.np, rng.th = np.random.get_state(), th.get_rng_state()  # noqa: NPY002
-
     def __exit__(self, *exc: Any) -> None:
-        self._save()
-        self.live = -1
+        self.rs.set_state(np.random.get_state())  # noqa: NPY002
+        self.gen.set_state(th.get_rng_state())
         np.random.set_state(self._outer[0])  # noqa: NPY002
         th.set_rng_state(self._outer[1])
 
 
-def _uniform(rb: ReplayBuffer, batch_size: int) -> tuple[np.ndarray, ...]:
-    """SB3's ``ReplayBuffer.sample`` (the same two draws from numpy's global RNG, the same
-    rows), as numpy arrays: obs, actions, next obs, dones (not timeouts), rewards."""
+def _uniform(rb: ReplayBuffer, batch_size: int, rs: np.random.RandomState
+             ) -> tuple[np.ndarray, ...]:
+    """SB3's ``ReplayBuffer.sample`` (the same two draws, here from ``rs``, the same rows),
+    as numpy arrays: obs, actions, next obs, dones (not timeouts), rewards. The rows are
+    taken from the buffer's (steps x envs) rows flattened: one index, not two."""
     upper = rb.buffer_size if rb.full else rb.pos
-    bi = np.random.randint(0, upper, size=batch_size)  # noqa: NPY002
-    ei = np.random.randint(0, high=rb.n_envs, size=(batch_size,))  # noqa: NPY002
-    return (rb.observations[bi, ei, :], rb.actions[bi, ei, :], rb.next_observations[bi, ei, :],
-            (rb.dones[bi, ei] * (1 - rb.timeouts[bi, ei])).reshape(-1, 1),
-            rb.rewards[bi, ei].reshape(-1, 1))
+    bi = rs.randint(0, upper, size=batch_size)
+    ei = rs.randint(0, high=rb.n_envs, size=(batch_size,))
+    i = bi * rb.n_envs + ei
+
+    def take(a: np.ndarray) -> np.ndarray:
+        return a.reshape(-1, *a.shape[2:]).take(i, axis=0)
+
+    return (take(rb.observations), take(rb.actions), take(rb.next_observations),
+            (take(rb.dones) * (1 - take(rb.timeouts))).reshape(-1, 1),
+            take(rb.rewards).reshape(-1, 1))
 
 
 class StackedMLP:
@@ -146,25 +147,33 @@ class StackedUpdate:
         self.targets = ([p for q in self.q_targets for p in q.params()],
                         self.actor_target.params())
 
-    def draw(self, m: Any, gradient_steps: int, batch_size: int) -> list[tuple[Any, Any]]:
-        """What ``gradient_steps`` single-seed updates of ``m`` draw from the global RNGs,
-        in their order (call it in the seed's RNG context): each update's batch (none
-        for PER, which samples from its own RNG, after the priorities of the update
-        before) and TD3's target-policy noise."""
+    def draw(self, m: Any, rng: SeedRNG, gradient_steps: int, batch_size: int
+             ) -> list[tuple[Any, Any]]:
+        """What ``gradient_steps`` single-seed updates of ``m`` draw from their RNGs, in
+        their order, here from the seed's ``rng``: each update's batch (none for PER,
+        which samples from its own RNG, after the priorities of the update before) and
+        TD3's target-policy noise."""
         plan = []
         for _ in range(gradient_steps):
             rb = m.replay_buffer
             if isinstance(rb, PrioritizedReplayBuffer):
                 data: Any = None
             elif type(rb) is ReplayBuffer and not rb.optimize_memory_usage:
-                data = _uniform(rb, batch_size)
-            else:  # another buffer (n-step returns): its own samples, drawn now
-                data, _, _ = m._batch(batch_size)
+                data = _uniform(rb, batch_size, rng.rs)
+            else:  # another buffer (n-step returns): SB3's sampler, from the global RNG
+                with rng:
+                    data, _, _ = m._batch(batch_size)
             noise = (th.empty(batch_size, m.action_space.shape[0]).normal_(
-                0, m.target_policy_noise).clamp(-m.target_noise_clip, m.target_noise_clip)
-                if self.smooth else None)
+                0, m.target_policy_noise, generator=rng.gen).clamp(
+                -m.target_noise_clip, m.target_noise_clip) if self.smooth else None)
             plan.append((data, noise))
         return plan
+
+    def act(self, observations: list[np.ndarray]) -> np.ndarray:
+        """The K seeds' actors on their observations (K x (n_envs, obs)), one stacked
+        pass: ``(K, n_envs, actions)`` in [-1, 1], as each seed's actor gives them."""
+        with th.no_grad():
+            return self.actor(th.as_tensor(np.stack(observations)).float()).numpy()
 
     @property
     def smooth(self) -> bool:
@@ -173,10 +182,8 @@ class StackedUpdate:
 
     def train(self, gradient_steps: int, batch_size: int) -> None:
         """``gradient_steps`` updates of every seed, each drawing in its own context."""
-        plans = []
-        for m, rng in zip(self.models, self.rngs, strict=True):
-            with rng:
-                plans.append(self.draw(m, gradient_steps, batch_size))
+        plans = [self.draw(m, rng, gradient_steps, batch_size)
+                 for m, rng in zip(self.models, self.rngs, strict=True)]
         self.run(plans, batch_size)
 
     def run(self, plans: list[list[tuple[Any, Any]]], batch_size: int) -> None:
@@ -264,11 +271,16 @@ def learn_batched(models: list[Any], rngs: list[SeedRNG], total: int,
         wrapped.append(c)
     total = end
     m0 = models[0]
-    with RNGRotation(rngs) as rot:  # the stacked update draws from no global RNG
+    for m, rng in zip(models, rngs, strict=True):
+        bind_noise(m.action_noise, rng.rs)  # each seed's noise from its own stream
+    try:
         while m0.num_timesteps < total:
+            if m0.num_timesteps >= m0.learning_starts:  # the policy acts: all K at once
+                acts = update.act([m._last_obs for m in models])
+                for m, a in zip(models, acts, strict=True):  # as SB3's predict gives them
+                    m.actions_ahead = (m._last_obs, m.policy.unscale_action(a))
             plans = []
-            for k, (m, c) in enumerate(zip(models, wrapped, strict=True)):
-                rot.to(k)  # the seed's RNGs, for its rollout and then its draws
+            for m, rng, c in zip(models, rngs, wrapped, strict=True):
                 out = m.collect_rollouts(m.env, train_freq=m.train_freq,
                                          action_noise=m.action_noise, callback=c,
                                          learning_starts=m.learning_starts,
@@ -276,9 +288,12 @@ def learn_batched(models: list[Any], rngs: list[SeedRNG], total: int,
                 if not out.continue_training:
                     raise RuntimeError("a batched seed's callback stopped its run early")
                 if m.num_timesteps > m.learning_starts and m.gradient_steps > 0:
-                    plans.append(update.draw(m, m.gradient_steps, m.batch_size))
+                    plans.append(update.draw(m, rng, m.gradient_steps, m.batch_size))
             if plans:
                 update.run(plans, m0.batch_size)
+    finally:
+        for m in models:
+            bind_noise(m.action_noise, None)
     for c in wrapped:
         c.on_training_end()
     return update

@@ -77,6 +77,18 @@ class _LeanUpdate:
     :class:`LeanDDPG` (one critic, no target noise, every update) and :class:`LeanTD3`
     (twin critics, clipped target-policy noise, delayed actor)."""
 
+    # (observation, its actions as ``predict`` gives them), set by batched mode, which
+    # computes K seeds' actions in one stacked pass (:mod:`agents.batched`); used once
+    actions_ahead: tuple[np.ndarray, np.ndarray] | None = None
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = False) -> tuple[np.ndarray, Any]:
+        """SB3's, or the actions given ahead for this very observation (same object)."""
+        ahead, self.actions_ahead = self.actions_ahead, None
+        if ahead is not None and ahead[0] is observation:
+            return ahead[1], state
+        return super().predict(observation, state, episode_start, deterministic)  # type: ignore[misc]
+
     def _batch(self, batch_size: int) -> tuple[Any, th.Tensor | None, Any]:
         """(samples, importance weights or None, what :meth:`_after_critic` needs)."""
         return self.replay_buffer.sample(batch_size, env=self._vec_normalize_env), None, None  # type: ignore[attr-defined]

@@ -25,11 +25,7 @@ from stable_baselines3 import DDPG, TD3
 from stable_baselines3.common.buffers import NStepReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.noise import (
-    NormalActionNoise,
-    OrnsteinUhlenbeckActionNoise,
-    VectorizedActionNoise,
-)
+from stable_baselines3.common.noise import VectorizedActionNoise
 from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
@@ -41,6 +37,7 @@ from agents.config import NoiseConfig, TrainConfig, load_config
 from agents.eddpg import EDDPG, ETD3, LeanDDPG, LeanTD3
 from agents.evaluate import validate, validation_seeds
 from agents.exact import ExactMLP
+from agents.noise import GaussianNoise, OUNoise
 from agents.wrappers import AdversarialMixture, observation_pipeline
 from bench.errors import BenchError
 from bench.harness.provenance import dirty_code, git_commit, versions
@@ -52,13 +49,14 @@ TRAIN_VERSIONS = ("numpy", "torch", "gymnasium", "stable-baselines3", "aoi-bench
 
 # ---------------------------------------------------------------------------- config
 def make_noise(spec: NoiseConfig, n_envs: int, seed: int) -> Any:
-    """SB3 action noise; SB3 draws it from numpy's global RNG, so that is seeded here."""
+    """SB3's action noise (:mod:`agents.noise`: the same draws, from numpy's global RNG
+    until bound to another), so that is seeded here."""
     np.random.seed(seed)  # noqa: NPY002 (SB3 noise uses the legacy global RNG)
     mean, sigma = np.zeros(2), spec.sigma * np.ones(2)
     if spec.type == "normal":
-        base: Any = NormalActionNoise(mean, sigma)
+        base: Any = GaussianNoise(mean, sigma)
     elif spec.type == "ou":
-        base = OrnsteinUhlenbeckActionNoise(mean, sigma, theta=spec.theta, dt=spec.dt)
+        base = OUNoise(mean, sigma, theta=spec.theta, dt=spec.dt)
     else:
         raise BenchError(f"noise type {spec.type!r}; valid: normal, ou")
     return VectorizedActionNoise(base, n_envs) if n_envs > 1 else base

@@ -86,27 +86,34 @@ def test_batched_goes_with_seeds_on_one_process():
                        "--workers", "2"), r"one process on one thread")
 
 
-def test_each_batched_seed_draws_its_own_random_stream_as_its_own_run_would():
-    """Rollouts only (no updates, so no float tolerance): a seed of a batched run fills
-    its replay buffer as its own run does, bit for bit, and ends in the same RNG states."""
+@pytest.mark.parametrize("agent", ["ddpg", "eddpg"], ids=["gaussian", "ou-per-adversarial"])
+def test_each_batched_seed_draws_its_own_random_stream_as_its_own_run_would(agent):
+    """Rollouts only (no updates): a seed of a batched run fills its replay buffer as its
+    own run does (its actor's actions come from the stacked pass: equal to float
+    tolerance), ends in the same RNG states bit for bit, and leaves the global RNG as it
+    found it."""
     from agents.batched import learn_batched
 
-    hp = load_config("ddpg", [*TINY])
+    hp = load_config(agent, [*TINY])
     single = []
     for seed in range(K):
         m = make_model(hp, make_vec_env(hp, seed), seed, None)
         m.gradient_steps = 0
         m.learn(total_timesteps=400)  # past learning_starts: the policy acts, noise added
-        single.append((m, np.random.get_state()[1].copy()))  # noqa: NPY002
+        single.append((m, np.random.get_state()[1].copy(), th.get_rng_state()))  # noqa: NPY002
     batched, rngs = [], []
     for seed in range(K):
         batched.append(make_model(hp, make_vec_env(hp, seed), seed, None))
         batched[-1].gradient_steps = 0
         rngs.append(SeedRNG())
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
     learn_batched(batched, rngs, 400)
-    for (a, state), b, rng in zip(single, batched, rngs, strict=True):
+    assert np.array_equal(np.random.get_state()[1], before)  # noqa: NPY002
+    for (a, np_state, th_state), b, rng in zip(single, batched, rngs, strict=True):
         ra, rb = a.replay_buffer, b.replay_buffer
         assert ra.pos == rb.pos > 0
-        for name in ("observations", "actions", "rewards", "dones"):
-            assert np.array_equal(getattr(ra, name), getattr(rb, name)), name
-        assert np.array_equal(state, rng.np[1])
+        for name in ("observations", "actions", "rewards"):
+            assert np.allclose(getattr(ra, name), getattr(rb, name), atol=1e-5), name
+        assert np.array_equal(ra.dones, rb.dones)
+        assert np.array_equal(np_state, rng.np[1])
+        assert th.equal(th_state, rng.gen.get_state())
