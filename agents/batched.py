@@ -181,7 +181,7 @@ class StackedUpdate:
         return bool(m0.target_noise_clip > 0 and m0.target_policy_noise > 0)
 
     def train(self, gradient_steps: int, batch_size: int) -> None:
-        """``gradient_steps`` updates of every seed, each drawing in its own context."""
+        """``gradient_steps`` updates of every seed, each drawing from its own streams."""
         plans = [self.draw(m, rng, gradient_steps, batch_size)
                  for m, rng in zip(self.models, self.rngs, strict=True)]
         self.run(plans, batch_size)
@@ -257,8 +257,9 @@ def _stacked(batch: list[Any], gamma: float) -> tuple[Any, ...]:
 def learn_batched(models: list[Any], rngs: list[SeedRNG], total: int,
                   callbacks: list[Any] | None = None, reset: bool = True,
                   update: StackedUpdate | None = None) -> StackedUpdate:
-    """SB3's off-policy ``learn`` loop for K models of one recipe at once: each collects
-    its rollout in its own RNG context, then one stacked update trains all (every model
+    """SB3's off-policy ``learn`` loop for K models of one recipe at once: the stacked
+    actor acts for all K, each collects its rollout (its noise from its own stream), then
+    one stacked update trains all (every model
     runs the whole budget: a callback that stops its run early is refused). ``reset``
     False: ``total`` more steps, as SB3's ``learn(reset_num_timesteps=False)``."""
     cbs = callbacks or [None] * len(models)
