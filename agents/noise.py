@@ -44,8 +44,8 @@ class OUNoise(OrnsteinUhlenbeckActionNoise):
 
 def bind(noise: Any, rng: np.random.RandomState | None) -> None:
     """Draw ``noise`` (one noise, or SB3's ``VectorizedActionNoise`` of them) from ``rng``
-    (None: back to numpy's global generator)."""
-    for part in getattr(noise, "noises", [noise]):
+    (None: back to numpy's global generator); no noise, nothing to bind."""
+    for part in getattr(noise, "noises", [] if noise is None else [noise]):
         if not isinstance(part, GaussianNoise | OUNoise):
             raise TypeError(f"{type(part).__name__} draws from the global generator only")
         part.rng = rng
