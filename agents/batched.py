@@ -152,19 +152,28 @@ class StackedUpdate:
         """What ``gradient_steps`` single-seed updates of ``m`` draw from their RNGs, in
         their order, here from the seed's ``rng``: each update's batch (none for PER,
         which samples from its own RNG, after the priorities of the update before) and
-        TD3's target-policy noise."""
+        TD3's target-policy noise. Another buffer (n-step returns) samples with SB3's own
+        sampler, from the global RNGs: ``rng`` is lent to them once for all the draws."""
+        rb = m.replay_buffer
+        if isinstance(rb, PrioritizedReplayBuffer) or (
+                type(rb) is ReplayBuffer and not rb.optimize_memory_usage):
+            return self._plan(m, rng, gradient_steps, batch_size)
+        with rng:
+            return self._plan(m, None, gradient_steps, batch_size)
+
+    def _plan(self, m: Any, rng: SeedRNG | None, gradient_steps: int, batch_size: int
+              ) -> list[tuple[Any, Any]]:
+        """:meth:`draw`'s draws from ``rng``'s generators, or (None) the global ones."""
         plan = []
         for _ in range(gradient_steps):
-            rb = m.replay_buffer
-            if isinstance(rb, PrioritizedReplayBuffer):
-                data: Any = None
-            elif type(rb) is ReplayBuffer and not rb.optimize_memory_usage:
-                data = _uniform(rb, batch_size, rng.rs)
-            else:  # another buffer (n-step returns): SB3's sampler, from the global RNG
-                with rng:
-                    data, _, _ = m._batch(batch_size)
+            if isinstance(m.replay_buffer, PrioritizedReplayBuffer):
+                data: Any = None  # sampled at the update, after the priorities before it
+            elif rng is not None:
+                data = _uniform(m.replay_buffer, batch_size, rng.rs)
+            else:
+                data, _, _ = m._batch(batch_size)
             noise = (th.empty(batch_size, m.action_space.shape[0]).normal_(
-                0, m.target_policy_noise, generator=rng.gen).clamp(
+                0, m.target_policy_noise, generator=None if rng is None else rng.gen).clamp(
                 -m.target_noise_clip, m.target_noise_clip) if self.smooth else None)
             plan.append((data, noise))
         return plan

@@ -38,8 +38,9 @@ def _weights(m) -> list[th.Tensor]:
 
 
 @pytest.mark.parametrize(("agent", "sets"), [("ddpg", []), ("ddpg", ["td3=true"]),
+                                             ("ddpg", ["td3=true", "n_step=3"]),
                                              ("eddpg", ["td3=true"]), ("eddpg", ["n_step=3"])],
-                         ids=["ddpg", "td3", "etd3-per", "eddpg-per-n-step"])
+                         ids=["ddpg", "td3", "td3-n-step", "etd3-per", "eddpg-per-n-step"])
 def test_the_stacked_update_equals_k_single_seed_updates(agent, sets):
     hp, single, rngs_a = _models(agent, sets)
     _, stacked, rngs_b = _models(agent, sets)
