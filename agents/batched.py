@@ -8,12 +8,13 @@ streams a single-seed run draws its noise, uniform batches and TD3's target nois
 as generators of their own, so no global state is swapped per step). Shared are the
 actors' forward pass in the rollout (the K seeds' observations through the stacked actor
 in one pass, handed to each seed's SB3 loop as its policy's actions) and the update:
-:class:`StackedUpdate` holds the K seeds' actors,
-critics and targets as stacked weights, ``(K, out, in)`` per layer, runs one batched
-matrix product (``baddbmm``) per layer for all K, and steps one fused Adam over the
-stacked weights; the loss is the sum of the K seeds' own losses, so each seed's gradient
-is its own. The seeds' networks are views of the stacked weights, so they act with, and
-checkpoint, what the update made. The arithmetic is the lean update's
+:class:`StackedUpdate` holds the K seeds' actors, critics and targets as stacked weights,
+``(K, in, out)`` per layer (each seed's ``Linear`` weight is a transposed view of its
+slice: laid out so, the products and their weight gradients are contiguous), runs one
+batched matrix product (``baddbmm``) per layer for all K, and steps one fused Adam over
+the stacked weights; the loss is the sum of the K seeds' own losses, so each seed's
+gradient is its own. The seeds' networks are views of the stacked weights, so they act
+with, and checkpoint, what the update made. The arithmetic is the lean update's
 (:class:`agents.eddpg.LeanDDPG` / ``LeanTD3`` / ``EDDPG`` / ``ETD3``) per seed, summed in
 another order: equal to float tolerance (``tests/test_batched.py``), not bit for bit, so a
 batched seed is another sample of its recipe, not the single-seed run's copy.
@@ -103,11 +104,11 @@ class StackedMLP:
         self.weights: list[nn.Parameter] = []
         self.biases: list[nn.Parameter] = []
         for i in range(len(layers[0])):
-            w = nn.Parameter(th.stack([ls[i].weight.detach() for ls in layers]).contiguous())
+            w = nn.Parameter(th.stack([ls[i].weight.detach().T for ls in layers]).contiguous())
             b = nn.Parameter(th.stack([ls[i].bias.detach() for ls in layers])[:, None, :]
                              .contiguous())
             for k, ls in enumerate(layers):  # the seed's module reads the stacked weights
-                ls[i].weight = nn.Parameter(w.data[k], requires_grad=False)
+                ls[i].weight = nn.Parameter(w.data[k].T, requires_grad=False)
                 ls[i].bias = nn.Parameter(b.data[k, 0], requires_grad=False)
             self.weights.append(w)
             self.biases.append(b)
@@ -116,13 +117,15 @@ class StackedMLP:
         return [p for wb in zip(self.weights, self.biases, strict=True) for p in wb]
 
     def __call__(self, x: th.Tensor) -> th.Tensor:
-        """(K, B, in) -> (K, B, out)."""
+        """(K, B, in) -> (K, B, out). The activations overwrite the products (whose
+        gradients need only their inputs): at K x 256 rows, a new tensor per activation
+        costs more than the activation itself."""
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = th.baddbmm(b, x, w.transpose(1, 2))
+            x = th.baddbmm(b, x, w)
             if i < last:
-                x = th.relu(x)
-        return th.tanh(x) if self.tanh else x
+                x = th.relu_(x)
+        return th.tanh_(x) if self.tanh else x
 
 
 class StackedUpdate:
@@ -224,7 +227,7 @@ class StackedUpdate:
             na = self.actor_target(nxt)
             if noises:
                 na = na + th.stack(noises)
-            x = th.cat([nxt, na.clamp(-1, 1)], dim=2)
+            x = th.cat([nxt, na.clamp_(-1, 1)], dim=2)
             if len(self.q_targets) == 1:
                 nq = self.q_targets[0](x)
             else:

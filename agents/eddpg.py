@@ -55,10 +55,9 @@ class LeanPolicy(TD3Policy):
 
 def step(optimizer: th.optim.Optimizer, loss: th.Tensor, params: list[Any]) -> None:
     """One optimizer step on the gradients of ``loss`` w.r.t. ``params`` only: what
-    zero_grad() + backward() leave in .grad, for these parameters. Contiguous, because
-    torch's fused Adam steps a gradient laid out otherwise than its parameter (that of a
-    transposed weight, as in :mod:`agents.batched`) as if it were laid out like it; a
-    contiguous gradient is passed as it is."""
+    zero_grad() + backward() leave in .grad, for these parameters. Made contiguous,
+    because torch's fused Adam steps a gradient laid out otherwise than its parameter as
+    if it were laid out like it (a no-op for the gradients autograd gives these nets)."""
     for p, g in zip(params, th.autograd.grad(loss, params), strict=True):
         p.grad = g.contiguous()
     optimizer.step()

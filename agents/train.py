@@ -62,7 +62,20 @@ def make_noise(spec: NoiseConfig, n_envs: int, seed: int) -> Any:
     return VectorizedActionNoise(base, n_envs) if n_envs > 1 else base
 
 
+class FreshInfos(list):  # type: ignore[type-arg]
+    """A vec env's per-step info list whose deep copy is a new list of the same dicts.
+    SB3's ``DummyVecEnv`` deep-copies the infos of every step (a few per cent of a
+    training step here); this env's infos are new dicts of copied arrays each step, and
+    the vec env overwrites its slots with the next step's, so handing the dicts on is
+    as safe as copying them."""
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> list[dict[str, Any]]:
+        return list(self)
+
+
 def make_vec_env(hp: TrainConfig, seed: int) -> DummyVecEnv:
+    """The recipe's ``n_envs`` envs (adversarial mixture, observation pipeline, episode
+    log) in one ``DummyVecEnv`` seeded from ``seed``."""
     env_kwargs = dict(hp.env)
     adv_cfg = hp.adversarial
 
@@ -77,6 +90,7 @@ def make_vec_env(hp: TrainConfig, seed: int) -> DummyVecEnv:
         return make
 
     venv = DummyVecEnv([factory(i) for i in range(hp.n_envs)])
+    venv.buf_infos = FreshInfos(venv.buf_infos)
     venv.seed(seed)
     return venv
 

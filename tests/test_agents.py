@@ -322,3 +322,34 @@ def test_an_agent_trained_on_more_obstacles_drives_the_paper_env_as_its_own(tmp_
         p = env.perceive()
         assert np.array_equal(vector_with(p, 8, "ego"), p.vector)
         env.step(np.array([0.6, 0.2]))
+
+
+@pytest.mark.parametrize("agent", ["ddpg", "eddpg", "eddpg-motion"])
+def test_the_training_vec_env_gives_what_sb3s_deep_copies_give(agent):
+    """Infos handed on without SB3's deep copy hold, after later steps and resets, what
+    the copied ones hold: terminal observations included (short episodes, so some end)."""
+    from agents.train import make_vec_env
+
+    hp = load_config(agent, ["env.max_steps=7"])
+    fresh, copied = make_vec_env(hp, seed=3), make_vec_env(hp, seed=3)
+    copied.buf_infos = list(copied.buf_infos)  # SB3's own deep copy
+    assert type(fresh.buf_infos) is not list
+    steps = [(fresh.reset(), copied.reset())]
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = rng.uniform(-1, 1, (hp.n_envs, 2)).astype(np.float32)
+        steps.append((fresh.step(a), copied.step(a)))
+    ends = 0
+    for f, c in steps[1:]:
+        for fi, ci in zip(f[3], c[3], strict=True):
+            assert fi.keys() == ci.keys()
+            ends += "terminal_observation" in fi
+            for k in fi:
+                x, y = fi[k], ci[k]
+                if k == "episode":  # Monitor's summary; its "t" is wall-clock time
+                    x, y = ({n: v for n, v in e.items() if n != "t"} for e in (x, y))
+                np.testing.assert_array_equal(np.asarray(x, dtype=object),
+                                              np.asarray(y, dtype=object), err_msg=k)
+        for x, y in zip(f[:3], c[:3], strict=True):
+            np.testing.assert_array_equal(x, y)
+    assert ends >= hp.n_envs
