@@ -6,7 +6,8 @@ measured side by side on the same machine. The baseline ``sb3_update`` is the sh
 ``ddpg`` recipe run by SB3's own DDPG class (how it trained before the lean update);
 ``shipped`` is the same recipe on :class:`agents.eddpg.LeanDDPG` (the same weights);
 ``sb3_defaults`` is plain SB3 DDPG; ``batched_5`` is five seeds of the shipped recipe in one
-process (:mod:`agents.batched`), its rate every seed's steps per CPU second. A lever changes
+process (:mod:`agents.batched`), its rate every seed's steps per CPU second (``batched_3``
+and ``batched_10``: three and ten). A lever changes
 one thing and names it. A throughput
 ratio is not the whole story for a lever that changes the updates per transition: its
 competence at the budget is study ``recipe`` (``paper/README.md``).
@@ -54,7 +55,9 @@ LEVERS: dict[str, Lever] = {
     "2_threads": Lever("ddpg", threads=2),
     "torch_compile": Lever("ddpg", compile=True),
     "rollout_only": Lever("ddpg", updates=False),
+    "batched_3": Lever("ddpg", batched=3),
     "batched_5": Lever("ddpg", batched=5),
+    "batched_10": Lever("ddpg", batched=10),   # how batched mode's gain grows with K
     "eddpg_shipped": Lever("eddpg"),
     "eddpg_8_envs": Lever("eddpg", EIGHT),
     "n_step_3": Lever("ddpg", ("n_step=3",)),              # study competence's n-step
