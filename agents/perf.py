@@ -135,19 +135,38 @@ def pick_levers(names: list[str] | None) -> list[str]:
     return [n for n in valid if n in names or n == BASELINE]
 
 
-def train_report(steps: int, levers: list[str] | None = None) -> dict[str, Any]:
+def train_report(steps: int, levers: list[str] | None = None, repeats: int = 1
+                 ) -> dict[str, Any]:
     """Each picked lever's speed (:func:`pick_levers`) and its ratio to ``sb3_update``,
-    measured in this run, plus plain SB3 DDPG defaults when picked."""
+    measured in this run, plus plain SB3 DDPG defaults when picked. ``repeats`` > 1 times
+    the levers that many rounds, in turn (a drift of the machine's speed then reaches every
+    lever alike): a lever's rate is its median over the rounds, ``*_runs`` each round's
+    rate and its ratio to the baseline of that round."""
+    if repeats < 1:
+        raise BenchError(f"--train-repeats must be >= 1, got {repeats}")
     picked = pick_levers(levers)
-    out: dict[str, Any] = {"steps": steps, "cpu": "process time, after learning_starts"}
+    out: dict[str, Any] = {"steps": steps, "cpu": "process time, after learning_starts",
+                           "repeats": repeats}
+    names = [n for n in picked if n != SB3_DEFAULTS]
+    runs: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
+    for _ in range(repeats):
+        for name in names:
+            runs[name].append(lever_speed(LEVERS[name], steps))
     timed: dict[str, Any] = {}
-    for name in picked:
-        if name == SB3_DEFAULTS:
-            continue
-        lever = LEVERS[name]
+    for name in names:
+        lever, got = LEVERS[name], runs[name]
+        rate = [r["env_steps_per_s"] for r in got]
         timed[name] = {"agent": lever.agent, "set": list(lever.set),
                        "sb3_update": lever.sb3_update, "torch_threads": lever.threads,
-                       "torch_compile": lever.compile, **lever_speed(lever, steps)}
+                       "torch_compile": lever.compile, **got[0],
+                       "env_steps_per_s": round(float(np.median(rate))),
+                       "updates_per_s": round(float(np.median([r["updates_per_s"]
+                                                               for r in got])))}
+        if repeats > 1:
+            timed[name]["env_steps_per_s_runs"] = rate
+            timed[name]["speedup_runs"] = [
+                round(r / b["env_steps_per_s"], 2) for r, b in zip(rate, runs[BASELINE],
+                                                                     strict=True)]
     base = timed[BASELINE]["env_steps_per_s"]
     for r in timed.values():
         r["speedup"] = round(r["env_steps_per_s"] / base, 2)

@@ -353,3 +353,20 @@ def test_the_training_vec_env_gives_what_sb3s_deep_copies_give(agent):
         for x, y in zip(f[:3], c[:3], strict=True):
             np.testing.assert_array_equal(x, y)
     assert ends >= hp.n_envs
+
+
+def test_bench_perf_repeats_take_each_levers_median_over_rounds():
+    r = bench_here("perf", "--json", "--train", "--levers", "shipped", "--train-steps", "300",
+                   "--train-repeats", "3", "--controllers", "", "--no-defenses",
+                   "--seconds", "0.1")
+    train = json.loads(r.stdout)["train"]
+    assert train["repeats"] == 3
+    for lever in train["levers"].values():
+        runs = lever["env_steps_per_s_runs"]
+        assert len(runs) == 3 and lever["env_steps_per_s"] == sorted(runs)[1]
+    base = train["levers"]["sb3_update"]["env_steps_per_s_runs"]
+    assert train["levers"]["shipped"]["speedup_runs"] == [
+        round(s / b, 2) for s, b in zip(train["levers"]["shipped"]["env_steps_per_s_runs"],
+                                        base, strict=True)]
+    bad = bench_here("perf", "--train", "--train-repeats", "0", check=False)
+    assert bad.returncode != 0 and "--train-repeats" in bad.stderr

@@ -27,14 +27,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="skip the defenses' decision time (defense_ms_per_step)")
     parser.add_argument("--train", action="store_true", help="also measure the training loop")
     parser.add_argument("--train-steps", type=int, default=20000)
+    parser.add_argument("--train-repeats", type=int, default=1, metavar="R",
+                        help="with --train: time the levers R rounds in turn; each "
+                             "lever's median rate (default 1)")
     parser.add_argument("--levers", default=None, metavar="A,B",
                         help="with --train: time only these levers (comma list; the "
                              "baseline sb3_update always; default all)")
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.seconds <= 0 or args.episodes <= 0 or args.train_steps <= 0:
-        raise BenchError("--seconds, --episodes and --train-steps must be > 0")
+    if (args.seconds <= 0 or args.episodes <= 0 or args.train_steps <= 0
+            or args.train_repeats <= 0):
+        raise BenchError("--seconds, --episodes, --train-steps and --train-repeats must "
+                         "be > 0")
     if args.levers is not None and not args.train:
         raise BenchError("--levers goes with --train")
     levers = [n for n in args.levers.split(",") if n] if args.levers is not None else None
@@ -49,7 +54,7 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_defenses:
         report["defense_ms_per_step"] = defense_cost(args.episodes, seed=0)
     if args.train:
-        report["train"] = load_object(TRAIN_REPORT, "training benchmark")(args.train_steps,
-                                                                          levers)
+        report["train"] = load_object(TRAIN_REPORT, "training benchmark")(
+            args.train_steps, levers, args.train_repeats)
     print(json.dumps(report) if args.json else json.dumps(report, indent=2))
     return 0
