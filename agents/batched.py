@@ -11,7 +11,7 @@ in one pass, handed to each seed's SB3 loop as its policy's actions) and the upd
 :class:`StackedUpdate` holds the K seeds' actors, critics and targets as stacked weights,
 ``(K, in, out)`` per layer (each seed's ``Linear`` weight is a transposed view of its
 slice: laid out so, the products and their weight gradients are contiguous), runs one
-batched matrix product (``baddbmm``) per layer for all K, and steps one fused Adam over
+batched matrix product (``bmm``) per layer for all K, and steps one fused Adam over
 the stacked weights; the loss is the sum of the K seeds' own losses, so each seed's
 gradient is its own. The seeds' networks are views of the stacked weights, so they act
 with, and checkpoint, what the update made. The arithmetic is the lean update's
@@ -117,12 +117,13 @@ class StackedMLP:
         return [p for wb in zip(self.weights, self.biases, strict=True) for p in wb]
 
     def __call__(self, x: th.Tensor) -> th.Tensor:
-        """(K, B, in) -> (K, B, out). The activations overwrite the products (whose
-        gradients need only their inputs): at K x 256 rows, a new tensor per activation
-        costs more than the activation itself."""
+        """(K, B, in) -> (K, B, out). The bias and the activations overwrite the
+        products (whose gradients need only their inputs): at K x 256 rows a new tensor
+        per step costs more than the step itself, and ``baddbmm`` first copies the bias
+        over all rows."""
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = th.baddbmm(b, x, w)
+            x = th.bmm(x, w).add_(b)
             if i < last:
                 x = th.relu_(x)
         return th.tanh_(x) if self.tanh else x
