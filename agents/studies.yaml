@@ -57,6 +57,7 @@ competence:
     obs-10: {agent: ddpg, set: ["env.n_closest=10"]}   # the controller rebuilds its vector in 5-obstacle suites
     budget-2x: {agent: ddpg, set: ["total_timesteps=2000000"]}
     td3-n-step: {agent: ddpg, set: ["td3=true", "n_step=3"]}   # the two levers that lifted clean competence, together
+    n-step-2x: {agent: ddpg, set: ["n_step=3", "total_timesteps=2000000"]}   # the two levers closest to the target, together
 ablation-strong:
   description: "EDDPG's three enhancements, one removed at a time, at the strong recipe (3-step returns; ddpg-strong: all three off)"
   levels: [clean, paper]
