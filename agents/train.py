@@ -62,7 +62,7 @@ def make_noise(spec: NoiseConfig, n_envs: int, seed: int) -> Any:
     return VectorizedActionNoise(base, n_envs) if n_envs > 1 else base
 
 
-class FreshInfos(list):  # type: ignore[type-arg]
+class FreshInfos(list[dict[str, Any]]):
     """A vec env's per-step info list whose deep copy is a new list of the same dicts.
     SB3's ``DummyVecEnv`` deep-copies the infos of every step (a few per cent of a
     training step here); this env's infos are new dicts of copied arrays each step, and
