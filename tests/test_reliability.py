@@ -70,7 +70,8 @@ def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
     (["run", "--suite", "smoke", "--workers", "0"], r"--workers must be >= 1, got 0"),
     (["perf", "--train-steps", "0"], r"must be > 0"),
     (["perf", "--train", "--levers", "shipped,warp"], r"unknown lever\(s\) warp; valid: sb3_"),
-    (["perf", "--levers", "shipped"], r"--levers goes with --train"),
+    (["perf", "--levers", "shipped"], r"--levers and --train-repeats go with --train"),
+    (["perf", "--train-repeats", "3"], r"--levers and --train-repeats go with --train"),
 ])
 def test_bad_command_line_is_one_line_exit_2(tmp_path, args, pattern):
     r = cli(*args, "--out", str(tmp_path / "out"), cwd=tmp_path) if args[0] != "perf" \

@@ -40,8 +40,8 @@ def main(args: argparse.Namespace) -> int:
             or args.train_repeats <= 0):
         raise BenchError("--seconds, --episodes, --train-steps and --train-repeats must "
                          "be > 0")
-    if args.levers is not None and not args.train:
-        raise BenchError("--levers goes with --train")
+    if (args.levers is not None or args.train_repeats != 1) and not args.train:
+        raise BenchError("--levers and --train-repeats go with --train")
     levers = [n for n in args.levers.split(",") if n] if args.levers is not None else None
     if args.train:  # a bad lever name fails now, not after the env measurements
         load_object(PICK_LEVERS, "training levers")(levers)
