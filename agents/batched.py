@@ -169,8 +169,9 @@ class StackedUpdate:
               ) -> list[tuple[Any, Any]]:
         """:meth:`draw`'s draws from ``rng``'s generators, or (None) the global ones."""
         plan = []
+        per = isinstance(m.replay_buffer, PrioritizedReplayBuffer)
         for _ in range(gradient_steps):
-            if isinstance(m.replay_buffer, PrioritizedReplayBuffer):
+            if per:
                 data: Any = None  # sampled at the update, after the priorities before it
             elif rng is not None:
                 data = _uniform(m.replay_buffer, batch_size, rng.rs)

@@ -7,8 +7,7 @@ measured side by side on the same machine. The baseline ``sb3_update`` is the sh
 ``shipped`` is the same recipe on :class:`agents.eddpg.LeanDDPG` (the same weights);
 ``sb3_defaults`` is plain SB3 DDPG; ``batched_5`` is five seeds of the shipped recipe in one
 process (:mod:`agents.batched`), its rate every seed's steps per CPU second (``batched_3``
-and ``batched_10``: three and ten). A lever changes
-one thing and names it. A throughput
+and ``batched_10``: three and ten). A lever changes one thing and names it. A throughput
 ratio is not the whole story for a lever that changes the updates per transition: its
 competence at the budget is study ``recipe`` (``paper/README.md``).
 """
