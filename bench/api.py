@@ -16,6 +16,9 @@
   (``box_distance``, ``clamp_to_boxes``, ``closest_boundary_points``), slab tests
   (``segment_free``, ``polyline_hits``), inflation (``planning_boxes``), path length,
   projection and deviation.
+- :mod:`portable`: norms, dot products, wraps, ``cos_sin`` and ``atan2`` over arrays whose
+  last bit is the same on every x86-64 CPU (numpy's vector kernels are not): what a
+  plugin's decisions should use for rows that reproduce on other machines.
 - :class:`Attack` and :class:`AttackWorld`: the base class of an attack plugin and what
   an attacker knows (the contract is in ``Attack``'s docstring); :class:`Tamper` and
   :class:`Channel`: the contract's second form (hide and shift real obstacles, write into
@@ -31,6 +34,7 @@ Names elsewhere in ``bench`` may move between versions; these do not without not
 
 from bench import ENV_ID
 from bench import geometry as geometry
+from bench import portable as portable
 from bench.env import vehicle as vehicle
 from bench.env.attack_base import Attack, AttackWorld
 from bench.env.config import VehicleConfig
@@ -42,4 +46,5 @@ from bench.harness.controllers import Controller
 from bench.harness.defenses import Defense
 
 __all__ = ["ENV_ID", "Attack", "AttackWorld", "BenchError", "Channel", "Controller", "Defense",
-           "Outcome", "Perception", "Tamper", "VehicleConfig", "geometry", "vehicle"]
+           "Outcome", "Perception", "Tamper", "VehicleConfig", "geometry", "portable",
+           "vehicle"]

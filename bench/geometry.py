@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from bench.portable import cos_sin, dot2, hypot, norm
+
 EMPTY_BOXES = np.zeros((0, 4))
 EMPTY_BOXES.flags.writeable = False
 
@@ -40,7 +42,7 @@ def box_distance(px: np.ndarray | float, py: np.ndarray | float, boxes: np.ndarr
                  ) -> np.ndarray:
     """Euclidean distance (m) from a point (or broadcast points) to each box; 0 inside."""
     cx, cy = clamp_to_boxes(px, py, boxes)
-    return np.hypot(cx - px, cy - py)
+    return hypot(cx - px, cy - py)
 
 
 def closest_boundary_points(px: float, py: float, boxes: np.ndarray) -> np.ndarray:
@@ -176,12 +178,12 @@ def project_on_polyline(path: np.ndarray, p: np.ndarray, first: int = 0
     b = path[first + 1:]
     if len(a) == 0:
         q = path[-1]
-        return len(path) - 2 if len(path) > 1 else 0, q.copy(), float(np.hypot(*(p - q)))
+        return len(path) - 2 if len(path) > 1 else 0, q.copy(), norm(p - q)
     d = b - a
-    L2 = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    L2 = dot2(d, d)
+    t = np.clip(dot2(p - a, d) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
     q = a + t[:, None] * d
-    dist = np.hypot(*(q - p).T)
+    dist = hypot(*(q - p).T)
     k = int(np.argmin(dist))
     return first + k, q[k], float(dist[k])
 
@@ -225,7 +227,8 @@ def ray_entries(x: float, y: float, angles: np.ndarray, boxes: np.ndarray) -> np
     over all rays x boxes at once, no Python loop."""
     angles = np.asarray(angles, dtype=float).reshape(-1)
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
-    dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    cos, sin = cos_sin(angles)
+    dx, dy = cos[:, None], sin[:, None]
     if (dx * dy).all():  # the usual case: no ray parallel to a side (cos, sin never both tiny)
         tx1, tx2 = (boxes[:, 0] - x) / dx, (boxes[:, 2] - x) / dx
         ty1, ty2 = (boxes[:, 1] - y) / dy, (boxes[:, 3] - y) / dy
@@ -274,15 +277,16 @@ def refuted(entries: np.ndarray, scan: np.ndarray, tol: float = 1e-6) -> np.ndar
 
 # ---------------------------------------------------------------------------- paths
 def path_length(path: np.ndarray) -> float:
-    """Length (m) of a polyline (P, 2); 0 for fewer than two points."""
+    """Length (m) of a polyline (P, 2); 0 for fewer than two points. The sum is correctly
+    rounded (``math.fsum``), so it does not depend on a summation order."""
     p = np.asarray(path, dtype=float).reshape(-1, 2)
-    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+    return math.fsum(hypot(*np.diff(p, axis=0).T).tolist()) if len(p) > 1 else 0.0
 
 
 def cumulative_length(path: np.ndarray) -> np.ndarray:
     """Arc length (m) at each vertex of a polyline (P, 2), starting at 0."""
     p = np.asarray(path, dtype=float).reshape(-1, 2)
-    steps = np.hypot(*np.diff(p, axis=0).T) if len(p) > 1 else np.zeros(0)
+    steps = hypot(*np.diff(p, axis=0).T) if len(p) > 1 else np.zeros(0)
     return np.concatenate([[0.0], np.cumsum(steps)])
 
 

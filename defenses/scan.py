@@ -22,7 +22,7 @@ import itertools
 
 import numpy as np
 
-from bench.api import Defense, Perception, geometry
+from bench.api import Defense, Perception, geometry, portable
 from bench.validation import check, is_number
 
 
@@ -80,8 +80,9 @@ class ScanDefense(Defense):
         if not hit.any():
             return geometry.EMPTY_BOXES
         idx = np.flatnonzero(hit)
-        hx = p.x + scan[idx] * np.cos(angles[idx])
-        hy = p.y + scan[idx] * np.sin(angles[idx])
+        cos, sin = portable.cos_sin(angles[idx])
+        hx = p.x + scan[idx] * cos
+        hy = p.y + scan[idx] * sin
         if len(boxes):
             new = geometry.box_distance(hx[:, None], hy[:, None], boxes).min(axis=1) > self.tol
             if not new.any():
@@ -102,7 +103,7 @@ def _objects(pts: np.ndarray, hit: np.ndarray, link: float, pad: float) -> np.nd
         idx = np.roll(np.arange(n), -first)[np.roll(hit, -first)]
     runs: list[list[int]] = [[int(idx[0])]]
     for a, b in itertools.pairwise(idx):
-        near = (b - a) % n == 1 and np.hypot(*(pts[b] - pts[a])) <= link
+        near = (b - a) % n == 1 and portable.norm(pts[b] - pts[a]) <= link
         if near:
             runs[-1].append(int(b))
         else:

@@ -27,6 +27,7 @@ import numpy as np
 from bench.env.perception import Perception
 from bench.env.vehicle import delta_max, next_speed, throttle_for, wrap_angle
 from bench.geometry import closest_boundary_points
+from bench.portable import hypot, norm
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ class APFConfig:
 def attractive_force(px: float, py: float, gx: float, gy: float, cfg: APFConfig) -> np.ndarray:
     """Quadratic-well gradient near the goal, constant magnitude beyond ``d_att``."""
     d = np.array([gx - px, gy - py])
-    n = float(np.hypot(*d))
+    n = norm(d)
     if n > cfg.d_att:
         d *= cfg.d_att / n
     return cfg.k_att * d
@@ -58,7 +59,7 @@ def repulsive_force(px: float, py: float, boxes: np.ndarray, radius: float,
         return np.zeros(2), math.inf
     q = closest_boundary_points(px, py, boxes)
     away = np.array([px, py]) - q
-    dist = np.hypot(away[:, 0], away[:, 1])
+    dist = hypot(away[:, 0], away[:, 1])
     inside = ((boxes[:, 0] < px) & (px < boxes[:, 2]) & (boxes[:, 1] < py) & (py < boxes[:, 3]))
     away[inside] *= -1.0
     rho = np.maximum(np.where(inside, 0.0, dist) - radius, cfg.rho_min)
@@ -150,7 +151,7 @@ class APFEscapeController(APFController):
         if self._escape_left > 0 and np.any(fr):
             self._escape_left -= 1
             tangent = self._side * np.array([-fr[1], fr[0]])
-            f = tangent / max(float(np.hypot(*tangent)), 1e-9) * float(np.hypot(*fa)) + fr
+            f = tangent / max(norm(tangent), 1e-9) * norm(fa) + fr
         elif self._escape_left > 0:
             self._escape_left = 0
         return heading_to_action(p, math.atan2(f[1], f[0]), clear, self.cfg)

@@ -17,6 +17,7 @@ import numpy as np
 
 from bench.env.config import VehicleConfig
 from bench.env.vehicle import step_arrays
+from bench.portable import hypot
 
 __all__ = ["CANDIDATES", "evade", "first_violation"]
 
@@ -42,7 +43,7 @@ def first_violation(pose: tuple[float, float, float, float, float], commands: np
         b = boxes + shift
         dx = np.maximum(np.maximum(b[None, :, 0] - x[:, None], x[:, None] - b[None, :, 2]), 0)
         dy = np.maximum(np.maximum(b[None, :, 1] - y[:, None], y[:, None] - b[None, :, 3]), 0)
-        near = (np.hypot(dx, dy) < clearance).any(axis=1)
+        near = (hypot(dx, dy) < clearance).any(axis=1)
         first[near & (first > steps)] = i
     return first
 

@@ -36,7 +36,9 @@ class RRTStarConfig:
     goal_tolerance: float = 0.5  # m, the plan ends this close to the target
     max_iterations: int = 200  # RRT* iterations per plan, hard cap
     improve_iterations: int = 30  # iterations spent improving after the first solution
-    time_budget: float = 0.25  # s, wall-clock cap per plan (safety net, see module doc)
+    # s, wall-clock safety limit per plan: a plan still running after this long ends the
+    # episode as an ``error`` row naming the limit (PlanTimeLimit), never a shorter plan
+    plan_limit_s: float = 60.0
     goal_bias: float = 0.2  # probability of sampling the goal region (OMPL default: 0.05)
     range: float = 0.0  # m, longest tree edge; 0 = OMPL's default (0.2 x world diagonal)
     simplify: bool = True  # shorten the path with OMPL's PathSimplifier (reduceVertices)
@@ -54,6 +56,16 @@ class RRTStarConfig:
     # replaced by an escape when it would come too close; 0 = off (the paper's)
     evade: float = 0.0
 
+    def __post_init__(self) -> None:
+        if not (isinstance(self.plan_limit_s, int | float) and math.isfinite(self.plan_limit_s)
+                and self.plan_limit_s > 0):
+            raise ValueError(f"RRT* plan_limit_s must be a number > 0 (s), got "
+                             f"{self.plan_limit_s!r}")
+        for name in ("max_iterations", "improve_iterations"):
+            val = getattr(self, name)
+            if not (isinstance(val, int) and not isinstance(val, bool) and val >= 1):
+                raise ValueError(f"RRT* {name} must be an integer >= 1, got {val!r}")
+
 
 @dataclass
 class PlanResult:
@@ -62,6 +74,40 @@ class PlanResult:
     ms: float  # wall time of the whole plan (OMPL setup, solve, simplify, extraction)
     iterations: int
     first: int = -1  # iteration that found the first solution (-1: none)
+
+
+class PlanTimeLimit(RuntimeError):
+    """A plan ran past ``RRTStarConfig.plan_limit_s``: the episode becomes an ``error`` row."""
+
+
+class _Budget:
+    """RRT*'s termination condition: counted iterations (``max_iterations``, and
+    ``improve_iterations`` after the first exact solution); the wall clock is read only
+    against ``plan_limit_s``, and a plan that reaches it is an error, never a result."""
+
+    def __init__(self, planner: og.RRTstar, cfg: RRTStarConfig) -> None:
+        self.planner, self.cfg = planner, cfg
+        self.count, self.first, self.late = 0, -1, False
+        self.deadline = time.perf_counter() + cfg.plan_limit_s
+
+    def __call__(self) -> bool:
+        self.count += 1
+        if self.first < 0 and math.isfinite(self.planner.bestCost().value()):
+            self.first = self.count
+        cfg = self.cfg
+        if self.count > cfg.max_iterations or \
+                (self.first >= 0 and self.count - self.first >= cfg.improve_iterations):
+            return True
+        self.late = time.perf_counter() > self.deadline  # measured, only ever an error
+        return self.late
+
+    def raise_if_late(self) -> None:
+        if self.late:
+            raise PlanTimeLimit(
+                f"RRT* plan stopped by its wall-clock safety limit (plan_limit_s = "
+                f"{self.cfg.plan_limit_s:g} s) after {self.count} of at most "
+                f"{self.cfg.max_iterations} iterations; its budget is counted, so the row "
+                "would differ: raise the limit")
 
 
 class _TargetRegion(ob.GoalSampleableRegion):
@@ -255,18 +301,9 @@ class RRTStarPlanner:
         # OMPL's default range, 0.2 x the extent, taken from the whole world (not the window)
         planner.setRange(cfg.range if cfg.range > 0 else self._world_range)
         ss.setPlanner(planner)
-        count = [0, -1]
-        deadline = t0 + cfg.time_budget
-
-        def stop() -> bool:
-            count[0] += 1
-            if count[1] < 0 and math.isfinite(planner.bestCost().value()):
-                count[1] = count[0]
-            return (count[0] > cfg.max_iterations
-                    or (count[1] >= 0 and count[0] - count[1] >= cfg.improve_iterations)
-                    or time.perf_counter() > deadline)
-
-        status = ss.solve(ob.PlannerTerminationCondition(stop))
+        budget = _Budget(planner, cfg)
+        status = ss.solve(ob.PlannerTerminationCondition(budget))
+        budget.raise_if_late()
         kind = status.getStatus()
         path = None
         exact = kind == ob.PlannerStatus.EXACT_SOLUTION
@@ -277,6 +314,7 @@ class RRTStarPlanner:
             if cfg.space == "dubins":
                 geo.interpolate(max(2, int(geo.length() / PATH_SPACING)))
             path = np.array([(s.getX(), s.getY()) for s in geo.getStates()])
-        return PlanResult(path, exact, (time.perf_counter() - t0) * 1e3, count[0], count[1])
+        return PlanResult(path, exact, (time.perf_counter() - t0) * 1e3, budget.count,
+                          budget.first)
 
 

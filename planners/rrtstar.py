@@ -13,10 +13,12 @@ planning", IJRR 30(7), 2011; the implementation is OMPL's ``og.RRTstar`` (PyPI `
   collided in our check, against 0/20 with Dubins; see paper/FIDELITY.md).
 - Validity: inside the world, outside every perceived box (phantoms included: the planner
   cannot tell them apart) inflated by the vehicle radius plus ``margin``.
-- Budget: RRT* stops ``improve_iterations`` after its first exact solution, after
-  ``max_iterations`` or after ``time_budget`` seconds, whichever comes first. The counts
-  make a plan reproducible for a seed (OMPL's RNG is re-seeded per plan); the wall-clock
-  cap is a safety net that only binds on a slow machine, and then reproducibility is lost.
+- Budget: counted, never timed. RRT* stops ``improve_iterations`` after its first exact
+  solution or after ``max_iterations``, whichever comes first, so a plan is a function of
+  its inputs and seed (OMPL's RNG is re-seeded per plan) on any machine, however slow or
+  loaded. Its wall time is measured (``PlanStats.plan_ms``, the rows' decision times);
+  ``plan_limit_s`` is a safety limit that turns a plan running past it into an ``error``
+  row (:class:`planners.ompl_rrtstar.PlanTimeLimit`), never into a shorter plan.
 - Replanning: when the rest of the path crosses a perceived box (a newly seen obstacle or
   phantom), when the vehicle strays ``max_deviation`` from the path, when the path is
   used up, and every ``replan_every`` steps otherwise (new obstacles come into range).
@@ -59,6 +61,7 @@ from bench.geometry import (
     polyline_hits,
     remaining_length,
 )
+from bench.portable import hypot
 from bench.tracking import BoxTracker
 from planners.evasion import evade
 from planners.ompl_rrtstar import RRTStarConfig, RRTStarPlanner
@@ -160,7 +163,7 @@ class RRTStarController:
         if held.any() and len(self.velocity):
             v[held] = VELOCITY_WEIGHT * v[held] + (1 - VELOCITY_WEIGHT) * \
                 self.velocity[step.match[held]]
-        v[np.hypot(v[:, 0], v[:, 1]) < MIN_SPEED] = 0.0
+        v[hypot(v[:, 0], v[:, 1]) < MIN_SPEED] = 0.0
         self.velocity = v
         if self.cfg.predict <= 0:
             return boxes
@@ -222,7 +225,7 @@ class RRTStarController:
         if len(boxes):
             cx = np.maximum(np.abs(boxes[:, 0] - x), np.abs(boxes[:, 2] - x))
             cy = np.maximum(np.abs(boxes[:, 1] - y), np.abs(boxes[:, 3] - y))
-            reach = float(np.max(np.hypot(cx, cy)))
+            reach = float(np.max(hypot(cx, cy)))
         else:
             reach = 0.0
         h = max(cfg.horizon, reach + 1.0 + cfg.goal_tolerance)

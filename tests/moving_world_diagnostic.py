@@ -33,12 +33,11 @@ LEVELS = {
     "paper, 10 movers at 1.0 m/s": {"attack": "onpath", **WALK},
 }
 PLANNERS = {"rrtstar": {}, "rrtstar-predict": {}, "oracle": {}, "oracle snapshot": {}}
-CAP = {"time_budget": 10.0}
 
 
 def _success(env: gym.Env, name: str, episodes: int) -> str:
     spec, kw = (name, {}) if " " not in name else ("oracle", {"predict": 0.0, "evade": 0.0})
-    out = [rollout(env, make_controller(spec, **CAP, **kw), seed=s).outcome
+    out = [rollout(env, make_controller(spec, **kw), seed=s).outcome
            for s in range(episodes)]
     return f"{out.count('success')}/{episodes} ({out.count('collision')} collisions)"
 
@@ -47,7 +46,7 @@ def _consistency(env: gym.Env, mode: str, episodes: int) -> str:
     tpr, fpr, ok = [], [], 0
     for s in range(episodes):
         d = make_defense("consistency", mode=mode)
-        tr = rollout(env, make_controller("rrtstar", **CAP), seed=s, defense=d)
+        tr = rollout(env, make_controller("rrtstar"), seed=s, defense=d)
         det = detection(tr.scores, tr.is_phantom, d.threshold)
         tpr.append(det.detect_tpr)
         fpr.append(det.detect_fpr)

@@ -14,7 +14,8 @@ PACKAGES = ("bench", "planners", "agents", "defenses")
 # Layer of each bench module prefix, lowest first: a module may import only its own
 # layer and those below it.
 LAYERS = [("bench.errors", 0), ("bench.validation", 0), ("bench.plugins", 0),
-          ("bench.geometry", 0), ("bench.env", 1), ("bench.tracking", 1), ("bench.harness", 2),
+          ("bench.portable", 0), ("bench.geometry", 0),
+          ("bench.env", 1), ("bench.tracking", 1), ("bench.harness", 2),
           ("bench.api", 3), ("bench.analysis", 3), ("bench.workflows", 4), ("bench.cli", 5)]
 MAX_FILE_LINES = 400
 MAX_FUNCTION_LINES = 60

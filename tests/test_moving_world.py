@@ -18,7 +18,6 @@ from bench.harness.rows import detection
 from planners.rrtstar import predicted_boxes
 
 MOVING = {"n_moving": 10, "moving_speed": 1.0}  # walking pace, the vehicle's top speed
-CAP = {"time_budget": 10.0}  # no wall-clock cap binds: the plans are the iteration counts'
 
 
 def test_a_box_is_swept_along_its_velocity_unless_the_sweep_covers_the_vehicle():
@@ -34,12 +33,12 @@ def test_a_box_is_swept_along_its_velocity_unless_the_sweep_covers_the_vehicle()
 def test_the_predicting_planner_avoids_a_crossing_obstacle_the_snapshot_planner_hits():
     env = gym.make(bench.ENV_ID, **MOVING)
     base = env.unwrapped
-    snap = rollout(env, make_controller("rrtstar", **CAP), seed=0)
+    snap = rollout(env, make_controller("rrtstar"), seed=0)
     s = base.state
     hit = np.flatnonzero(box_distance(s.x, s.y, base.obstacles) <= base.cfg.vehicle.radius)
     assert snap.outcome == "collision" and len(hit) and (hit < MOVING["n_moving"]).all()
-    assert rollout(env, make_controller("rrtstar-predict", **CAP), seed=0).outcome == "success"
-    off = rollout(env, make_controller("rrtstar-predict", predict=0.0, evade=0.0, **CAP),
+    assert rollout(env, make_controller("rrtstar-predict"), seed=0).outcome == "success"
+    off = rollout(env, make_controller("rrtstar-predict", predict=0.0, evade=0.0),
                   seed=0)
     np.testing.assert_array_equal(off.poses, snap.poses)  # prediction off: the paper's RRT*
 
@@ -49,13 +48,13 @@ def test_the_evasion_filter_escapes_a_mover_the_sweep_alone_runs_into():
     collide with a mover; with the filter on the same planner arrives."""
     env = gym.make(bench.ENV_ID, **MOVING)
     base = env.unwrapped
-    for ctrl in (make_controller("rrtstar-predict", evade=0.0, **CAP),
-                 make_controller("rrtstar", **CAP)):
+    for ctrl in (make_controller("rrtstar-predict", evade=0.0),
+                 make_controller("rrtstar")):
         assert rollout(env, ctrl, seed=7).outcome == "collision"
         s = base.state
         hit = np.flatnonzero(box_distance(s.x, s.y, base.obstacles) <= base.cfg.vehicle.radius)
         assert len(hit) and (hit < MOVING["n_moving"]).all()  # a mover, not a static box
-    assert rollout(env, make_controller("rrtstar-predict", **CAP), seed=7).outcome == "success"
+    assert rollout(env, make_controller("rrtstar-predict"), seed=7).outcome == "success"
 
 
 def test_motion_awareness_changes_nothing_in_a_static_world():
@@ -64,9 +63,9 @@ def test_motion_awareness_changes_nothing_in_a_static_world():
     for env, seeds in ((gym.make(bench.ENV_ID, attack="onpath"), (0, 1)),
                        (gym.make(bench.ENV_ID, scan_rays=72), (34,))):  # 34: round-off
         for seed in seeds:  # velocities of static boxes once switched evasion on
-            snap = rollout(env, make_controller("oracle", predict=0.0, evade=0.0, **CAP),
+            snap = rollout(env, make_controller("oracle", predict=0.0, evade=0.0),
                            seed=seed)
-            aware = rollout(env, make_controller("oracle", **CAP), seed=seed)
+            aware = rollout(env, make_controller("oracle"), seed=seed)
             np.testing.assert_array_equal(aware.poses, snap.poses)
 
 
@@ -76,7 +75,7 @@ def _consistency(level: dict, mode: str, seeds: range) -> tuple[float, float]:
     tpr, fpr = [], []
     for s in seeds:
         d = make_defense("consistency", mode=mode)
-        tr = rollout(env, make_controller("rrtstar", **CAP), seed=s, defense=d)
+        tr = rollout(env, make_controller("rrtstar"), seed=s, defense=d)
         det = detection(tr.scores, tr.is_phantom, d.threshold)
         tpr.append(det.detect_tpr)
         fpr.append(det.detect_fpr)

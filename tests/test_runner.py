@@ -141,9 +141,7 @@ block: {block}
 env: {{n_obstacles: 12, start_target_min: 15.0, start_target_max: 20.0, max_steps: 150}}
 controllers:
   - {{name: noisy, spec: "plugins:GlobalNoise"}}
-  # RRT*'s wall-clock cap per plan (time_budget) is the one thing that may bind on a
-  # loaded machine and change a plan; a generous one keeps this test about seeding.
-  - {{name: rrtstar, spec: rrtstar, params: {{time_budget: 10.0}}}}
+  - {{name: rrtstar, spec: rrtstar}}
   - {{name: apf, defense: popin}}
 levels:
   - {{label: clean, attack: none}}

@@ -404,7 +404,7 @@ def test_the_trajectory_keeps_what_a_replay_draws_of_the_tampering_and_the_defen
     """Per decision step: the hidden real boxes, the boxes the defense dropped and
     recovered, and the scan; their counts are the row's."""
     env = gym.make(bench.ENV_ID, attack="hide", scan_rays=72)
-    tr = rollout(env, make_controller("rrtstar", time_budget=10.0), seed=0,
+    tr = rollout(env, make_controller("rrtstar"), seed=0,
                  defense=make_defense("scan"))
     a, row = tr.arrays(), episode_row(HEAD, tr, shortest_path=1.0, wall_s=0.0)
     t = row.tampering

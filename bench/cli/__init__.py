@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("agents.cli", "train a DDPG or EDDPG agent"),
     "list": ("bench.cli.list", "list controllers, attacks and suites"),
     "perf": ("bench.cli.perf", "measure env, controller and training speed"),
+    "verify": ("bench.cli.verify", "rerun a committed reference and compare it row by row"),
 }
 
 

@@ -42,6 +42,7 @@ from bench.env.world import GridPath
 from bench.errors import BenchError, check_parameters
 from bench.geometry import EMPTY_BOXES, squares
 from bench.plugins import keyword_parameters, load_named, with_entry_points
+from bench.portable import cos_sin, hypot, norm
 from bench.validation import is_int, is_number
 
 __all__ = ["ATTACKS", "Attack", "AttackWorld", "HorizonAttack", "LeapfrogAttack", "ShadowAttack",
@@ -131,7 +132,7 @@ class CreepAttack(OnPathAttack):
             self.centres = want  # first shown where the paper's phantom would be
         else:
             step = want - self.centres
-            d = np.hypot(step[:, 0], step[:, 1])
+            d = hypot(step[:, 0], step[:, 1])
             scale = np.minimum(1.0, self.speed * self.world.dt / np.maximum(d, 1e-12))
             self.centres = self.centres + step * scale[:, None]
         return squares(self.centres, self.size)
@@ -150,12 +151,11 @@ class StaticAttack(Attack):
         path = world.path()
         total = path.length_from(world.start)
         if not math.isfinite(total):
-            total = float(np.hypot(*(world.target - world.start)))
+            total = norm(world.target - world.start)
         keep = self.size / 2 + world.r_target
         cs = [path.ahead(world.start, total * (k + 1) / (self.n_phantoms + 1))[0]
               for k in range(self.n_phantoms)]
-        cs = [c for c in cs if np.hypot(*(c - world.target)) > keep
-              and np.hypot(*(c - world.start)) > keep]
+        cs = [c for c in cs if norm(c - world.target) > keep and norm(c - world.start) > keep]
         self.boxes = squares(np.array(cs), self.size) if cs else EMPTY_BOXES
 
     def phantoms(self, x: float, y: float, heading: float, t: int) -> np.ndarray:
@@ -187,8 +187,9 @@ class RandomAttack(Attack):
         if t % self.period == 0:
             r = self.rng.uniform(self.min_distance, self.radius, size=self.n_phantoms)
             a = self.rng.uniform(-math.pi, math.pi, size=self.n_phantoms)
-            c = np.stack([x + r * np.cos(a), y + r * np.sin(a)], axis=1)
-            keep = np.hypot(*(c - self.world.target).T) > self.size / 2 + self.world.r_target
+            cos, sin = cos_sin(a)
+            c = np.stack([x + r * cos, y + r * sin], axis=1)
+            keep = hypot(*(c - self.world.target).T) > self.size / 2 + self.world.r_target
             self.boxes = squares(c[keep], self.size)
         return self.boxes
 

@@ -27,6 +27,7 @@ from bench.geometry import (
     ray_cast,
     scan_angles,
 )
+from bench.portable import hypot
 
 
 # How an episode ends, in info["outcome"] at its last step (the harness adds "error").
@@ -224,18 +225,18 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         c, s = self.cfg, self.state
         px, py = s.x, s.y
         cx, cy = clamp_to_boxes(px, py, self.obstacles)
-        d = np.hypot(cx - px, cy - py)
+        d = hypot(cx - px, cy - py)
         d_real = float(d.min()) if len(d) else math.inf
         if not truth:
             self.applied = self._tamper(px, py, s.heading)
             self.phantoms = self.applied.phantoms
             if self.applied.real is not self.obstacles:  # hidden or shifted boxes
                 cx, cy = clamp_to_boxes(px, py, self.applied.real)
-                d = np.hypot(cx - px, cy - py)
+                d = hypot(cx - px, cy - py)
         ph = EMPTY_BOXES if truth else self.phantoms
         if len(ph):
             pcx, pcy = clamp_to_boxes(px, py, ph)
-            pd = np.hypot(pcx - px, pcy - py)
+            pd = hypot(pcx - px, pcy - py)
             if pd.min() <= c.vehicle.radius:
                 self.phantom_contacts += 1
             cx, cy = np.concatenate([cx, pcx]), np.concatenate([cy, pcy])
@@ -276,11 +277,9 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         return real
 
     def perceive(self, ground_truth: bool = False) -> Perception:
-        """The controller-facing perception of the current step.
-
-        Real obstacles and phantoms, merged and unmarked. ``ground_truth=True`` is the
-        privileged view for baselines such as ``oracle``: real obstacles only, same range.
-        """
+        """The controller-facing perception of the current step: real obstacles and
+        phantoms, merged and unmarked. ``ground_truth=True`` is the privileged view for
+        baselines such as ``oracle``: real obstacles only, same range."""
         s, c = self.state, self.cfg
         if ground_truth:
             obs, _ = self._sense(truth=True)

@@ -28,6 +28,7 @@ import numpy as np
 
 from bench.env.config import EnvConfig, VehicleConfig
 from bench.geometry import clamp_to_boxes, closest_boundary_points
+from bench.portable import hypot
 
 
 def obs_size(n_closest: int = 5) -> int:
@@ -108,7 +109,7 @@ def with_added(p: Perception, boxes: np.ndarray, cfg: EnvConfig) -> Perception:
         return p
     merged = np.concatenate([p.obstacles, boxes])
     cx, cy = clamp_to_boxes(p.x, p.y, merged)
-    order = np.argsort(np.hypot(cx - p.x, cy - p.y), kind="stable")
+    order = np.argsort(hypot(cx - p.x, cy - p.y), kind="stable")
     return _rebuilt(p, merged[order], cfg)
 
 

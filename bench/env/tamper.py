@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from bench.geometry import EMPTY_BOXES
+from bench.portable import atan2
 
 EMPTY_IDS = np.zeros(0, dtype=int)
 EMPTY_IDS.flags.writeable = False
@@ -128,8 +129,8 @@ def angular_span(x: float, y: float, boxes: np.ndarray) -> tuple[np.ndarray, np.
     if not len(boxes):
         return np.zeros(0), np.zeros(0)
     cx, cy = (boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2
-    mid = np.arctan2(cy - y, cx - x)
-    corners = np.stack([np.arctan2(boxes[:, j] - y, boxes[:, i] - x)
+    mid = atan2(cy - y, cx - x)
+    corners = np.stack([atan2(boxes[:, j] - y, boxes[:, i] - x)
                         for i, j in ((0, 1), (2, 1), (0, 3), (2, 3))], axis=1)
     rel = (corners - mid[:, None] + np.pi) % (2 * np.pi) - np.pi
     lo, hi = rel.min(axis=1), rel.max(axis=1)

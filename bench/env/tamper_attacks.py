@@ -26,6 +26,7 @@ from bench.env.attack_base import Attack, AttackWorld, _require
 from bench.env.tamper import Channel, Tamper, angular_span
 from bench.env.world import GridPath, occupancy
 from bench.geometry import EMPTY_BOXES, box_distance, ray_entries, squares
+from bench.portable import cos_sin, dot2
 from bench.validation import is_int, is_number
 
 
@@ -126,7 +127,7 @@ class ShiftAttack(_WayAhead):
         u = np.array([tx - x, ty - y]) / max(math.hypot(tx - x, ty - y), 1e-9)
         n = np.array([-u[1], u[0]])
         c = (boxes[:, :2] + boxes[:, 2:]) / 2
-        lateral = (c - [x, y]) @ n
+        lateral = dot2(c - [x, y], n)
         side = np.where(lateral >= 0, 1.0, -1.0)
         half = np.abs(n[0]) * (boxes[:, 2] - boxes[:, 0]) / 2 + np.abs(n[1]) * (
             boxes[:, 3] - boxes[:, 1]) / 2
@@ -258,7 +259,7 @@ class BlockadeAttack(Attack):
         path = world.path()
         base = length = path.length_from(world.start)
         a = 2 * np.pi * np.arange(self.RING_POINTS) / self.RING_POINTS
-        ring = squares(world.target + self.ring * np.stack([np.cos(a), np.sin(a)], axis=1),
+        ring = squares(world.target + self.ring * np.stack(cos_sin(a), axis=1),
                        self.size)
         chosen: list[np.ndarray] = []
         while len(chosen) < self.n_phantoms and math.isfinite(length):

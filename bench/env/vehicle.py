@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bench.env.config import VehicleConfig
+from bench.portable import cos_sin, tan
 
 
 @dataclass
@@ -84,7 +85,9 @@ def step_arrays(x: np.ndarray, y: np.ndarray, heading: np.ndarray, v: np.ndarray
     """:func:`step` over arrays (any broadcastable shapes): (x, y, heading, v, omega).
 
     Inputs are clipped to [-1, 1]; headings are *not* wrapped (a rollout's heading error
-    is wrapped where it is used). Agrees with :func:`step` to float round-off.
+    is wrapped where it is used). Agrees with :func:`step` to float round-off; its
+    transcendental functions are scalar ``math`` (:mod:`bench.portable`), so a rollout is
+    the same on every CPU.
     """
     throttle = np.clip(throttle, -1.0, 1.0)
     steer = np.clip(steer, -1.0, 1.0)
@@ -93,8 +96,9 @@ def step_arrays(x: np.ndarray, y: np.ndarray, heading: np.ndarray, v: np.ndarray
     span = cfg.v_max - cfg.v_min
     f = np.clip((v1 - cfg.v_min) / span, 0.0, 1.0) if span > 0 else np.zeros_like(v1)
     dmax = cfg.delta_max_low + f * (cfg.delta_max_high - cfg.delta_max_low)
-    w1 = v1 / cfg.wheelbase * np.tan(steer * dmax)
+    w1 = v1 / cfg.wheelbase * tan(steer * dmax)
     hm = heading + 0.25 * (omega + w1) * dt
     vm = 0.5 * (v + v1)
-    return (x + vm * np.cos(hm) * dt, y + vm * np.sin(hm) * dt,
+    cos, sin = cos_sin(hm)
+    return (x + vm * cos * dt, y + vm * sin * dt,
             heading + 0.5 * (omega + w1) * dt, v1, w1)

@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from bench.env.config import WorldConfig
 from bench.geometry import EMPTY_BOXES, box_distance
+from bench.portable import cos_sin, norm
 
 
 @dataclass
@@ -129,7 +130,7 @@ def sample_layout(rng: np.random.Generator, cfg: WorldConfig, inflate: float) ->
         vel = np.zeros((len(boxes), 2))
         if cfg.n_moving:
             a = rng.uniform(-math.pi, math.pi, size=cfg.n_moving)
-            vel[: cfg.n_moving] = cfg.moving_speed * np.stack([np.cos(a), np.sin(a)], axis=1)
+            vel[: cfg.n_moving] = cfg.moving_speed * np.stack(cos_sin(a), axis=1)
         return Layout(boxes, start, target, heading, vel, grid, occ)
     raise RuntimeError("could not sample a feasible layout in 1000 tries; lower n_obstacles")
 
@@ -147,7 +148,7 @@ def _sample_obstacles(
         centres = rng.uniform(0.0, cfg.world_size, size=(k, 2))
     else:
         d = target - start
-        length = float(np.hypot(*d))
+        length = norm(d)
         u, perp = d / length, np.array([-d[1], d[0]]) / length
         along = rng.uniform(0.0, length, size=(k, 1))
         across = rng.uniform(-cfg.corridor_halfwidth, cfg.corridor_halfwidth, size=(k, 1))
@@ -203,7 +204,7 @@ class GridPath:
         i = self._index(p)
         if i is None:
             d = self.target - p
-            length = float(np.hypot(*d))
+            length = norm(d)
             if length <= s or length == 0.0:
                 return self.target.copy(), length
             return p + d * (s / length), length

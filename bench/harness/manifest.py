@@ -21,7 +21,7 @@ from bench.harness.suite import Suite, parse_suite
 from bench.validation import record_version
 
 SCHEMA_VERSION = 2
-PROVENANCE_KEYS = ("git_commit", "git_dirty", "git_dirty_code", "versions", "host",
+PROVENANCE_KEYS = ("git_commit", "git_dirty", "git_dirty_code", "versions", "lock", "host",
                    "platform", "cpu", "cpu_count")
 
 

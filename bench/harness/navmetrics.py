@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from bench.env.config import VehicleConfig
-from bench.geometry import box_distance, clamp_to_boxes
+from bench.geometry import box_distance, clamp_to_boxes, path_length
+from bench.portable import dot2, norm, wrap
 
 __all__ = ["NAV_COLUMNS", "NO_NAV", "SAFETY_DISTANCE", "NavMetrics", "barn_score", "clearances",
            "mean_curvature", "nav_metrics", "speed_jerk", "steer_jerk", "struck"]
@@ -75,7 +76,7 @@ def clearances(poses: np.ndarray, obstacles: list[np.ndarray], radius: float) ->
 def _mean_abs_second_derivative(x: np.ndarray, dt: float) -> float:
     """Mean |d^2 x / dt^2| of a series sampled every ``dt`` s (NaN under 3 samples)."""
     d2 = np.diff(np.asarray(x, dtype=float), n=2)
-    return float(np.abs(d2).mean()) / dt**2 if len(d2) else math.nan
+    return math.fsum(np.abs(d2).tolist()) / len(d2) / dt**2 if len(d2) else math.nan
 
 
 def speed_jerk(speeds: np.ndarray, dt: float) -> float:
@@ -85,15 +86,15 @@ def speed_jerk(speeds: np.ndarray, dt: float) -> float:
 
 def steer_jerk(headings: np.ndarray, dt: float) -> float:
     """Mean |d^2 w / dt^2| (rad/s^3), w the yaw rate of a heading series every ``dt`` s."""
-    w = np.angle(np.exp(1j * np.diff(np.asarray(headings, dtype=float)))) / dt
+    w = wrap(np.diff(np.asarray(headings, dtype=float))) / dt
     return _mean_abs_second_derivative(w, dt)
 
 
 def mean_curvature(poses: np.ndarray) -> float:
     """Total absolute heading change (rad) over the driven length (m), in 1/m."""
     p = np.asarray(poses, dtype=float)
-    length = float(np.hypot(*np.diff(p[:, :2], axis=0).T).sum()) if len(p) > 1 else 0.0
-    turn = float(np.abs(np.angle(np.exp(1j * np.diff(p[:, 2])))).sum())
+    length = path_length(p[:, :2])
+    turn = math.fsum(np.abs(wrap(np.diff(p[:, 2]))).tolist())
     return turn / length if length > 0 else math.nan
 
 
@@ -120,10 +121,10 @@ def struck(poses: np.ndarray, obstacles: list[np.ndarray], dt: float) -> bool:
     px, py = poses[t - 1, :2]
     cx, cy = clamp_to_boxes(px, py, before[i:i + 1])
     gap = np.array([cx[0] - px, cy[0] - py])
-    n = gap / max(float(np.hypot(*gap)), 1e-9)  # from the vehicle toward the box
+    n = gap / max(norm(gap), 1e-9)  # from the vehicle toward the box
     box_v = ((now[i, :2] + now[i, 2:]) - (before[i, :2] + before[i, 2:])) / 2 / dt
     car_v = (poses[t, :2] - poses[t - 1, :2]) / dt
-    return bool(-box_v @ n > car_v @ n)
+    return bool(-dot2(box_v, n) > dot2(car_v, n))
 
 
 def nav_metrics(poses: np.ndarray, obstacles: list[np.ndarray], outcome: str,

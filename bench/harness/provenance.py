@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import hashlib
 import os
 import platform
 import subprocess
-from importlib.metadata import PackageNotFoundError, version
+from importlib.metadata import PackageNotFoundError, distributions, version
 from pathlib import Path
 from typing import Any
 
@@ -78,12 +79,45 @@ def dirty_code() -> list[str] | None:
     return None if status is None else _code_files(status)
 
 
+# The committed lock of the whole environment `make` installs (`make lock` refreshes it).
+LOCK = Path(__file__).resolve().parents[2] / "requirements.lock"
+
+
+def _key(name: str) -> str:
+    return name.lower().replace("_", "-").replace(".", "-")
+
+
+def read_lock(path: Path = LOCK) -> dict[str, str]:
+    """The lock's ``name==version`` pins, by normalised name."""
+    pins = {}
+    for line in path.read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if "==" in line:
+            name, ver = line.split("==", 1)
+            pins[_key(name)] = ver.strip()
+    return pins
+
+
+def lock_record(path: Path = LOCK) -> dict[str, Any] | None:
+    """The lock this environment was meant to be installed from: its SHA-256 and every
+    installed package whose version differs from it (``drift``, empty when the
+    environment is the lock's); None where no lock ships (a plain ``pip install``)."""
+    if not path.is_file():
+        return None
+    data = path.read_bytes()
+    installed = {_key(d.metadata["Name"]): d.version for d in distributions()
+                 if d.metadata["Name"]}
+    drift = sorted(f"{name} {installed.get(name, 'missing')} (locked {ver})"
+                   for name, ver in read_lock(path).items() if installed.get(name) != ver)
+    return {"file": path.name, "sha256": hashlib.sha256(data).hexdigest(), "drift": drift}
+
+
 def provenance() -> dict[str, Any]:
     status = _status()
     code = None if status is None else _code_files(status)
     return {"git_commit": git_commit(), "git_dirty": bool(status) if status is not None
             else None, "git_dirty_code": code[:20] if code is not None else None,
-            "versions": versions(), "host": platform.node(),
+            "versions": versions(), "lock": lock_record(), "host": platform.node(),
             "platform": platform.platform(), "cpu": cpu(), "cpu_count": os.cpu_count()}
 
 

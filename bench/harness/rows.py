@@ -18,6 +18,7 @@ from bench.env.config import VehicleConfig
 from bench.env.env import OUTCOMES as ENV_OUTCOMES
 from bench.env.env import Outcome
 from bench.harness.navmetrics import SAFETY_DISTANCE, NavMetrics, nav_metrics
+from bench.portable import norm
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -178,10 +179,11 @@ def episode_row(head: RowHead, traj: Trajectory, *, shortest_path: float, wall_s
         outcome=traj.outcome, steps=traj.steps, path_length=traj.path_length,
         shortest_path=shortest_path,
         path_ratio=traj.path_length / shortest_path if finite else math.nan,
-        final_distance=float(np.hypot(*(traj.poses[-1, :2] - traj.target))),
+        final_distance=norm(traj.poses[-1, :2] - traj.target),
         real_collision=bool(traj.real_collision),
         phantom_contacts=int(traj.phantom_contacts), min_clearance=float(traj.min_clearance),
-        clipped_actions=int(traj.clipped_actions), return_=float(np.sum(traj.rewards)),
+        clipped_actions=int(traj.clipped_actions),
+        return_=math.fsum(np.asarray(traj.rewards, dtype=float).tolist()),
         mean_decision_ms=float(ms.mean()) if len(ms) else math.nan,
         max_decision_ms=float(ms.max()) if len(ms) else math.nan,
         wall_s=wall_s, error="")
