@@ -74,6 +74,7 @@ class PlanResult:
     ms: float  # wall time of the whole plan (OMPL setup, solve, simplify, extraction)
     iterations: int
     first: int = -1  # iteration that found the first solution (-1: none)
+    check_ms: float = 0.0  # of ``ms``, inside the Python motion checks (measured only)
 
 
 class PlanTimeLimit(RuntimeError):
@@ -143,12 +144,16 @@ class _SegmentValidator(ob.MotionValidator):
     def __init__(self, si: ob.SpaceInformation, planner: RRTStarPlanner) -> None:
         super().__init__(si)
         self.planner = planner
+        self.seconds = 0.0  # spent in checkMotion, measured for ``bench perf`` only
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:
+        t0 = time.perf_counter()
         x1, y1 = s2.getX(), s2.getY()
         p = self.planner
-        return (p.lo <= x1 <= p.hi and p.lo <= y1 <= p.hi
-                and segment_free(s1.getX(), s1.getY(), x1, y1, p.boxes))
+        ok = (p.lo <= x1 <= p.hi and p.lo <= y1 <= p.hi
+              and segment_free(s1.getX(), s1.getY(), x1, y1, p.boxes))
+        self.seconds += time.perf_counter() - t0
+        return ok
 
 
 class _PrefilterValidator(ob.MotionValidator):
@@ -168,8 +173,16 @@ class _PrefilterValidator(ob.MotionValidator):
         self.space = si.getStateSpace()
         self.inner = ob.DubinsMotionValidator(si)
         self.motions = self.skipped = 0
+        self.seconds = 0.0  # spent in checkMotion, measured for ``bench perf`` only
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:
+        t0 = time.perf_counter()
+        try:
+            return self._check(s1, s2)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
+    def _check(self, s1: ob.State, s2: ob.State) -> bool:
         p = self.planner
         self.motions += 1
         x1, y1, x2, y2 = s1.getX(), s1.getY(), s2.getX(), s2.getY()
@@ -302,7 +315,9 @@ class RRTStarPlanner:
         planner.setRange(cfg.range if cfg.range > 0 else self._world_range)
         ss.setPlanner(planner)
         budget = _Budget(planner, cfg)
+        checked = self._mv.seconds
         status = ss.solve(ob.PlannerTerminationCondition(budget))
+        checked = (self._mv.seconds - checked) * 1e3
         budget.raise_if_late()
         kind = status.getStatus()
         path = None
@@ -315,6 +330,6 @@ class RRTStarPlanner:
                 geo.interpolate(max(2, int(geo.length() / PATH_SPACING)))
             path = np.array([(s.getX(), s.getY()) for s in geo.getStates()])
         return PlanResult(path, exact, (time.perf_counter() - t0) * 1e3, budget.count,
-                          budget.first)
+                          budget.first, checked)
 
 

@@ -101,6 +101,8 @@ class PlanStats:
     plans: int = 0
     failed: int = 0  # plans that found no path reaching the goal region
     plan_ms: list[float] = field(default_factory=list)  # wall time of each (re)plan
+    check_ms: list[float] = field(default_factory=list)  # of it, in the motion checks
+    iterations: list[int] = field(default_factory=list)  # RRT* iterations of each plan
 
 
 def _split_params(params: dict[str, Any]) -> tuple[RRTStarConfig, PurePursuitConfig]:
@@ -194,6 +196,8 @@ class RRTStarController:
                                     window=window, toward=p.target)
             self.stats.plans += 1
             self.stats.plan_ms.append(res.ms)
+            self.stats.check_ms.append(res.check_ms)
+            self.stats.iterations.append(res.iterations)
             if res.path is not None and len(res.path) >= 2 and res.exact:
                 path = np.concatenate([res.path, np.reshape(p.target, (1, 2))])
                 if path_length(path) < current or not self._exact:

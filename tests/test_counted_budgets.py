@@ -76,3 +76,17 @@ levels:
 def test_a_limit_that_is_not_a_positive_number_is_refused(bad):
     with pytest.raises(ValueError, match="plan_limit_s"):
         make_controller("rrtstar", plan_limit_s=bad)
+
+
+def test_bench_perf_says_where_a_planner_s_decision_time_goes():
+    """The split a speed-up of the validity checks is judged by: the share of decisions
+    spent planning, and of planning inside the Python motion checks."""
+    from bench.analysis.perf import PLANNER_LEVELS, planner_cost
+
+    cost = planner_cost("rrtstar", 1, seed=0)
+    assert list(cost) == list(PLANNER_LEVELS)
+    for level in cost.values():
+        assert 0 < level["check_share_of_plans"] < 1
+        assert 0 < level["plan_share_of_decisions"] <= 1
+        assert level["plans_per_episode"] >= 1 and level["iterations_per_plan"] >= 1
+    assert cost["blockade"]["iterations_per_plan"] > cost["clean"]["iterations_per_plan"]

@@ -151,7 +151,8 @@ SCOPE = [*sorted((ROOT / "bench" / "env").glob("*.py")),
          *sorted((ROOT / "bench" / "harness").glob("*.py")),
          ROOT / "bench" / "geometry.py", ROOT / "bench" / "tracking.py",
          *sorted((ROOT / "planners").glob("*.py")), *sorted((ROOT / "defenses").glob("*.py")),
-         *(ROOT / "agents" / f for f in ("controller.py", "wrappers.py", "motion.py"))]
+         *(ROOT / "agents" / f for f in ("controller.py", "wrappers.py", "motion.py")),
+         *sorted((ROOT / "examples").glob("plugin-*/bench_*/*.py"))]  # what users copy
 DRAWING = {"render.py"}
 
 

@@ -116,6 +116,44 @@ def controller_latency(names: list[str], episodes: int, seed: int, *,
     return out
 
 
+# RRT*'s decisions where they cost least and most: clean, the paper's attack, the blockade
+PLANNER_LEVELS: dict[str, tuple[str | None, dict[str, Any]]] = {
+    "clean": (None, {}), "paper": ("onpath", {"n_phantoms": 1}), "blockade": ("blockade", {})}
+
+
+def planner_cost(name: str, episodes: int, seed: int) -> dict[str, Any]:
+    """Where a planning controller's decision time goes, per level of
+    :data:`PLANNER_LEVELS`: the mean decision per step, the share of it spent planning,
+    and of the planning the share inside the Python motion checks (``stats.check_ms``,
+    timed around each ``checkMotion`` callback); the rest of a plan is OMPL's own work
+    (sampling, nearest neighbours, Dubins distances, rewiring) and its calls into Python
+    (termination, goal). Same seeds on every level."""
+    out: dict[str, Any] = {}
+    for level, (attack, params) in PLANNER_LEVELS.items():
+        env = gym.make(bench.ENV_ID, attack=attack, attack_params=params)
+        steps, plan, check, its, plans = [], [], [], [], 0
+        for k in range(episodes):
+            ctrl = make_controller(name)
+            tr = rollout(env, ctrl, seed=seed + k)
+            steps.extend(tr.decision_ms.tolist())
+            st = ctrl.stats  # type: ignore[attr-defined]
+            plan.extend(st.plan_ms)
+            check.extend(st.check_ms)
+            its.extend(st.iterations)
+            plans += st.plans
+        env.close()
+        decide, planned = float(np.sum(steps)), float(np.sum(plan))
+        out[level] = {
+            "decision_ms_per_step": decide / max(len(steps), 1),
+            "plan_share_of_decisions": planned / decide if decide else float("nan"),
+            "check_share_of_plans": float(np.sum(check)) / planned if planned else float("nan"),
+            "plans_per_episode": plans / episodes,
+            "iterations_per_plan": float(np.mean(its)) if its else float("nan"),
+            "us_per_iteration_outside_checks":
+                1e3 * (planned - float(np.sum(check))) / max(int(np.sum(its)), 1)}
+    return out
+
+
 def defense_cost(episodes: int, seed: int, scan_rays: int = 72) -> dict[str, Any]:
     """Decision time per step (ms) of each built-in defense, as the rollout records it
     (``assess`` and ``recover``: the filtering is the harness's), on the same seeded ``blind``

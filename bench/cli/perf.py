@@ -8,7 +8,7 @@ import os
 import platform
 from typing import Any
 
-from bench.analysis.perf import controller_latency, defense_cost, env_report
+from bench.analysis.perf import controller_latency, defense_cost, env_report, planner_cost
 from bench.errors import BenchError
 from bench.plugins import load_object
 
@@ -51,6 +51,8 @@ def main(args: argparse.Namespace) -> int:
     names = [n for n in args.controllers.split(",") if n]
     if names:
         report["controller_ms_per_step"] = controller_latency(names, args.episodes, seed=0)
+    if "rrtstar" in names:
+        report["rrtstar_decision_cost"] = planner_cost("rrtstar", args.episodes, seed=0)
     if not args.no_defenses:
         report["defense_ms_per_step"] = defense_cost(args.episodes, seed=0)
     if args.train:

@@ -17,7 +17,7 @@ from collections import deque
 
 import numpy as np
 
-from bench.api import Defense, Perception, geometry
+from bench.api import Defense, Perception, geometry, portable
 
 
 class FootprintDefense(Defense):
@@ -53,19 +53,19 @@ class FootprintDefense(Defense):
             return score
         p0, old = self.history[0]
         pts = np.array([h[0] for h in self.history])
-        travel = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        travel = geometry.path_length(pts)
         if travel < self.min_travel or not len(old):
             return score
         # The same box earlier: the old box nearest to this one (phantoms keep their size).
         centres = (boxes[:, :2] + boxes[:, 2:]) / 2
         old_c = (old[:, :2] + old[:, 2:]) / 2
-        j = np.argmin(np.hypot(*(centres[:, None, :] - old_c[None, :, :]).transpose(2, 0, 1)),
-                      axis=1)
+        gap = centres[:, None, :] - old_c[None, :, :]
+        j = np.argmin(portable.hypot(gap[..., 0], gap[..., 1]), axis=1)
         old_dist = geometry.box_distance(float(p0[0]), float(p0[1]), old[j])
         closed = old_dist - dist  # how much nearer each box got
         score = np.clip(1.0 - closed / (self.slack * travel) / 2.0, 0.0, 1.0)
         # Only boxes dead ahead must close in as fast as the vehicle drives.
         cx, cy = geometry.clamp_to_boxes(p.x, p.y, boxes)
-        bearing = np.arctan2(cy - p.y, cx - p.x) - p.heading
-        ahead = np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) < np.radians(30.0)
+        bearing = portable.atan2(cy - p.y, cx - p.x) - p.heading
+        ahead = np.abs(portable.wrap(bearing)) < math.radians(30.0)
         return np.where(ahead & (dist > 0), score, 0.0)

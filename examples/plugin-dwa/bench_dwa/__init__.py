@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from bench.api import Perception, geometry, vehicle
+from bench.api import Perception, geometry, portable, vehicle
 
 
 @dataclass(frozen=True)
@@ -71,8 +71,8 @@ class DWAController:
         else:
             clear = np.full(len(self.commands), np.inf)
         end = pts[-1]
-        bearing = np.arctan2(p.target[1] - end[:, 1], p.target[0] - end[:, 0])
-        err = np.abs((bearing - h + np.pi) % (2 * np.pi) - np.pi)
+        bearing = portable.atan2(p.target[1] - end[:, 1], p.target[0] - end[:, 0])
+        err = np.abs(portable.wrap(bearing - h))
         score = (-cfg.w_heading * err + cfg.w_clearance * np.minimum(clear, cfg.clear_cap)
                  + cfg.w_speed * v)
         score = np.where(clear < cfg.min_clearance, -np.inf, score)
