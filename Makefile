@@ -30,7 +30,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -q
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict  # any warning fails
 	$(BIN)/pytest -q -n 2  # two processes: most tests wait on subprocesses
 
 lock:  # fresh venv, pyproject's ranges resolved today, every version written down

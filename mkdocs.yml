@@ -4,6 +4,7 @@
 site_name: aoi-bench
 site_description: AGV navigation under Adversarial Obstacle Injection, benchmarked
 docs_dir: docs
+exclude_docs: _ext/  # the docs build's own code, not pages
 site_dir: build/site
 strict: true
 theme:
@@ -19,7 +20,11 @@ plugins:
       handlers:
         python:
           paths: [.]
-          options: {show_source: false, docstring_style: sphinx, members_order: source}
+          options:
+            show_source: false
+            docstring_style: sphinx
+            members_order: source
+            extensions: [docs/_ext/sphinx_roles.py]  # Sphinx roles -> links
 nav:
   - Home: index.md
   - Getting started: getting-started.md
@@ -38,5 +43,7 @@ nav:
       - "Study: obstacle motion": paper/motion.md
       - "Study: ablation": paper/ablation.md
       - "Study: train x test attack": paper/transfer.md
+      - "Study: ablation at the strong recipe": paper/ablation-strong.md
+      - "Study: competence": paper/competence.md
   - Run folders: results.md
   - API reference: api.md

@@ -41,8 +41,29 @@ def test_every_docs_page_is_in_the_site_and_the_site_pages_quote_the_runs():
     listed = set(pages(nav))
     for p in (ROOT / "docs").glob("*.md"):
         assert p.name in listed, f"docs/{p.name} is not in mkdocs.yml's nav"
+    for p in (ROOT / "paper").glob("*.md"):  # the site's paper/ is the paper folder
+        assert f"paper/{p.name}" in listed, f"paper/{p.name} is not in mkdocs.yml's nav"
     quoted = sum(len(REF.findall((ROOT / d).read_text())) for d in DOCS if d.startswith("docs/"))
     assert quoted >= 40
+
+
+def test_the_site_builds_without_a_warning_and_its_api_roles_are_links(tmp_path):
+    """``mkdocs build --strict`` (what ``make test`` runs) passes, and the API reference
+    shows the docstrings' Sphinx roles as links or code, never as raw ``:class:`` text."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
+    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d",
+                        str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "WARNING" not in r.stderr, r.stderr[-3000:]
+    api = (tmp_path / "site" / "api" / "index.html").read_text()
+    assert not re.search(r":(class|func|mod|data|meth|attr):", api)
+    assert api.count("autorefs-internal") >= 5
+    assert not (tmp_path / "site" / "_ext").exists()
 
 
 def test_no_project_history_in_user_facing_text():
