@@ -277,6 +277,18 @@ def test_faulty_controllers_ray(tmp_path):
 
 
 # ---------------------------------------------------------------------------- storage
+def test_resume_where_there_is_no_run_is_a_one_line_error(tmp_path):
+    """Not the default suite's 19,800 episodes started in a folder that held nothing."""
+    missing = tmp_path / "missing"
+    one_line_error(cli("run", "--resume", "--out", str(missing)),
+                   r"nothing to resume: .*missing does not exist; drop --resume")
+    assert not missing.exists()
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "notes.txt").write_text("not a run")
+    one_line_error(cli("run", "--resume", "--suite", "smoke", "--out", str(tmp_path / "empty")),
+                   r"nothing to resume: .*empty holds no run \(no manifest.json\)")
+
+
 def test_resume_ignores_partial_files(tmp_path):
     p = suite_file(tmp_path, BASE.replace("episodes: 2", "episodes: 4\nblock: 1") + GOOD_CTRL
                    + "levels: [{label: clean}, {label: paper, attack: onpath}]\n")

@@ -103,8 +103,11 @@ def _clear(out: Path) -> None:
 
 def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> RunManifest | None:
     """Check the folder; the previous manifest when resuming."""
-    _writable_folder(out)
     man = out / MANIFEST
+    if resume and not force and not man.exists() and not (out / "shards").is_dir():
+        what = "does not exist" if not out.exists() else f"holds no run (no {MANIFEST})"
+        raise BenchError(f"nothing to resume: {out} {what}; drop --resume to start a run")
+    _writable_folder(out)
     old = None
     if man.exists():
         try:
@@ -124,7 +127,7 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> RunManif
     if old is None:
         if has_shards:
             raise BenchError(f"{out} has shards but no manifest; use --force to start over")
-        return None
+        raise BenchError(f"nothing to resume: {out} holds no run; drop --resume to start one")
     if old.suite_hash != suite.hash and not grows(old.suite, suite):
         raise SuiteMismatchError(f"{out} was made from a different suite (hash "
                          f"{old.suite_hash[:12]} != {suite.hash[:12]}): resume "
