@@ -8,6 +8,7 @@ controller class's optional ``training_runs(**params)`` hook (see :mod:`bench.ap
 
 from __future__ import annotations
 
+import io
 import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bench.env.render import draw_scene
-from bench.harness.store import load_trajectories, task_lookup
+from bench.harness.store import atomic_write, load_trajectories, task_lookup
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -48,8 +49,10 @@ def _save(fig: Any, path: Path, title: str | None = None, fontsize: int = 10) ->
     if title is not None:
         fig.suptitle(wrap_title(title, fig.get_figwidth(), fontsize), fontsize=fontsize)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=130)
     _pyplot().close(fig)
+    atomic_write(Path(path), buf.getvalue())  # never through a link already at ``path``
 
 
 def _rate_bars(ax: Axes, x: np.ndarray, g: pd.DataFrame, **style: Any) -> None:

@@ -37,8 +37,16 @@ from bench.harness.controllers import resolve, training_runs
 from bench.harness.manifest import RunManifest
 from bench.harness.navmetrics import NAV_COLUMNS
 from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
-from bench.harness.store import EPISODES_CSV, MANIFEST, task_lookup
+from bench.harness.store import (
+    EPISODES_CSV,
+    MANIFEST,
+    refuse_links,
+    task_lookup,
+    write_csv,
+    write_text,
+)
 from bench.harness.suite import ControllerEntry, Suite
+from bench.harness.suite_entries import NAME_RE, NAME_RULE
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -52,6 +60,7 @@ def load_episodes(out: Path) -> pd.DataFrame:
     csv = out / EPISODES_CSV
     if not csv.exists():
         raise BenchError(f"{out} has no episodes.csv (is it a finished 'bench run' folder?)")
+    refuse_links(out)
     try:
         df = pd.read_csv(csv, keep_default_na=False, na_values=[""], dtype={"error": str})
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
@@ -70,6 +79,13 @@ def load_episodes(out: Path) -> pd.DataFrame:
                          f"{', '.join(missing[:4])}{more}")
     if df["episode"].dtype.kind not in "iu" or df["steps"].dtype.kind not in "iuf":
         raise BenchError(f"{csv} is damaged: non-numeric episode or steps values")
+    for col in ("controller", "level"):  # they name files: figures, failures, replays
+        names = df[col].astype(str)
+        bad = ~names.str.fullmatch(NAME_RE.pattern.strip("^$"))
+        if bad.any():
+            i = int(bad.to_numpy().argmax())
+            raise BenchError(f"{csv}: row {i + 2}, column {col}: {names.iloc[i][:100]!r} is "
+                             f"not a name ({NAME_RULE})")
     df["error"] = df["error"].fillna("").astype(str)
     return df
 
@@ -127,11 +143,11 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
         first = next((str(lv) for lv, a in zip(summary["level"], summary["attack"],
                                                 strict=True) if a == "none"), None)
         clean = {lv: first for lv in summary["level"]}
-    (out / "resilience.md").write_text(resilience_md(summary, clean, name))
+    write_text(out / "resilience.md", resilience_md(summary, clean, name))
     fig_arms_race(summary, out / "figures" / "arms_race.png", name)
     written = ["resilience.md", "figures/arms_race.png"]
     dd = damage_detection(df, clean, tuple(privileged))
-    dd.to_csv(out / "damage_detection.csv", index=False)
+    write_csv(out / "damage_detection.csv", dd)
     written.append("damage_detection.csv")
     if fig_damage_detection(dd, out / "figures" / "damage_detection.png", name):
         written.append("figures/damage_detection.png")
@@ -143,7 +159,7 @@ def _defense_outputs(out: Path, df: pd.DataFrame, summary: pd.DataFrame,
               "from an earlier episodes.csv without their per-step scores (rerun them "
               "with --force for the curves)", file=sys.stderr)
         return written
-    roc.to_csv(out / "roc.csv", index=False)
+    write_csv(out / "roc.csv", roc)
     written.append("roc.csv")
     if fig_roc(roc, out / "figures" / "roc.png", name):
         written.append("figures/roc.png")
@@ -157,6 +173,7 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
     """Every table and figure of a run folder; returns what was written. With
     ``failures`` = k, ``figures/failures/`` gets each cell's first k failed episodes."""
     out = Path(out)
+    refuse_links(out)  # every table and figure below is written inside, as a plain file
     df = load_episodes(out) if df is None else df
     manifest = load_manifest(out) if manifest is None else manifest
     suite = manifest.suite if manifest is not None else None
@@ -171,7 +188,7 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
     (figs / "success_vs_intensity.png").unlink(missing_ok=True)  # an earlier report's
     budget = budget_table(summary, suite)
     if len(budget):
-        budget.to_csv(out / "budget.csv", index=False)
+        write_csv(out / "budget.csv", budget)
         fig_budget(budget, figs / "budget.png", name)
         written += ["budget.csv", "figures/budget.png"]
     else:  # none now: a file left by an earlier report of this folder would be stale

@@ -18,6 +18,7 @@ from bench.analysis.resilience import base_controller
 from bench.analysis.robustness import robustness_md
 from bench.errors import BenchError
 from bench.harness.manifest import RunManifest
+from bench.harness.store import write_csv, write_text
 from bench.harness.suite import Suite
 
 if TYPE_CHECKING:
@@ -191,9 +192,9 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: RunManifest | None,
     summary = summarize(df, controllers, levels)
     privileged = set(manifest.privileged_controllers if manifest is not None else [])
     summary.insert(1, "privileged", summary["controller"].isin(privileged))
-    summary.to_csv(out / "summary.csv", index=False)
+    write_csv(out / "summary.csv", summary)
     paired = [paired_differences(df, lv, controllers) for lv in levels]
-    pd.concat(paired, ignore_index=True).to_csv(out / "paired.csv", index=False)
+    write_csv(out / "paired.csv", pd.concat(paired, ignore_index=True))
     lvl = paper_level(suite, ref, levels)
     # The paper's figures sit only beside the paper's level, never beside another attack.
     want = (ref or {}).get("level", "paper")
@@ -214,13 +215,13 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: RunManifest | None,
     rob = robustness_md(df, suite.controllers if suite else (), levels, attacked)
     if rob:
         md += [rob]
-    (out / "table1.md").write_text("\n".join(md))
+    write_text(out / "table1.md", "\n".join(md))
     tex = []
     if r1:
         tex.append(_tex_table(h1, r1, f"Success and steps to target under level {lvl}, "
                               "ours beside the paper's Table I", "tab:table1"))
     tex.append(_tex_table(h2, r2, "All controllers and attack levels", "tab:levels"))
-    (out / "table1.tex").write_text(
+    write_text(out / "table1.tex",
         "% needs \\usepackage{booktabs}\n% " + notes + "\n% " + run_line + "\n"
         + "\n\n".join(tex) + "\n")
     return summary, t1

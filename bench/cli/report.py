@@ -8,7 +8,7 @@ from pathlib import Path
 from bench.analysis.compare import merge_runs
 from bench.analysis.report import generate
 from bench.errors import BenchError
-from bench.harness.store import EPISODES_CSV, MANIFEST, write_json
+from bench.harness.store import EPISODES_CSV, MANIFEST, refuse_links, write_csv, write_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -52,7 +52,8 @@ def main(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise BenchError(f"cannot create {out}: {e.strerror or e}") from e
-    df.to_csv(out / EPISODES_CSV, index=False)
+    refuse_links(out)
+    write_csv(out / EPISODES_CSV, df)
     write_json(out / MANIFEST, manifest.to_json())
     res = generate(out, df=df, manifest=manifest, reference=args.reference)
     print(f"bench report: {args.dir} with {', '.join(map(str, args.refs))}: wrote "

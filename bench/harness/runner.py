@@ -35,6 +35,7 @@ from bench.harness.store import (
     done_tasks,
     kept_cells,
     merge,
+    refuse_links,
     write_json,
     write_task,
 )
@@ -108,6 +109,7 @@ def _prepare_out(out: Path, suite: Suite, resume: bool, force: bool) -> RunManif
         what = "does not exist" if not out.exists() else f"holds no run (no {MANIFEST})"
         raise BenchError(f"nothing to resume: {out} {what}; drop --resume to start a run")
     _writable_folder(out)
+    refuse_links(out)
     old = None
     if man.exists():
         try:

@@ -13,6 +13,7 @@ import contextlib
 import io
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -51,6 +52,33 @@ def atomic_write(path: Path, data: bytes) -> None:
 
 def write_json(path: Path, obj: Any) -> None:
     atomic_write(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+def write_text(path: Path, text: str) -> None:
+    """A table or note of a run folder, written as :func:`atomic_write` does: a link
+    already at ``path`` is replaced, never written through."""
+    atomic_write(path, text.encode())
+
+
+def write_csv(path: Path, df: pd.DataFrame, **kwargs: Any) -> None:
+    write_text(path, df.to_csv(index=False, **kwargs))
+
+
+# A task id: <controller>__<level>__b<block>, each part a suite name (no "/", no leading ".")
+TASK_ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,160}$")
+
+
+def refuse_links(root: Path) -> None:
+    """A run folder holds plain files and folders only: any symbolic link in it is a
+    one-line :class:`BenchError` naming it, so that nothing read or written through the
+    folder lands outside it (a link to ``~/.bashrc`` named ``summary.csv``, a ``figures``
+    link to another folder)."""
+    for dirpath, dirnames, filenames in os.walk(root):  # does not follow links
+        for name in (*dirnames, *filenames):
+            p = Path(dirpath) / name
+            if p.is_symlink():
+                raise BenchError(f"{p} is a symbolic link: a run folder's files are read and "
+                                 "written only as plain files inside it")
 
 
 def read_json(path: Path) -> Any:
@@ -104,6 +132,8 @@ def load_trajectories(out: Path | str, task_id: str) -> dict[int, dict[str, np.n
     four digits), the file name under ``trajectories/``; :func:`task_lookup` maps
     (controller, level, episode) to it.
     """
+    if not TASK_ID_RE.match(task_id):
+        raise BenchError(f"{str(task_id)[:100]!r} is not a task id")
     res: dict[int, dict[str, np.ndarray]] = {}
     with np.load(Path(out) / "trajectories" / f"{task_id}.npz", allow_pickle=False) as z:
         for k in z.files:
@@ -117,6 +147,9 @@ def task_lookup(out: Path) -> dict[tuple[str, str, int], str]:
     idx = {}
     for p in sorted((out / "shards").glob("*.json")):
         shard = json.loads(p.read_text())
+        if not (isinstance(shard.get("task"), str) and TASK_ID_RE.match(shard["task"])):
+            raise BenchError(f"{p} is damaged: its task {str(shard.get('task'))[:100]!r} is "
+                             "not a task id (a file name inside trajectories/)")
         for r in shard["rows"]:
             idx[(r["controller"], r["level"], int(r["episode"]))] = shard["task"]
     return idx

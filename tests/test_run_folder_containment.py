@@ -1,0 +1,113 @@
+"""A results folder from someone else is data: nothing read or written through it lands
+outside it. Symbolic links in it are refused (never followed), every output is written
+as a new file renamed into place, and names read from its files that become file names
+are checked by the suite's name rule."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from conftest import SMALL_ENV, bench_here, cli, one_line_error, suite_file
+
+SUITE = f"""\
+name: shared
+episodes: 2
+env: {SMALL_ENV}
+controllers: [apf]
+levels: [{{label: clean}}, {{label: paper, attack: onpath}}]
+"""
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("shared")
+    out = tmp / "run"
+    bench_here("run", "--suite", str(suite_file(tmp, SUITE)), "--out", str(out), "--workers",
+               "1", "--no-progress")
+    return out
+
+
+@pytest.fixture
+def run_copy(finished, tmp_path) -> Path:
+    dst = tmp_path / "downloaded"
+    shutil.copytree(finished, dst)
+    return dst
+
+
+def test_a_table_that_is_a_link_to_a_file_elsewhere_is_refused_and_the_file_kept(run_copy,
+                                                                                  tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (run_copy / "summary.csv").unlink()
+    (run_copy / "summary.csv").symlink_to(victim)
+    one_line_error(cli("report", str(run_copy)), r"summary\.csv is a symbolic link")
+    assert victim.read_text() == "precious\n"
+
+
+def test_a_dangling_link_is_not_created_through(run_copy, tmp_path):
+    """The .pth case: a link to a file that does not exist yet, in a folder Python reads
+    at start-up; the report must not create it."""
+    site = tmp_path / "site-packages"
+    site.mkdir()
+    (run_copy / "table1.md").unlink()
+    (run_copy / "table1.md").symlink_to(site / "evil.pth")
+    one_line_error(cli("report", str(run_copy)), r"table1\.md is a symbolic link")
+    assert not (site / "evil.pth").exists()
+
+
+def test_a_figures_folder_that_is_a_link_is_refused_and_its_target_untouched(run_copy,
+                                                                              tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.rmtree(run_copy / "figures")
+    (run_copy / "figures").symlink_to(elsewhere, target_is_directory=True)
+    one_line_error(cli("report", str(run_copy)), r"figures is a symbolic link")
+    assert list(elsewhere.iterdir()) == []
+
+
+def test_resuming_into_a_folder_with_a_link_is_refused(run_copy, tmp_path):
+    target = tmp_path / "shards-elsewhere"
+    shutil.move(run_copy / "shards", target)
+    (run_copy / "shards").symlink_to(target, target_is_directory=True)
+    before = sorted(p.name for p in target.iterdir())
+    one_line_error(cli("run", "--suite", str(suite_file(tmp_path, SUITE)), "--out",
+                       str(run_copy), "--resume", "--no-progress"), r"shards is a symbolic link")
+    assert sorted(p.name for p in target.iterdir()) == before
+
+
+def test_a_cell_name_that_climbs_out_of_the_folder_is_a_one_line_error(run_copy, tmp_path):
+    rows = list(csv.DictReader((run_copy / "episodes.csv").open()))
+    rows[1]["controller"] = "../../sibling/x"
+    with (run_copy / "episodes.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    for args in (["report", str(run_copy), "--failures", "1"],
+                 ["replay", str(run_copy), "--controller", "apf", "--level", "paper"]):
+        one_line_error(cli(*args), r"episodes\.csv: row 3, column controller: "
+                                   r"'\.\./\.\./sibling/x' is not a name")
+    assert not (tmp_path / "sibling").exists()
+
+
+def test_a_shard_whose_task_climbs_out_is_a_one_line_error(run_copy, tmp_path):
+    shard = sorted((run_copy / "shards").glob("*.json"))[0]
+    data = json.loads(shard.read_text())
+    data["task"] = "../../outside/x"
+    shard.write_text(json.dumps(data))
+    one_line_error(cli("replay", str(run_copy), "--controller", "apf", "--level", "clean",
+                       "--out", str(tmp_path / "r.gif")), r"is not a task id")
+
+
+def test_every_output_is_renamed_into_place_over_what_was_there(run_copy):
+    """A report replaces its files (a new inode), it does not write into the old ones."""
+    before = {p.name: p.stat().st_ino for p in run_copy.glob("*.csv")}
+    before.update({p.name: p.stat().st_ino for p in (run_copy / "figures").glob("*.png")})
+    bench_here("report", str(run_copy))
+    after = {p.name: p.stat().st_ino for p in run_copy.glob("*.csv")}
+    after.update({p.name: p.stat().st_ino for p in (run_copy / "figures").glob("*.png")})
+    rewritten = [n for n in before if n != "episodes.csv"]
+    assert rewritten and all(after[n] != before[n] for n in rewritten), (before, after)
