@@ -22,7 +22,7 @@ from bench.harness.manifest import RunManifest
 from bench.harness.rows import DERIVED_COLUMNS, TIMING_COLUMNS
 from bench.harness.runner import run_suite
 from bench.harness.store import EPISODES_CSV as EPISODES
-from bench.harness.store import MANIFEST
+from bench.harness.store import MANIFEST, refuse_links
 from bench.harness.suite import Suite
 
 KEYS = ("controller", "level", "episode")
@@ -127,6 +127,7 @@ def verify(ref_dir: Path, *, controllers: list[str] | None = None,
     """Rerun the slice of ``ref_dir`` and compare it with the committed rows."""
     if not (ref_dir / MANIFEST).is_file() or not (ref_dir / EPISODES).is_file():
         raise BenchError(f"{ref_dir} is not a run folder (no {MANIFEST} and {EPISODES})")
+    refuse_links(ref_dir)
     manifest = RunManifest.load(ref_dir / MANIFEST)
     suite = sliced(manifest.suite, controllers, levels, episodes)
     clean = {manifest.suite.clean_of(lv) for lv in suite.levels} - {None}
