@@ -87,3 +87,15 @@ def test_a_committed_reference_was_made_at_one_commit_from_a_clean_tree(folder):
         f"{folder}: runs at {sorted(map(str, commits))}: regenerate it at one commit"
     assert man["git_dirty_code"] == [], f"{folder}: made with uncommitted code"
     assert man.get("lock") and man["lock"]["drift"] == [], f"{folder}: not made from the lock"
+
+
+def test_a_slice_of_the_committed_aoi_reference_reruns_to_the_same_rows():
+    """What CI runs of ``bench verify``: every kind of controller, static and at walking
+    pace, against the committed rows. A change of any recorded value without a
+    regenerated reference fails here."""
+    r = cli("verify", "--suite", "aoi", "--controllers",
+            "apf,rrtstar,rrtstar-predict,ddpg,eddpg-strong,oracle",
+            "--levels", "clean,paper,clean-walking,paper-walking", "--episodes", "2",
+            "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "48 rows" in r.stdout and "0 differing cells" in r.stdout
