@@ -111,3 +111,17 @@ def test_every_output_is_renamed_into_place_over_what_was_there(run_copy):
     after.update({p.name: p.stat().st_ino for p in (run_copy / "figures").glob("*.png")})
     rewritten = [n for n in before if n != "episodes.csv"]
     assert rewritten and all(after[n] != before[n] for n in rewritten), (before, after)
+
+
+def test_a_run_s_files_are_readable_as_the_umask_allows(finished):
+    """Collaborators on a shared machine read the main result (umask 022 -> 0644), as
+    with any file a program writes; the temporary file's 0600 is not kept."""
+    import os
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    want = 0o666 & ~mask
+    for name in ("episodes.csv", "manifest.json", "summary.csv", "table1.md"):
+        assert (finished / name).stat().st_mode & 0o777 == want, name
+    shard = next((finished / "shards").glob("*.json"))
+    assert shard.stat().st_mode & 0o777 == want
