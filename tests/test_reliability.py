@@ -414,3 +414,10 @@ def test_a_plugin_asking_for_ground_truth_is_marked_privileged(tmp_path):
     assert "| Peeker † |" in md and "| oracle † |" in md and "| Dodger |" in md
     assert "†: privileged, given the real obstacles" in md
     assert r"Peeker $^\dagger$" in (out / "table1.tex").read_text()
+
+
+def test_version_names_the_package_and_the_commit():
+    r = cli("--version")
+    assert r.returncode == 0, r.stderr
+    assert re.fullmatch(r"aoi-bench \d+\.\d+\.\d+ \((commit [0-9a-f]{12}( \+ uncommitted "
+                        r"code)?|not a git checkout)\)\n", r.stdout), r.stdout

@@ -125,3 +125,7 @@ def test_a_run_s_files_are_readable_as_the_umask_allows(finished):
         assert (finished / name).stat().st_mode & 0o777 == want, name
     shard = next((finished / "shards").glob("*.json"))
     assert shard.stat().st_mode & 0o777 == want
+
+
+def test_a_finished_run_leaves_no_lock_file(finished):
+    assert not (finished / "run.lock").exists()

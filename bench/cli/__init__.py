@@ -29,10 +29,29 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _Version(argparse.Action):
+    """``bench --version``: the package's version and the commit of this checkout."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        from importlib.metadata import version
+
+        from bench.harness.provenance import dirty_code, git_commit
+
+        commit = git_commit()
+        where = "not a git checkout" if commit is None else \
+            f"commit {commit[:12]}{' + uncommitted code' if dirty_code() else ''}"
+        print(f"aoi-bench {version('aoi-bench')} ({where})")
+        parser.exit()
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="bench", description="aoi-bench: AGV navigation under Adversarial Obstacle Injection"
     )
+    parser.add_argument("--version", action=_Version)
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_) in COMMANDS.items():

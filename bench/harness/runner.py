@@ -68,16 +68,21 @@ def default_out(suite: Suite) -> Path:
 def _lock(out: Path) -> Iterator[None]:
     """One ``bench run`` per folder: a second one refuses instead of interleaving rows.
     ``flock`` is released by the kernel when the holder dies, so kill -9 leaves no stale
-    lock."""
-    f = open(out / LOCK, "a+")  # held for the whole run
+    lock. A run that ends removes the file (still holding the lock); a run that locked a
+    file already removed that way finds its inode gone from the folder, and refuses."""
+    path = out / LOCK
+    f = open(path, "a+")  # held for the whole run
     try:
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        if not path.exists() or os.stat(path).st_ino != os.fstat(f.fileno()).st_ino:
+            raise BlockingIOError  # locked a removed file: the folder's lock is another's
     except BlockingIOError as e:
         f.close()
-        raise BenchError(f"{out} is in use by another 'bench run' (lock {out / LOCK})") from e
+        raise BenchError(f"{out} is in use by another 'bench run' (lock {path})") from e
     try:
         yield
     finally:
+        path.unlink(missing_ok=True)
         fcntl.flock(f, fcntl.LOCK_UN)
         f.close()
 
