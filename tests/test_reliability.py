@@ -421,3 +421,17 @@ def test_version_names_the_package_and_the_commit():
     assert r.returncode == 0, r.stderr
     assert re.fullmatch(r"aoi-bench \d+\.\d+\.\d+ \((commit [0-9a-f]{12}( \+ uncommitted "
                         r"code)?|not a git checkout)\)\n", r.stdout), r.stdout
+
+
+def test_env_settings_from_the_command_line(tmp_path):
+    p = suite_file(tmp_path, BASE + GOOD_CTRL + GOOD_LEVELS)
+    out = tmp_path / "out"
+    r = cli("run", "--suite", str(p), "--out", str(out), "--env", "n_moving=3", "--env",
+            "moving_speed=0.5", "--workers", "1", "--no-report", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    env = json.loads((out / "manifest.json").read_text())["suite"]["env"]
+    assert env["n_moving"] == 3 and env["moving_speed"] == 0.5 and env["n_obstacles"] == 12
+    one_line_error(cli("run", "--suite", str(p), "--out", str(tmp_path / "b"), "--env",
+                       "n_moving"), r"--env 'n_moving': expected KEY=VALUE")
+    one_line_error(cli("run", "--suite", str(p), "--out", str(tmp_path / "c"), "--env",
+                       "n_movin=3"), r"--env: .*n_movin")

@@ -8,6 +8,9 @@ import math
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 from bench.analysis.report import generate
 from bench.errors import BenchError
@@ -42,6 +45,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="wall-time limit of one episode, seconds (default: the suite's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="skip tables and figures")
+    p.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
+                   help="an env setting over the suite's, e.g. --env n_moving=10 (repeatable; "
+                        "a level's own env settings still win)")
+
+
+def env_overrides(items: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` pairs, each value read as YAML (``10``, ``1.5``, ``true``)."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise BenchError(f"--env {item[:100]!r}: expected KEY=VALUE, e.g. n_moving=10")
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise BenchError(f"--env {item[:100]!r}: the value is not valid YAML") from e
+    return out
 
 
 def suite_from_args(args: argparse.Namespace) -> Suite:
@@ -58,7 +78,7 @@ def suite_from_args(args: argparse.Namespace) -> Suite:
     defs = None if args.defenses is None else [
         d.strip() for d in args.defenses.split(",") if d.strip()]
     suite = suite.with_overrides(episodes=args.episodes, controllers=ctrls, defenses=defs,
-                                 quick=args.quick)
+                                 quick=args.quick, env=env_overrides(args.env))
     if args.episode_timeout is not None:
         if not (math.isfinite(args.episode_timeout) and args.episode_timeout > 0):
             raise BenchError(f"--episode-timeout must be > 0, got {args.episode_timeout}")

@@ -150,11 +150,19 @@ class Suite:
 
     def with_overrides(self, *, episodes: int | None = None,
                        controllers: list[str] | None = None,
-                       defenses: list[str] | None = None, quick: bool = False) -> Suite:
+                       defenses: list[str] | None = None, quick: bool = False,
+                       env: dict[str, Any] | None = None) -> Suite:
         """The suite as the command line narrows it (``--quick``, ``--episodes``,
-        ``--controllers``, ``--defenses``). A controller or defense not in the suite is
-        taken as a plain spec."""
+        ``--controllers``, ``--defenses``, ``--env``: env settings over the suite's, under
+        each level's own). A controller or defense not in the suite is taken as a plain
+        spec."""
         s = self
+        if env:
+            merged = {**self.env, **env}
+            _env_ok(merged, "--env")
+            for lv in self.levels:
+                _env_ok({**merged, **lv.env}, f"--env with level {lv.label!r}")
+            s = replace(s, env=merged)
         if quick:
             q = self.quick
             if not q:
