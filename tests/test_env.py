@@ -353,3 +353,14 @@ def test_range_scan_sees_real_obstacles_never_phantoms():
     off = gym.make(bench.ENV_ID)
     off.reset(seed=0)
     assert off.unwrapped.perceive().scan.shape == (0,)
+
+
+def test_gym_make_finds_the_env_without_importing_bench_first():
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym; env = gym.make('bench:bench/AOINav-v0'); "
+            "env.reset(seed=0); print(type(env.unwrapped).__name__)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "AOINavEnv"
