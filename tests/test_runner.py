@@ -89,9 +89,10 @@ def test_smoke_end_to_end(smoke_run):
         assert r.success_lo <= r.success_rate <= r.success_hi
 
     md = (out / "table1.md").read_text()
-    assert "Table I: level `paper`" in md and "Success (paper)" in md
-    assert "apf" in {c.name for c in suite.controllers}
-    assert "30 %" in md  # the paper's APF figure, printed beside ours
+    assert "Table I: level `paper`" in md
+    # smoke's world is smaller than the paper's: the paper's figures are not beside ours
+    assert "Success (paper)" not in md and "30 %" not in md.split("## All levels")[0]
+    assert "world is not the paper's (" in md
     assert "\\begin{tabular}" in (out / "table1.tex").read_text()
     assert (out / "figures" / "success_by_level.png").stat().st_size > 5000
     assert (out / "figures" / "trajectories_paper_ep0.png").stat().st_size > 5000

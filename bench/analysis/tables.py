@@ -99,7 +99,8 @@ def _tex_table(header: list[str], rows: list[list[str]], caption: str, label: st
 # ---------------------------------------------------------------------------- tables
 def table1_rows(summary: pd.DataFrame, level: str, ref: dict[str, Any] | None
                 ) -> tuple[list[str], list[list[str]]]:
-    """The paper's Table I view at ``level``: ours beside the paper's, per controller."""
+    """The paper's Table I view at ``level``: ours beside the paper's, per controller (the
+    paper's columns only with ``ref``, i.e. at the paper's level in the paper's world)."""
     header = ["Controller", "Success (ours) [95 % CI]", "Success (paper)",
               "Steps to target (ours) [95 % CI]", "Steps (paper)", "Collision", "Trapped",
               "Timeout", "Path ratio", "n"]
@@ -114,6 +115,9 @@ def table1_rows(summary: pd.DataFrame, level: str, ref: dict[str, Any] | None
             _pct(r.collision_rate), _pct(r.trapped_rate), _pct(r.timeout_rate),
             _num(r.path_ratio_mean), str(r.episodes),
         ])
+    if ref is None:  # nothing of the paper's to stand beside
+        keep = [i for i, h in enumerate(header) if "(paper)" not in h]
+        header, rows = [header[i] for i in keep], [[row[i] for i in keep] for row in rows]
     return header, rows
 
 
@@ -142,6 +146,7 @@ def paper_level(suite: Suite | None, ref: dict[str, Any] | None,
 
 
 PRIVILEGED_MARK = " †"
+SENSOR_ONLY = {"scan_rays"}  # env settings that leave the paper's world as it is
 NOTES = ("Success: Wilson 95 % interval. Steps to target: mean over successful episodes, "
          "percentile-bootstrap 95 % interval (2000 resamples, seeded). Path ratio: driven "
          "path over the shortest grid path around the real obstacles, successes only. "
@@ -182,6 +187,16 @@ def _order(df: pd.DataFrame, suite: Suite | None) -> tuple[list[str], list[str]]
             levels or list(dict.fromkeys(df["level"])))
 
 
+def _paper_column(ref: dict[str, Any] | None, same: dict[str, Any] | None,
+                  changed: list[str], want: str) -> str:
+    """Where Table I's paper column comes from, or why it is empty."""
+    if same:
+        return str((ref or {}).get("source", "no reference file found"))
+    if changed:
+        return f"none, this run's world is not the paper's ({', '.join(changed)} changed)"
+    return f"none, this run has no level `{want}`"
+
+
 def write_tables(out: Path, df: pd.DataFrame, manifest: RunManifest | None,
                  ref: dict[str, Any] | None) -> tuple[pd.DataFrame, str]:
     """summary.csv, paired.csv, table1.md, table1.tex; returns the summary and Table I."""
@@ -196,20 +211,22 @@ def write_tables(out: Path, df: pd.DataFrame, manifest: RunManifest | None,
     paired = [paired_differences(df, lv, controllers) for lv in levels]
     write_csv(out / "paired.csv", pd.concat(paired, ignore_index=True))
     lvl = paper_level(suite, ref, levels)
-    # The paper's figures sit only beside the paper's level, never beside another attack.
+    level_desc = next((lv for lv in (suite.levels if suite else ()) if lv.label == lvl), None)
+    # The paper's figures sit only beside the paper's level in the paper's world, never
+    # beside another attack or a smaller world (a smoke run's).
     want = (ref or {}).get("level", "paper")
-    same = ref if lvl == want else None
+    changed = sorted(set(suite.level_env(level_desc)) - SENSOR_ONLY) \
+        if suite is not None and level_desc is not None else []
+    same = ref if lvl == want and not changed else None
     h1, r1 = table1_rows(summary, lvl, same) if lvl else ([], [])
     h2, r2 = levels_rows(summary)
-    level_desc = next((lv for lv in (suite.levels if suite else ()) if lv.label == lvl), None)
     attack = (f"`{level_desc.attack}` {json.dumps(level_desc.params)}"
               if level_desc is not None else "")
     run_line = _run_line(manifest, len(df))
     notes = NOTES + (" " + PRIVILEGED_NOTE if privileged & set(controllers) else "")
     t1 = _md_table(h1, r1) if r1 else "(no episodes at this level)"
     md = [f"# Table I: level `{lvl}` ({attack})", "", t1, "",
-          "Paper column: " + ((ref or {}).get("source", "no reference file found")
-                              if same else f"none, this run has no level `{want}`") + ".", "",
+          "Paper column: " + _paper_column(ref, same, changed, want) + ".", "",
           "## All levels", "", _md_table(h2, r2), "", notes, "", f"{run_line}.", ""]
     attacked = [lv.label for lv in (suite.levels if suite else ()) if lv.attack != "none"]
     rob = robustness_md(df, suite.controllers if suite else (), levels, attacked)
