@@ -435,3 +435,10 @@ def test_env_settings_from_the_command_line(tmp_path):
                        "n_moving"), r"--env 'n_moving': expected KEY=VALUE")
     one_line_error(cli("run", "--suite", str(p), "--out", str(tmp_path / "c"), "--env",
                        "n_movin=3"), r"--env: .*n_movin")
+
+
+def test_a_controller_that_cannot_be_built_is_named_once(tmp_path):
+    r = cli("run", "--suite", "smoke", "--controllers", "apf:Nope", "--out",
+            str(tmp_path / "o"))
+    one_line_error(r, r"controller 'Nope' \(apf:Nope\): cannot import module 'apf'")
+    assert r.stderr.count("controller") == 1

@@ -175,11 +175,21 @@ def preflight(suite: Suite) -> tuple[dict[str, Any], list[str]]:
             if record is not None:
                 prov[c.name] = record
         except BenchError as e:
-            raise BenchError(f"controller {c.name!r}: {e}") from e
+            raise BenchError(_named_once(str(e), c.name, c.spec)) from e
         except Exception as e:
             raise BenchError(f"controller {c.name!r} ({c.spec}) cannot be built: "
                              f"{type(e).__name__}: {e}") from e
     return prov, privileged
+
+
+def _named_once(message: str, name: str, spec: str) -> str:
+    """``controller 'h' (plugins:Homing): ...``: the cell named once, whether or not the
+    registry's message already named its spec."""
+    who = f"controller {name!r}" + (f" ({spec})" if spec != name else "")
+    for prefix in (f"controller {spec!r}: ", f"controller {spec!r} ", f"controller {name!r}: "):
+        if message.startswith(prefix):
+            return f"{who}{': ' if prefix.endswith(': ') else ' '}{message[len(prefix):]}"
+    return f"{who}: {message}"
 
 
 def _check_same_controllers(out: Path, old: RunManifest, prov: dict[str, Any]) -> None:
