@@ -14,7 +14,8 @@ class UnknownNameError(BenchError, ValueError):
 
     def __init__(self, kind: str, name: str, valid: Iterable[str]) -> None:
         self.kind, self.name, self.valid = kind, name, sorted(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(self.valid)}")
+        said = repr(name) if len(repr(name)) <= 100 else f"{repr(name)[:100]}..."
+        super().__init__(f"unknown {kind} {said}; valid: {', '.join(self.valid)}")
 
 
 class UnknownParameterError(BenchError, ValueError):

@@ -111,3 +111,14 @@ def test_an_unknown_parameter_is_one_error_type_in_every_registry():
                        (make_defense, "scan")):
         with pytest.raises(UnknownParameterError, match=r"unknown parameter\(s\) \['nope'\]"):
             make(spec, nope=1)
+
+
+def test_numpy_scalars_count_as_numbers_and_bools_do_not():
+    import numpy as np
+
+    from bench.validation import is_int, is_number
+
+    assert is_number(np.float32(1.5)) and is_number(np.int64(3)) and is_number(2.0)
+    assert is_int(np.int64(3)) and not is_int(np.float64(3.0))
+    assert not any(f(b) for f in (is_int, is_number) for b in (True, np.bool_(True)))
+    assert not is_number(np.float64("nan")) and not is_number(float("inf"))

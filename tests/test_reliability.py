@@ -53,11 +53,21 @@ GOOD_CTRL = "controllers: ['plugins:Homing']\n"
     ("name: '../../escape'\n" + GOOD_CTRL + GOOD_LEVELS, r"name='../../escape' is invalid"),
     (BASE + GOOD_CTRL + "levels: [{label: ../up}]\n", r"label='../up' is invalid"),
     ("name: !!python/object/apply:os.system ['touch PWNED']\n", r"is not valid YAML"),
+    ("a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
+     "c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]\n" + BASE + GOOD_CTRL + GOOD_LEVELS,
+     r"is not valid YAML: aliases \(\*name\) are not allowed"),
+    (BASE + GOOD_CTRL + GOOD_LEVELS + "episodes: 3\n",
+     r"is not valid YAML: .*duplicate key 'episodes'"),
+    ("name: " + "x" * 10_000_000 + "\n" + GOOD_CTRL + GOOD_LEVELS,
+     r"is not valid YAML: larger than 1048576 bytes"),
+    ("name: " + "x" * 100_000 + "\n" + GOOD_CTRL + GOOD_LEVELS,
+     r"name='xxxxx.*\.\.\. \(100002 chars\) is invalid"),
 ])
 def test_bad_suite_is_one_line_exit_2(tmp_path, body, pattern):
     p = suite_file(tmp_path, body)
     r = cli("run", "--suite", str(p), "--out", str(tmp_path / "out"), cwd=tmp_path)
     one_line_error(r, pattern)
+    assert len(r.stderr) < 1000  # a huge value is quoted, not printed whole
     assert not (tmp_path / "out").exists()  # nothing is created for a rejected suite
     assert not (tmp_path / "PWNED").exists()
 

@@ -18,6 +18,7 @@ from bench.harness.manifest import RunManifest
 from bench.harness.runner import BACKENDS, default_out, run_suite
 from bench.harness.store import MANIFEST
 from bench.harness.suite import Suite, load_suite, parse_suite
+from bench.validation import load_yaml
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -58,8 +59,8 @@ def env_overrides(items: list[str]) -> dict[str, Any]:
         if not sep or not key.strip():
             raise BenchError(f"--env {item[:100]!r}: expected KEY=VALUE, e.g. n_moving=10")
         try:
-            out[key.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError as e:
+            out[key.strip()] = load_yaml(text)
+        except (yaml.YAMLError, ValueError) as e:
             raise BenchError(f"--env {item[:100]!r}: the value is not valid YAML") from e
     return out
 

@@ -62,7 +62,7 @@ from bench.harness.suite_entries import (
     _level,
     _unique,
 )
-from bench.validation import is_int, is_number
+from bench.validation import is_int, is_number, load_yaml, quote
 
 __all__ = ["ControllerEntry", "DefenseEntry", "Level", "Suite", "load_suite", "parse_suite"]
 
@@ -226,9 +226,9 @@ def load_suite(ref: str | Path) -> Suite:
         text = (resources.files("bench.harness.suites") / f"{ref_s}.yaml").read_text()
         source = f"builtin:{ref_s}"
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise BenchError(f"suite {ref_s!r} is not valid YAML: {_one_line(e)}") from e
+        data = load_yaml(text)
+    except (yaml.YAMLError, ValueError) as e:
+        raise BenchError(f"suite {quote(ref_s)} is not valid YAML: {_one_line(e)[:300]}") from e
     return parse_suite(data, source=source)
 
 
