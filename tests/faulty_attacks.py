@@ -76,6 +76,14 @@ class WideWindow(_Second):
         return Tamper(hide=np.array([0]), bearing=0.0, width_deg=45.0) if t >= 2 else Tamper()
 
 
+class WideWindowByName(WideWindow):
+    channel = "sensor"  # a plain string: it must still be the sensor channel, window and all
+
+
+class RadarChannel(_Second):
+    channel = "radar"  # no such channel
+
+
 class NotATamper(_Second):
     def tamper(self, x, y, heading, t):
         return {"hide": [0]} if t >= 2 else Tamper()

@@ -153,7 +153,8 @@ def test_faulty_second_form_plugins_are_error_rows_and_the_run_goes_on(tmp_path)
                      "faulty_defenses:RecoverNowhere"],
         "levels": [{"label": "clean"}, {"label": "hide", "attack": "hide"},
                    *({"label": n, "attack": f"faulty_attacks:{n}"} for n in
-                     ("HideOutOfRange", "HideTwice", "ShiftNaN", "WideWindow", "NotATamper"))],
+                     ("HideOutOfRange", "HideTwice", "ShiftNaN", "WideWindow", "NotATamper",
+                      "WideWindowByName", "RadarChannel"))],
     })
     run_suite(s, tmp_path / "out", workers=1, progress=False)
     df = pd.read_csv(tmp_path / "out" / "episodes.csv", keep_default_na=False,
@@ -161,7 +162,10 @@ def test_faulty_second_form_plugins_are_error_rows_and_the_run_goes_on(tmp_path)
     err = df.set_index(["controller", "level"])["error"]
     for level, pattern in (("HideOutOfRange", "out of range"), ("HideTwice", "duplicate"),
                            ("ShiftNaN", "finite (dx, dy)"), ("WideWindow", "45.0 deg window"),
-                           ("NotATamper", "must be a bench.env.tamper.Tamper")):
+                           ("NotATamper", "must be a bench.env.tamper.Tamper"),
+                           ("WideWindowByName", "45.0 deg window"),
+                           ("RadarChannel", "channel 'radar' is not a Channel; valid: list, "
+                                            "sensor")):
         assert (df[df.level == level].outcome == "error").all()
         assert pattern in err[("apf", level)].iloc[0], err[("apf", level)].iloc[0]
     for cell, pattern in (("apf+RecoverNaN", "NaN"), ("apf+RecoverFlat", "shape (3,)")):

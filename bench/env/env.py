@@ -18,7 +18,7 @@ import bench.env.vehicle as veh
 from bench.env.attacks import Attack, AttackWorld, make_attack
 from bench.env.config import EnvConfig, make_config
 from bench.env.perception import Perception, encode, obs_size, without
-from bench.env.tamper import EMPTY_IDS, Applied, apply_tamper, checked_tamper
+from bench.env.tamper import EMPTY_IDS, Applied, apply_tamper, channel_of, checked_tamper
 from bench.env.world import PATH_PAD, GridPath, Layout, occupancy, path_grid, sample_layout
 from bench.geometry import (
     EMPTY_BOXES,
@@ -265,10 +265,10 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
         if a is None:
             return Applied(real, np.arange(len(real)), EMPTY_BOXES, EMPTY_IDS, EMPTY_IDS,
                            False)
-        bound = self.cfg.sensor.spoof_fov_deg
-        tp = checked_tamper(a.tamper(x, y, heading, self.t), len(real), a.channel, bound,
+        bound, channel = self.cfg.sensor.spoof_fov_deg, channel_of(a)
+        tp = checked_tamper(a.tamper(x, y, heading, self.t), len(real), channel, bound,
                             type(a).__name__)
-        return apply_tamper(tp, a.channel, real, x, y, bound)
+        return apply_tamper(tp, channel, real, x, y, bound)
 
     def _all_boxes(self) -> np.ndarray:
         real = self.applied.real

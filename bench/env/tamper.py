@@ -27,6 +27,7 @@ import numpy as np
 
 from bench.geometry import EMPTY_BOXES
 from bench.portable import atan2
+from bench.validation import quote
 
 EMPTY_IDS = np.zeros(0, dtype=int)
 EMPTY_IDS.flags.writeable = False
@@ -39,6 +40,20 @@ class Channel(StrEnum):
 
     LIST = "list"
     SENSOR = "sensor"
+
+
+def channel_of(attack: Any) -> Channel:
+    """The attack's ``channel`` as a :class:`Channel`: a string that names one is taken as
+    it (``"sensor"`` must not pass as the list channel, which has no window to enforce),
+    anything else is a ``ValueError`` naming the attack."""
+    c = getattr(attack, "channel", Channel.LIST)
+    if isinstance(c, Channel):
+        return c
+    try:
+        return Channel(c)
+    except (ValueError, TypeError):
+        raise ValueError(f"attack {type(attack).__name__}: channel {quote(c)} is not a "
+                         f"Channel; valid: {', '.join(ch.value for ch in Channel)}") from None
 
 
 @dataclass(frozen=True)
