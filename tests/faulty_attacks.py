@@ -108,3 +108,8 @@ class RandomSensorTamper(Attack):
                       shift=rng.uniform(-2, 2, size=(len(sid), 2)),
                       bearing=float(a[0] + rng.normal(0.0, 0.02)),
                       width_deg=float(rng.uniform(1.0, self.world.fov_deg)))
+
+
+class ExplodesOnBuild(AheadOfStart):
+    def __init__(self, **params):
+        raise KeyError("the attack's constructor failed on purpose")

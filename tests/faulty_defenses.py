@@ -59,3 +59,8 @@ class RecoverNowhere(FlagNothing):
     def recover(self, perception):
         return np.array([[perception.x + 5.0, perception.y + 5.0,
                           perception.x + 5.5, perception.y + 5.5]])
+
+
+class ExplodesOnBuild(FlagNothing):
+    def __init__(self, **params):
+        raise ZeroDivisionError("the defense's constructor failed on purpose")

@@ -60,6 +60,10 @@ GOOD_CTRL = "controllers: ['plugins:Homing']\n"
      r"is not valid YAML: .*duplicate key 'episodes'"),
     ("name: " + "x" * 10_000_000 + "\n" + GOOD_CTRL + GOOD_LEVELS,
      r"is not valid YAML: larger than 1048576 bytes"),
+    (BASE + GOOD_CTRL + "levels: [{label: x, attack: 'faulty_attacks:ExplodesOnBuild'}]\n",
+     r"level 'x': attack 'faulty_attacks:ExplodesOnBuild' cannot be built: KeyError: "),
+    (BASE + GOOD_CTRL + GOOD_LEVELS + "defenses: ['faulty_defenses:ExplodesOnBuild']\n",
+     r"defense 'faulty_defenses:ExplodesOnBuild' cannot be built: ZeroDivisionError: "),
     ("name: " + "x" * 100_000 + "\n" + GOOD_CTRL + GOOD_LEVELS,
      r"name='xxxxx.*\.\.\. \(100002 chars\) is invalid"),
 ])

@@ -16,7 +16,7 @@ from bench.env.config import make_config
 from bench.errors import BenchError, UnknownNameError
 from bench.harness.controllers import available
 from bench.harness.defenses import make_defense, resolve_defense
-from bench.validation import check, is_number
+from bench.validation import check, is_number, quote
 
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}$")  # no "/", no leading "."
 NAME_RULE = "must be 1-64 letters, digits, '_', '.', '+', '-', starting alphanumeric"
@@ -122,6 +122,9 @@ def _defense(d: Any, where: str, plugins: bool = True) -> DefenseEntry | None:
             make_defense(spec, **params)
         except (ValueError, TypeError) as e:
             raise BenchError(f"{where}: {e}") from e
+        except Exception as e:  # a plugin's constructor may raise anything
+            raise BenchError(f"{where}: defense {spec!r} cannot be built: "
+                             f"{type(e).__name__}: {quote(str(e))[1:-1]}") from e
     return DefenseEntry(name=name, spec=spec, params=dict(params))
 
 
@@ -147,6 +150,9 @@ def _level(lv: Any, where: str, plugins: bool = True) -> Level:
             atk = make_attack(None if attack == "none" else attack, **params)
         except (ValueError, TypeError) as e:
             raise BenchError(f"{where}: {e}") from e
+        except Exception as e:  # a plugin's constructor may raise anything
+            raise BenchError(f"{where}: attack {attack!r} cannot be built: "
+                             f"{type(e).__name__}: {quote(str(e))[1:-1]}") from e
         default = 0.0 if atk is None else float(getattr(atk, "n_phantoms", 1))
     intensity = lv.get("intensity", default)
     if intensity is None:
