@@ -129,3 +129,18 @@ def test_a_run_s_files_are_readable_as_the_umask_allows(finished):
 
 def test_a_finished_run_leaves_no_lock_file(finished):
     assert not (finished / "run.lock").exists()
+
+
+def test_a_row_with_a_cell_too_many_is_a_one_line_error(run_copy):
+    text = (run_copy / "episodes.csv").read_text().splitlines()
+    text[1] += ",extra"  # the first data row: pandas would shift every column by one
+    (run_copy / "episodes.csv").write_text("\n".join(text) + "\n")
+    one_line_error(cli("report", str(run_copy)),
+                   r"episodes\.csv is damaged: a row has more cells than the header")
+
+
+def test_an_export_to_a_path_that_cannot_be_written_is_a_one_line_error(finished, tmp_path):
+    blocker = tmp_path / "a-file"  # a file where a folder should be: root cannot either
+    blocker.write_text("")
+    one_line_error(cli("export", str(finished), "--ompl-db", str(blocker / "x" / "a.db")),
+                   r"cannot write the database .*a\.db")

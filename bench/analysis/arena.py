@@ -164,9 +164,14 @@ def export_ompl_db(run: Path, db: Path, *, df: pd.DataFrame | None = None) -> di
     cells = {c.name: c for c in suite.cells}
     df = df.assign(defense=df["defense"].fillna("none").astype(str))
     tmp = db.with_name(db.name + ".part")  # a failed export leaves no half database
-    tmp.parent.mkdir(parents=True, exist_ok=True)
-    tmp.unlink(missing_ok=True)
-    con = sqlite3.connect(tmp)
+    try:
+        tmp.parent.mkdir(parents=True, exist_ok=True)
+        tmp.unlink(missing_ok=True)
+        con = sqlite3.connect(tmp)
+        con.execute("CREATE TABLE _probe (x)")  # sqlite opens lazily: fail here, not later
+        con.execute("DROP TABLE _probe")
+    except (OSError, sqlite3.Error) as e:
+        raise BenchError(f"cannot write the database {db}: {e}") from e
     try:
         con.executescript(_SCHEMA)
         for k, t in _param_columns(list(suite.levels)).items():

@@ -9,6 +9,7 @@ beside the paper's own numbers, then every level) and ``figures/``.
 from __future__ import annotations
 
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -62,7 +63,15 @@ def load_episodes(out: Path) -> pd.DataFrame:
         raise BenchError(f"{out} has no episodes.csv (is it a finished 'bench run' folder?)")
     refuse_links(out)
     try:
-        df = pd.read_csv(csv, keep_default_na=False, na_values=[""], dtype={"error": str})
+        # index_col=False: a row with a cell too many must not shift every column (pandas
+        # would take the first column as an index), and the warning it gives instead is
+        # an error here
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            df = pd.read_csv(csv, keep_default_na=False, na_values=[""], dtype={"error": str},
+                             index_col=False)
+    except pd.errors.ParserWarning as e:
+        raise BenchError(f"{csv} is damaged: a row has more cells than the header") from e
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             OSError) as e:
         raise BenchError(f"{csv} is damaged: {' '.join(str(e).split())[:200]}") from e
