@@ -144,3 +144,24 @@ def test_an_export_to_a_path_that_cannot_be_written_is_a_one_line_error(finished
     blocker.write_text("")
     one_line_error(cli("export", str(finished), "--ompl-db", str(blocker / "x" / "a.db")),
                    r"cannot write the database .*a\.db")
+
+
+@pytest.mark.parametrize(("column", "value", "why"), [
+    ("outcome", "banana", "is not an outcome; valid: success"),
+    ("real_collision", "maybe", "is not True or False"),
+    ("return", "abc", "is not a number"),
+    ("steps", "1e308", "is beyond 1e"),
+    ("path_length", "1e400", "is not finite"),
+    ("steps", "-5", "is below -1"),
+    ("phantom_contacts", "1.5", "is not an integer"),
+    ("attack", "=HYPERLINK(1)", "is not a name or module:Class"),
+])
+def test_every_cell_is_read_by_its_declared_type(run_copy, column, value, why):
+    rows = list(csv.DictReader((run_copy / "episodes.csv").open()))
+    rows[2][column] = value
+    with (run_copy / "episodes.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    one_line_error(cli("report", str(run_copy)),
+                   rf"episodes\.csv: row 4, column {column}: .* {why}")

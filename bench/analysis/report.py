@@ -8,6 +8,7 @@ beside the paper's own numbers, then every level) and ``figures/``.
 
 from __future__ import annotations
 
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -37,7 +38,14 @@ from bench.errors import BenchError
 from bench.harness.controllers import resolve, training_runs
 from bench.harness.manifest import RunManifest
 from bench.harness.navmetrics import NAV_COLUMNS
-from bench.harness.rows import COLUMNS, DETECTION_COLUMNS, NO_DEFENSE, NO_TAMPER
+from bench.harness.rows import (
+    COLUMN_TYPES,
+    COLUMNS,
+    DETECTION_COLUMNS,
+    NO_DEFENSE,
+    NO_TAMPER,
+    OUTCOMES,
+)
 from bench.harness.store import (
     EPISODES_CSV,
     MANIFEST,
@@ -48,9 +56,61 @@ from bench.harness.store import (
 )
 from bench.harness.suite import ControllerEntry, Suite
 from bench.harness.suite_entries import NAME_RE, NAME_RULE
+from bench.validation import quote
 
 if TYPE_CHECKING:
     import pandas as pd
+
+
+BOUND = 1e9  # no count, length (m) or time (s) of an episode comes near this
+MAY_BE_INFINITE = {"min_clearance", "shortest_path", "path_ratio"}  # no box; no path
+SPEC_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.:+-]{0,200}")  # a name or module:Class
+
+
+def _refuse(df: pd.DataFrame, csv: Path, col: str, bad: Any, why: str) -> None:
+    """The first row of ``bad`` (a boolean mask), as a one-line error."""
+    import numpy as np
+
+    mask = np.asarray(bad, dtype=bool)
+    if mask.any():
+        i = int(mask.argmax())
+        raise BenchError(f"{csv}: row {i + 2}, column {col}: {quote(df[col].iloc[i])} {why}")
+
+
+def _typed(df: pd.DataFrame, csv: Path) -> None:
+    """Every column read by its declared type (``COLUMN_TYPES``), in place: outcomes in
+    their enum, booleans as booleans, counts as integers >= 0 (steps >= -1, an error
+    row's), numbers finite and within :data:`BOUND`, names as names; a bad cell is a
+    one-line error naming the file, row and column."""
+    import numpy as np
+    import pandas as pd
+
+    for col, kind in COLUMN_TYPES.items():
+        v = df[col]
+        if kind == "bool":
+            if v.dtype != bool:  # pandas left text: one cell is not a boolean
+                text = v.astype(str)
+                _refuse(df, csv, col, ~text.isin(["True", "False"]), "is not True or False")
+                df[col] = text == "True"
+        elif kind in ("int", "float"):
+            num = pd.to_numeric(v, errors="coerce")
+            _refuse(df, csv, col, num.isna() & v.notna(), "is not a number")
+            x = num.to_numpy(dtype=float)
+            finite = np.isfinite(x)
+            if col not in MAY_BE_INFINITE:
+                _refuse(df, csv, col, np.isinf(x), "is not finite")
+            _refuse(df, csv, col, finite & (np.abs(x) > BOUND), f"is beyond {BOUND:g}")
+            if kind == "int":
+                _refuse(df, csv, col, finite & (x != np.floor(x)), "is not an integer")
+                low = -1 if col == "steps" else 0
+                _refuse(df, csv, col, finite & (x < low), f"is below {low}")
+            df[col] = num
+        elif col == "outcome":
+            _refuse(df, csv, col, ~v.isin(OUTCOMES),
+                    f"is not an outcome; valid: {', '.join(OUTCOMES)}")
+        elif col in ("attack", "defense"):
+            _refuse(df, csv, col, ~v.astype(str).str.fullmatch(SPEC_RE.pattern),
+                    "is not a name or module:Class")
 
 
 def load_episodes(out: Path) -> pd.DataFrame:
@@ -86,8 +146,7 @@ def load_episodes(out: Path) -> pd.DataFrame:
         more = f" and {len(missing) - 4} more" if len(missing) > 4 else ""
         raise BenchError(f"{csv} is not a bench episodes file: missing column(s) "
                          f"{', '.join(missing[:4])}{more}")
-    if df["episode"].dtype.kind not in "iu" or df["steps"].dtype.kind not in "iuf":
-        raise BenchError(f"{csv} is damaged: non-numeric episode or steps values")
+    _typed(df, csv)
     for col in ("controller", "level"):  # they name files: figures, failures, replays
         names = df[col].astype(str)
         bad = ~names.str.fullmatch(NAME_RE.pattern.strip("^$"))

@@ -158,6 +158,11 @@ class EpisodeRow:
 ROW_COLUMNS = tuple(_column(name) for name in _FIELDS)
 DERIVED_COLUMNS = ("extra_path_vs_clean", "extra_steps_vs_clean", "deviation_vs_clean")
 COLUMNS = ROW_COLUMNS + DERIVED_COLUMNS
+# Each row column's declared type, from the records' fields ("str", "int", "float", "bool"),
+# for reading a CSV back by type.
+COLUMN_TYPES: dict[str, str] = {
+    _column(f.name): str(f.type) for p in (RowHead, Measured, Detection, Tampering, NavMetrics)
+    for f in fields(p)}
 
 
 def episode_row(head: RowHead, traj: Trajectory, *, shortest_path: float, wall_s: float,
