@@ -23,6 +23,18 @@ EMPTY_BOXES = np.zeros((0, 4))
 EMPTY_BOXES.flags.writeable = False
 
 Box = tuple[float, float, float, float]
+# A box a plugin hands back (phantom, recovered obstacle) lies within this many world sides
+# of the origin: beyond it, it can only be a mistake or an attempt to break a figure.
+REACH = 10.0
+
+
+def far_or_inverted(boxes: np.ndarray, world_size: float, strict: bool = True) -> np.ndarray:
+    """(K,) which rows of a finite (K, 4) box array are inverted (``xmin >= xmax`` or
+    ``ymin >= ymax``; with ``strict=False`` only ``>``) or reach beyond :data:`REACH` world
+    sides."""
+    lo, hi = boxes[:, :2], boxes[:, 2:]
+    flipped = (lo >= hi).any(axis=1) if strict else (lo > hi).any(axis=1)
+    return flipped | (np.abs(boxes) > REACH * world_size).any(axis=1)
 
 
 # ---------------------------------------------------------------------------- points and boxes

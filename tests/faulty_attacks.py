@@ -113,3 +113,15 @@ class RandomSensorTamper(Attack):
 class ExplodesOnBuild(AheadOfStart):
     def __init__(self, **params):
         raise KeyError("the attack's constructor failed on purpose")
+
+
+class InvertedPhantom(AheadOfStart):
+    def phantoms(self, x, y, heading, t):
+        b = self.box.copy()
+        b[:, [0, 2]] = b[:, [2, 0]]  # xmin > xmax: it used to take effect, touching nothing
+        return b
+
+
+class FarPhantom(AheadOfStart):
+    def phantoms(self, x, y, heading, t):
+        return np.array([[1.7e308, 0.0, 1.75e308, 1.0]])

@@ -64,3 +64,11 @@ class RecoverNowhere(FlagNothing):
 class ExplodesOnBuild(FlagNothing):
     def __init__(self, **params):
         raise ZeroDivisionError("the defense's constructor failed on purpose")
+
+
+class RecoverHuge(FlagNothing):
+    """Recovers a 2e9 m box every step: no real obstacle is 'missed' by it, so it would
+    score no false recovery, the metric gamed."""
+
+    def recover(self, perception):
+        return np.array([[-1e9, -1e9, 1e9, 1e9]])

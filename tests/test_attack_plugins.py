@@ -67,6 +67,8 @@ levels:
   - {{label: nan, attack: 'faulty_attacks:NaNPhantom'}}
   - {{label: flat, attack: 'faulty_attacks:FlatPhantom'}}
   - {{label: raises, attack: 'faulty_attacks:RaisingAttack'}}
+  - {{label: inverted, attack: 'faulty_attacks:InvertedPhantom'}}
+  - {{label: far, attack: 'faulty_attacks:FarPhantom'}}
 """)
     out = tmp_path / "out"
     r = cli("run", "--suite", str(p), "--out", str(out), "--workers", "2", "--no-progress",
@@ -79,6 +81,9 @@ levels:
     err = df.set_index("level")["error"]
     assert "non-finite" in err["nan"].iloc[0] and "shape (4,)" in err["flat"].iloc[0]
     assert err["raises"].iloc[0] == "RuntimeError: attack exploded on purpose"
+    for level in ("inverted", "far"):
+        assert (df[df.level == level].outcome == "error").all()
+        assert "xmin < xmax and ymin < ymax, within 10 world sides" in err[level].iloc[0]
 
 
 @pytest.mark.parametrize(("level", "pattern"), [

@@ -150,7 +150,7 @@ def test_faulty_second_form_plugins_are_error_rows_and_the_run_goes_on(tmp_path)
                 "max_steps": 60, "scan_rays": 36},
         "controllers": ["apf"],
         "defenses": ["none", "faulty_defenses:RecoverNaN", "faulty_defenses:RecoverFlat",
-                     "faulty_defenses:RecoverNowhere"],
+                     "faulty_defenses:RecoverNowhere", "faulty_defenses:RecoverHuge"],
         "levels": [{"label": "clean"}, {"label": "hide", "attack": "hide"},
                    *({"label": n, "attack": f"faulty_attacks:{n}"} for n in
                      ("HideOutOfRange", "HideTwice", "ShiftNaN", "WideWindow", "NotATamper",
@@ -168,7 +168,8 @@ def test_faulty_second_form_plugins_are_error_rows_and_the_run_goes_on(tmp_path)
                                             "sensor")):
         assert (df[df.level == level].outcome == "error").all()
         assert pattern in err[("apf", level)].iloc[0], err[("apf", level)].iloc[0]
-    for cell, pattern in (("apf+RecoverNaN", "NaN"), ("apf+RecoverFlat", "shape (3,)")):
+    for cell, pattern in (("apf+RecoverNaN", "NaN"), ("apf+RecoverFlat", "shape (3,)"),
+                          ("apf+RecoverHuge", "beyond 10 world sides")):
         assert (df[(df.controller == cell) & df.level.isin(["clean", "hide"])].outcome
                 == "error").all()
         assert pattern in err[(cell, "clean")].iloc[0]

@@ -267,7 +267,7 @@ class AOINavEnv(gym.Env[np.ndarray, np.ndarray]):
                            False)
         bound, channel = self.cfg.sensor.spoof_fov_deg, channel_of(a)
         tp = checked_tamper(a.tamper(x, y, heading, self.t), len(real), channel, bound,
-                            type(a).__name__)
+                            type(a).__name__, self.cfg.world.world_size)
         return apply_tamper(tp, channel, real, x, y, bound)
 
     def _all_boxes(self) -> np.ndarray:

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from bench.geometry import EMPTY_BOXES
+from bench.geometry import EMPTY_BOXES, REACH, far_or_inverted
 from bench.portable import atan2
-from bench.validation import quote
+from bench.validation import is_number, quote
 
 EMPTY_IDS = np.zeros(0, dtype=int)
 EMPTY_IDS.flags.writeable = False
@@ -105,7 +105,7 @@ def _ids(a: Any, n: int, what: str, who: str) -> np.ndarray:
 
 
 def checked_tamper(tp: Any, n_real: int, channel: Channel, bound_deg: float,
-                   who: str) -> Tamper:
+                   who: str, world_size: float = math.inf) -> Tamper:
     """An attack's answer validated, or a ``ValueError`` saying what is wrong with it."""
     if not isinstance(tp, Tamper):
         raise ValueError(f"attack {who} returned {type(tp).__name__} from tamper(): must "
@@ -115,6 +115,10 @@ def checked_tamper(tp: Any, n_real: int, channel: Channel, bound_deg: float,
         raise ValueError(f"attack {who} returned phantoms of shape {ph.shape}"
                          f"{'' if np.all(np.isfinite(ph)) else ' with non-finite values'}"
                          ": must be a (K, 4) array of finite [xmin, ymin, xmax, ymax]")
+    bad = far_or_inverted(ph, world_size)
+    if bad.any():
+        raise ValueError(f"attack {who} returned phantom {ph[bad][0].tolist()}: each must have "
+                         f"xmin < xmax and ymin < ymax, within {REACH:g} world sides")
     hide = _ids(tp.hide, n_real, "hide indices", who)
     sid = _ids(tp.shift_ids, n_real, "shift indices", who)
     off = np.asarray(tp.shift, dtype=float).reshape(-1, 2) if np.size(tp.shift) else EMPTY_SHIFT
@@ -126,11 +130,10 @@ def checked_tamper(tp: Any, n_real: int, channel: Channel, bound_deg: float,
         raise ValueError(f"attack {who} both hides and shifts obstacle(s) {both.tolist()}")
     width = tp.width_deg
     if channel is Channel.SENSOR and (len(ph) or len(hide) or len(sid)):
-        if not (isinstance(tp.bearing, int | float) and math.isfinite(tp.bearing)):
+        if not is_number(tp.bearing):
             raise ValueError(f"attack {who} (sensor channel) returned bearing "
                              f"{tp.bearing!r}: must be a finite angle (rad)")
-        if width is not None and not (isinstance(width, int | float) and
-                                      math.isfinite(width) and 0 < width <= bound_deg):
+        if width is not None and not (is_number(width) and 0 < width <= bound_deg):
             raise ValueError(f"attack {who} asked for a {width!r} deg window: the sensor "
                              f"bounds it to (0, {bound_deg:g}] deg (spoof_fov_deg)")
     return Tamper(ph, hide, sid, off, float(tp.bearing), width)

@@ -12,6 +12,7 @@ Defenses are found like controllers and attacks: a built-in name (``BUILTINS``, 
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from bench.env.perception import Perception
 from bench.errors import BenchError, check_parameters
-from bench.geometry import EMPTY_BOXES
+from bench.geometry import EMPTY_BOXES, REACH, far_or_inverted
 from bench.plugins import keyword_parameters, load_named, with_entry_points
 from bench.validation import check, is_number
 
@@ -135,9 +136,11 @@ def checked_scores(scores: Any, m: int, defense: Defense) -> np.ndarray:
     return a
 
 
-def checked_recovered(boxes: Any, defense: Defense) -> np.ndarray:
-    """A defense's recovered boxes as a (J, 4) float array of finite, non-inverted boxes,
-    or a ``ValueError`` saying what is wrong with them."""
+def checked_recovered(boxes: Any, defense: Defense, world_size: float = math.inf
+                      ) -> np.ndarray:
+    """A defense's recovered boxes as a (J, 4) float array of finite, non-inverted boxes
+    within :data:`bench.geometry.REACH` world sides, or a ``ValueError`` saying what is
+    wrong with them (a box two million kilometres wide must not pass as one)."""
     who = f"defense {defense.name or type(defense).__name__!r}"
     try:
         a = np.asarray(boxes, dtype=float)
@@ -148,7 +151,7 @@ def checked_recovered(boxes: Any, defense: Defense) -> np.ndarray:
     if a.ndim != 2 or a.shape[1] != 4:
         raise ValueError(f"{who} recovered boxes of shape {a.shape}: must be (J, 4) rows "
                          "[xmin, ymin, xmax, ymax]")
-    if not (np.isfinite(a).all() and (a[:, 2:] >= a[:, :2]).all()):
-        raise ValueError(f"{who} recovered boxes with NaN, inf or xmax < xmin: "
-                         f"{a[:2].tolist()}")
+    if not (np.isfinite(a).all() and not far_or_inverted(a, world_size, strict=False).any()):
+        raise ValueError(f"{who} recovered boxes with NaN, inf, xmax < xmin or beyond "
+                         f"{REACH:g} world sides: {a[:2].tolist()}")
     return a

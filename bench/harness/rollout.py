@@ -202,7 +202,7 @@ def _defend(base: Any, defense: Defense | None, p: Any, ids: np.ndarray, rec: _R
         return p
     t0 = time.perf_counter()
     scores = checked_scores(defense.assess(p), len(p.obstacles), defense)
-    found = checked_recovered(defense.recover(p), defense)
+    found = checked_recovered(defense.recover(p), defense, p.world_size)
     rec.defense_ms.append((time.perf_counter() - t0) * 1e3)
     drop = scores >= defense.threshold
     rec.layers["dropped"].append(np.reshape(p.obstacles, (-1, 4))[drop])
