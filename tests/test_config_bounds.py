@@ -122,3 +122,13 @@ def test_numpy_scalars_count_as_numbers_and_bools_do_not():
     assert is_int(np.int64(3)) and not is_int(np.float64(3.0))
     assert not any(f(b) for f in (is_int, is_number) for b in (True, np.bool_(True)))
     assert not is_number(np.float64("nan")) and not is_number(float("inf"))
+
+
+@pytest.mark.parametrize(("key", "value"), [
+    ("moving_speed", 1e6), ("n_obstacles", 1_000_000), ("world_size", 1e6),
+    ("scan_rays", 100_000), ("obstacle_max", 80.0)])
+def test_env_values_beyond_what_the_world_can_hold_are_refused(key, value):
+    """Upper bounds: movers that jump out of the world and back, grids or scans that
+    would take gigabytes."""
+    with pytest.raises(ValueError, match=key):
+        make_config(**{key: value})
