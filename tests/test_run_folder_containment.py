@@ -165,3 +165,23 @@ def test_every_cell_is_read_by_its_declared_type(run_copy, column, value, why):
         w.writerows(rows)
     one_line_error(cli("report", str(run_copy)),
                    rf"episodes\.csv: row 4, column {column}: .* {why}")
+
+
+def test_reading_a_folder_imports_no_module_its_manifest_names(run_copy, tmp_path):
+    """A downloaded folder's manifest naming ``module:Class`` controllers: report and
+    export read the data, they do not import the module (which would run its code)."""
+    from conftest import run
+
+    plugins = tmp_path / "plugins"
+    plugins.mkdir()
+    marker = tmp_path / "IMPORTED"
+    (plugins / "evilmod.py").write_text(f"open({str(marker)!r}, 'w').close()\n"
+                                        "class Thing:\n    pass\n")
+    man = json.loads((run_copy / "manifest.json").read_text())
+    man["suite"]["controllers"][0]["spec"] = "evilmod:Thing"
+    (run_copy / "manifest.json").write_text(json.dumps(man))
+    for args in (["report", str(run_copy)],
+                 ["export", str(run_copy), "--ompl-db", str(tmp_path / "a.db")]):
+        r = run(*args, extra_path=plugins)
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert not marker.exists(), f"bench {args[0]} imported a module the folder names"

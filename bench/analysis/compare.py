@@ -39,6 +39,9 @@ def current_weights(manifest: RunManifest) -> dict[str, Any]:
     for c in manifest.suite.controllers:
         if c.name not in recorded:
             continue
+        if ":" in c.spec:  # reading a folder imports nothing it names
+            raise BenchError(f"cannot check the weights {c.name!r} was run with: its spec "
+                             f"{c.spec!r} names a module, which reading a run never imports")
         try:
             ctrl = make_controller(c.spec, **c.params)
         except BenchError as e:

@@ -35,7 +35,7 @@ from bench.analysis.resilience import (
 from bench.analysis.tables import load_reference, paper_level, write_tables
 from bench.env.config import RewardConfig, make_config
 from bench.errors import BenchError
-from bench.harness.controllers import resolve, training_runs
+from bench.harness.controllers import resolve_installed, training_runs
 from bench.harness.manifest import RunManifest
 from bench.harness.navmetrics import NAV_COLUMNS
 from bench.harness.rows import (
@@ -167,13 +167,13 @@ def load_manifest(out: Path) -> RunManifest | None:
 def training_logs(controllers: Sequence[ControllerEntry]) -> dict[str, list[Path]]:
     """Controller name -> its training-run folders, from each controller class's optional
     ``training_runs(**params)`` hook. A spec that no longer resolves, or a class without
-    the hook, contributes nothing."""
+    the hook, contributes nothing, and so does a ``module:Class`` spec: a run folder names
+    it, and reading a folder imports nothing it names (built-in and installed plugins'
+    names only)."""
     found: dict[str, list[Path]] = {}
     for c in controllers:
-        try:
-            runs = training_runs(resolve(c.spec), c.params)
-        except BenchError:
-            continue
+        cls = resolve_installed(c.spec)
+        runs = training_runs(cls, c.params) if cls is not None else None
         if runs:
             found[c.name] = [Path(r) for r in runs]
     return found

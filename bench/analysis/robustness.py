@@ -18,8 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bench.analysis.bootstrap import stratified_iqm_ci
-from bench.errors import BenchError
-from bench.harness.controllers import resolve, training_seed_names
+from bench.harness.controllers import resolve_installed, training_seed_names
 from bench.harness.suite import ControllerEntry
 
 if TYPE_CHECKING:
@@ -31,10 +30,8 @@ def agent_names(controllers: Sequence[ControllerEntry]) -> dict[str, list[str]]:
     """Controller name -> its agents' names, from each class's optional hook."""
     out: dict[str, list[str]] = {}
     for c in controllers:
-        try:
-            names = training_seed_names(resolve(c.spec), c.params) or []
-        except BenchError:
-            continue
+        cls = resolve_installed(c.spec)
+        names = (training_seed_names(cls, c.params) or []) if cls is not None else []
         if len(names) > 1:
             out[c.name] = list(names)
     return out

@@ -126,6 +126,18 @@ def resolve(spec: str) -> type:
                                          "controller", available))
 
 
+def resolve_installed(spec: str) -> type | None:
+    """The controller class of a built-in or entry-point name, for reading a run; None for
+    a ``module:Class`` spec (a run folder names it, and reading a folder imports nothing
+    it names) or a name that no longer resolves."""
+    if ":" in spec:
+        return None
+    try:
+        return resolve(spec)
+    except BenchError:
+        return None
+
+
 def _check_class(spec: str, cls: Any) -> type:
     if not isinstance(cls, type) or not all(callable(getattr(cls, m, None))
                                             for m in ("reset", "act")):
