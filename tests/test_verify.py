@@ -73,6 +73,11 @@ def test_a_slice_outside_the_reference_is_a_one_line_error(ref, args, pattern):
     one_line_error(cli("verify", "--ref", str(ref), *args, "--no-progress"), pattern)
 
 
+def test_the_rerun_never_goes_over_a_folder_that_holds_something(ref):
+    one_line_error(cli("verify", "--ref", str(ref), "--out", str(ref)), r"is not empty")
+    assert (ref / "episodes.csv").exists()
+
+
 def test_an_unknown_reference_is_a_one_line_error(tmp_path):
     one_line_error(cli("verify", "--suite", "nope"), "no committed reference for suite 'nope'")
     one_line_error(cli("verify", "--ref", str(tmp_path)), "is not a run folder")

@@ -128,6 +128,9 @@ def verify(ref_dir: Path, *, controllers: list[str] | None = None,
     if not (ref_dir / MANIFEST).is_file() or not (ref_dir / EPISODES).is_file():
         raise BenchError(f"{ref_dir} is not a run folder (no {MANIFEST} and {EPISODES})")
     refuse_links(ref_dir)
+    if out is not None and out.exists() and any(out.iterdir()):
+        raise BenchError(f"--out {out} is not empty: the rerun goes into a new or empty "
+                         "folder (never over a run, the reference least of all)")
     manifest = RunManifest.load(ref_dir / MANIFEST)
     suite = sliced(manifest.suite, controllers, levels, episodes)
     clean = {manifest.suite.clean_of(lv) for lv in suite.levels} - {None}
