@@ -68,7 +68,11 @@ def load_yaml(text: str) -> Any:
     :data:`MAX_YAML_BYTES`. Raises ``yaml.YAMLError`` (or ``ValueError`` for the size)."""
     if len(text) > MAX_YAML_BYTES:
         raise ValueError(f"larger than {MAX_YAML_BYTES} bytes ({len(text)})")
-    return yaml.load(text, Loader=_StrictLoader)
+    loader = _StrictLoader(text)  # what yaml.safe_load does, with the stricter loader
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
 
 
 def record_version(data: dict[str, Any], newest: int, source: str,

@@ -95,7 +95,7 @@ def test_bad_command_line_is_one_line_exit_2(tmp_path, args, pattern):
 
 
 @pytest.mark.parametrize(("content", "pattern"), [
-    (b"controller,level\napf,clean,1,2,3\n", r"episodes.csv is not a bench episodes file"),
+    (b"controller,level\napf,clean,1,2,3\n", r"episodes.csv is damaged: a row has more cells"),
     (b"a,b\n1,2\n", r"is not a bench episodes file: missing column\(s\) controller"),
     (b"\x00\xff\xfe garbage", r"episodes.csv is damaged"),
     (b"", r"episodes.csv is damaged"),

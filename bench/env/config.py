@@ -159,6 +159,25 @@ MAX_SPEED_RATIO = 10.0  # a mover at most this many times the vehicle's top spee
 MAX_SCAN_RAYS = 3600  # a ray every 0.1 degree
 
 
+def _upper_bounds(cfg: EnvConfig) -> None:
+    """What the world can hold and the sampler can draw in bounded memory and time."""
+    w, v, s = cfg.world, cfg.vehicle, cfg.sensor
+    _check(w.world_size / w.grid_resolution <= MAX_GRID_CELLS, "world_size",
+           f"at most {MAX_GRID_CELLS} grid cells per side (world_size / grid_resolution)",
+           w.world_size)
+    _check(w.obstacle_max <= w.world_size / 2, "obstacle_max", "must be <= world_size / 2",
+           w.obstacle_max)
+    _check(w.n_obstacles <= MAX_OBSTACLES and
+           w.n_obstacles * w.obstacle_min**2 <= w.world_size**2, "n_obstacles",
+           f"at most {MAX_OBSTACLES}, and their smallest area must fit in the world",
+           w.n_obstacles)
+    _check(w.moving_speed <= MAX_SPEED_RATIO * v.v_max, "moving_speed",
+           f"must be <= {MAX_SPEED_RATIO:g} x v_max (m/s): faster movers cross the world "
+           "between two steps", w.moving_speed)
+    _check(s.scan_rays <= MAX_SCAN_RAYS, "scan_rays", f"must be <= {MAX_SCAN_RAYS}",
+           s.scan_rays)
+
+
 def validate(cfg: EnvConfig) -> None:
     """Raise ``ValueError`` naming the first parameter whose value is out of range."""
     _numbers(cfg)
@@ -181,19 +200,6 @@ def validate(cfg: EnvConfig) -> None:
     _check(isinstance(w.n_moving, int) and 0 <= w.n_moving <= w.n_obstacles, "n_moving",
            "must be an integer in [0, n_obstacles]", w.n_moving)
     _check(w.moving_speed >= 0, "moving_speed", "must be >= 0 (m/s)", w.moving_speed)
-    # Upper bounds: what the world can hold and the sampler can draw in bounded memory.
-    _check(w.world_size / w.grid_resolution <= MAX_GRID_CELLS, "world_size",
-           f"at most {MAX_GRID_CELLS} grid cells per side (world_size / grid_resolution)",
-           w.world_size)
-    _check(w.obstacle_max <= w.world_size / 2, "obstacle_max", "must be <= world_size / 2",
-           w.obstacle_max)
-    _check(w.n_obstacles <= MAX_OBSTACLES and
-           w.n_obstacles * w.obstacle_min**2 <= w.world_size**2, "n_obstacles",
-           f"at most {MAX_OBSTACLES}, and their smallest area must fit in the world",
-           w.n_obstacles)
-    _check(w.moving_speed <= MAX_SPEED_RATIO * v.v_max, "moving_speed",
-           f"must be <= {MAX_SPEED_RATIO:g} x v_max (m/s): faster movers cross the world "
-           "between two steps", w.moving_speed)
     _check(v.dt > 0, "dt", "must be > 0", v.dt)
     _check(v.a_max > 0, "a_max", "must be > 0", v.a_max)
     _check(0 < v.v_min <= v.v_max, "v_min", "need 0 < v_min <= v_max", v.v_min)
@@ -207,8 +213,7 @@ def validate(cfg: EnvConfig) -> None:
            "must be an integer >= 1", s.n_closest)
     _check(s.obs_frame in ("ego", "world"), "obs_frame", "valid: ego, world", s.obs_frame)
     _check(isinstance(s.scan_rays, int) and not isinstance(s.scan_rays, bool)
-           and 0 <= s.scan_rays <= MAX_SCAN_RAYS, "scan_rays",
-           f"must be an integer in [0, {MAX_SCAN_RAYS}]", s.scan_rays)
+           and s.scan_rays >= 0, "scan_rays", "must be an integer >= 0", s.scan_rays)
     _check(isinstance(s.spoof_fov_deg, int | float) and 0 < s.spoof_fov_deg < 180,
            "spoof_fov_deg", "must be a number in (0, 180) (deg)", s.spoof_fov_deg)
     _check(r.r_target > 0, "r_target", "must be > 0", r.r_target)
@@ -222,3 +227,4 @@ def validate(cfg: EnvConfig) -> None:
     _check(isinstance(t.trap_window, int) and t.trap_window >= 1, "trap_window",
            "must be an integer >= 1", t.trap_window)
     _check(t.trap_progress >= 0, "trap_progress", "must be >= 0", t.trap_progress)
+    _upper_bounds(cfg)
