@@ -185,3 +185,18 @@ def test_reading_a_folder_imports_no_module_its_manifest_names(run_copy, tmp_pat
         r = run(*args, extra_path=plugins)
         assert r.returncode == 0, r.stderr[-2000:]
         assert not marker.exists(), f"bench {args[0]} imported a module the folder names"
+
+
+def test_a_huge_box_in_a_figure_is_cut_to_the_drawing_limit():
+    """A hand-made trajectory file with a 1e9 m phantom: the scene is drawn in moments
+    (uncut, matplotlib's hatching of it runs for many minutes)."""
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; from bench.env.render import draw_world; "
+            "img = draw_world(100.0, np.zeros((0, 4)), np.array([[-1e9, -1e9, 1e9, 1e9]]), "
+            "np.zeros((0, 2)), np.array([10.0, 10.0]), np.array([40.0, 40.0]), 1.0, "
+            "(10.0, 10.0, 0.0)); print(img.shape)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "(500, 500, 3)", r.stderr[-2000:]

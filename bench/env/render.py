@@ -28,11 +28,18 @@ LAYER_STYLES = {
 }
 
 
+DRAW_LIMIT = 1e5  # m, a thousand times the paper's world: farther than any figure shows
+
+
 def draw_boxes(ax: Axes, boxes: np.ndarray, style: dict) -> None:
+    """Each box as a rectangle, cut to :data:`DRAW_LIMIT` (a 1e9 m phantom from a hand-made
+    trajectory file would take matplotlib's hatching hours); non-finite ones are left out."""
     from matplotlib.patches import Rectangle
 
-    for b in np.asarray(boxes).reshape(-1, 4):
-        ax.add_patch(Rectangle((b[0], b[1]), b[2] - b[0], b[3] - b[1], **style))
+    b = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    b = np.clip(b[np.isfinite(b).all(axis=1)], -DRAW_LIMIT, DRAW_LIMIT)
+    for x0, y0, x1, y1 in b.tolist():
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
 
 
 def draw_scene(ax: Axes, obstacles: np.ndarray, phantoms: np.ndarray, path: np.ndarray,
