@@ -108,6 +108,9 @@ def _typed(df: pd.DataFrame, csv: Path) -> None:
         elif col == "outcome":
             _refuse(df, csv, col, ~v.isin(OUTCOMES),
                     f"is not an outcome; valid: {', '.join(OUTCOMES)}")
+        elif col in ("controller", "level"):  # they name files: figures, failures, replays
+            _refuse(df, csv, col, ~v.astype(str).map(lambda n: bool(NAME_RE.match(n))),
+                    f"is not a name ({NAME_RULE})")
         elif col in ("attack", "defense"):
             _refuse(df, csv, col, ~v.astype(str).str.fullmatch(SPEC_RE.pattern),
                     "is not a name or module:Class")
@@ -147,13 +150,6 @@ def load_episodes(out: Path) -> pd.DataFrame:
         raise BenchError(f"{csv} is not a bench episodes file: missing column(s) "
                          f"{', '.join(missing[:4])}{more}")
     _typed(df, csv)
-    for col in ("controller", "level"):  # they name files: figures, failures, replays
-        names = df[col].astype(str)
-        bad = ~names.str.fullmatch(NAME_RE.pattern.strip("^$"))
-        if bad.any():
-            i = int(bad.to_numpy().argmax())
-            raise BenchError(f"{csv}: row {i + 2}, column {col}: {names.iloc[i][:100]!r} is "
-                             f"not a name ({NAME_RULE})")
     df["error"] = df["error"].fillna("").astype(str)
     return df
 
@@ -241,8 +237,10 @@ def generate(out: Path, *, df: pd.DataFrame | None = None,
     """Every table and figure of a run folder; returns what was written. With
     ``failures`` = k, ``figures/failures/`` gets each cell's first k failed episodes."""
     out = Path(out)
-    refuse_links(out)  # every table and figure below is written inside, as a plain file
-    df = load_episodes(out) if df is None else df
+    if df is None:
+        df = load_episodes(out)  # which refuses a folder with a link in it
+    else:  # every table and figure below is written inside, as a plain file
+        refuse_links(out)
     manifest = load_manifest(out) if manifest is None else manifest
     suite = manifest.suite if manifest is not None else None
     name = suite.name if suite is not None else ""

@@ -25,7 +25,7 @@ from bench.geometry import max_deviation
 from bench.harness.rows import COLUMNS, ROW_COLUMNS, ROW_SCHEMA_VERSION, EpisodeRow, add_derived
 from bench.harness.suite import Suite
 from bench.harness.tasks import EpisodeResult, Task
-from bench.validation import record_version
+from bench.validation import quote, record_version
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -140,7 +140,7 @@ def load_trajectories(out: Path | str, task_id: str) -> dict[int, dict[str, np.n
     (controller, level, episode) to it.
     """
     if not TASK_ID_RE.match(task_id):
-        raise BenchError(f"{str(task_id)[:100]!r} is not a task id")
+        raise BenchError(f"{quote(task_id)} is not a task id")
     res: dict[int, dict[str, np.ndarray]] = {}
     with np.load(Path(out) / "trajectories" / f"{task_id}.npz", allow_pickle=False) as z:
         for k in z.files:
@@ -155,8 +155,8 @@ def task_lookup(out: Path) -> dict[tuple[str, str, int], str]:
     for p in sorted((out / "shards").glob("*.json")):
         shard = json.loads(p.read_text())
         if not (isinstance(shard.get("task"), str) and TASK_ID_RE.match(shard["task"])):
-            raise BenchError(f"{p} is damaged: its task {str(shard.get('task'))[:100]!r} is "
-                             "not a task id (a file name inside trajectories/)")
+            raise BenchError(f"{p} is damaged: its task {quote(shard.get('task'))} is not a "
+                             "task id (a file name inside trajectories/)")
         for r in shard["rows"]:
             idx[(r["controller"], r["level"], int(r["episode"]))] = shard["task"]
     return idx
